@@ -390,6 +390,7 @@ impl Header {
             }
         }
         // Bytes reserved in this minor version must be zero; a newer minor may use them.
+        #[allow(clippy::absurd_extreme_comparisons)] // VERSION_MINOR is 0 today, not forever.
         let strict = version_minor <= VERSION_MINOR;
         if strict {
             b.zero(PREAMBLE_USED, PREAMBLE_LEN)?;

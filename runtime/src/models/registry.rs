@@ -1,0 +1,317 @@
+//! The model registry: the id stored in a table names a model, its parameter vector rebuilds
+//! it, and `Model` answers for it at run time without knowing its dimensions statically.
+
+use super::{
+    Air3d, ControlAffine, DoubleIntegrator, Float, PlanarPointMass, SpatialPointMass, dynamics, hamiltonian,
+    optimal_control, optimal_disturbance,
+};
+use core::fmt;
+use reachtab_tables::Role;
+
+/// Most inputs (controls or disturbances) of any registered model.
+pub const MAX_INPUTS: usize = 4;
+
+/// Stable model ids, as stored in a table header. Never renumber: add new ids at the end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum ModelId {
+    /// [`DoubleIntegrator`] (2 states, 1 control, 1 disturbance).
+    DoubleIntegrator = 1,
+    /// [`Air3d`] (3 states, 1 control, 1 disturbance).
+    Air3d = 2,
+    /// [`PlanarPointMass`] (4 states, 2 controls, 2 disturbances).
+    PlanarPointMass = 3,
+    /// [`SpatialPointMass`] (6 states, 3 controls, 3 disturbances).
+    SpatialPointMass = 4,
+}
+
+impl ModelId {
+    /// Every registered model.
+    pub const ALL: [ModelId; 4] = [Self::DoubleIntegrator, Self::Air3d, Self::PlanarPointMass, Self::SpatialPointMass];
+
+    /// Decodes a stored id.
+    pub const fn from_u32(v: u32) -> Option<Self> {
+        Some(match v {
+            1 => Self::DoubleIntegrator,
+            2 => Self::Air3d,
+            3 => Self::PlanarPointMass,
+            4 => Self::SpatialPointMass,
+            _ => return None,
+        })
+    }
+    /// The name used in specs and by `inspect`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::DoubleIntegrator => "double_integrator",
+            Self::Air3d => "air3d",
+            Self::PlanarPointMass => "planar_point_mass",
+            Self::SpatialPointMass => "spatial_point_mass",
+        }
+    }
+    /// Looks a model up by its spec name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+    /// Names of the parameter vector's entries.
+    pub const fn param_names(self) -> &'static [&'static str] {
+        match self {
+            Self::DoubleIntegrator => &DoubleIntegrator::<f32>::PARAMS,
+            Self::Air3d => &Air3d::<f32>::PARAMS,
+            Self::PlanarPointMass => &PlanarPointMass::<f32>::PARAMS,
+            Self::SpatialPointMass => &SpatialPointMass::<f32>::PARAMS,
+        }
+    }
+    /// Names of the state coordinates.
+    pub const fn state_names(self) -> &'static [&'static str] {
+        match self {
+            Self::DoubleIntegrator => &DoubleIntegrator::<f32>::STATES,
+            Self::Air3d => &Air3d::<f32>::STATES,
+            Self::PlanarPointMass => &PlanarPointMass::<f32>::STATES,
+            Self::SpatialPointMass => &SpatialPointMass::<f32>::STATES,
+        }
+    }
+    /// Number of states.
+    pub const fn state_dim(self) -> usize {
+        self.state_names().len()
+    }
+    /// Number of controls.
+    pub const fn control_dim(self) -> usize {
+        match self {
+            Self::DoubleIntegrator | Self::Air3d => 1,
+            Self::PlanarPointMass => 2,
+            Self::SpatialPointMass => 3,
+        }
+    }
+    /// Number of disturbances.
+    pub const fn disturbance_dim(self) -> usize {
+        self.control_dim()
+    }
+}
+
+/// Why a model could not be built or queried.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelError {
+    /// No model has this id.
+    UnknownModel {
+        /// The id.
+        id: u32,
+    },
+    /// Wrong length of the parameter vector.
+    ParamCount {
+        /// The model.
+        model: &'static str,
+        /// Entries it takes.
+        expected: usize,
+        /// Entries given.
+        found: usize,
+    },
+    /// A parameter is not finite or below its minimum.
+    BadParam {
+        /// The parameter's name.
+        name: &'static str,
+    },
+    /// A state or gradient of the wrong length.
+    StateDim {
+        /// The model's state dimension.
+        expected: usize,
+        /// Length given.
+        found: usize,
+    },
+}
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::UnknownModel { id } => write!(f, "unknown model id {id}"),
+            Self::ParamCount { model, expected, found } => {
+                write!(f, "model {model} takes {expected} parameters, {found} given")
+            }
+            Self::BadParam { name } => write!(f, "model parameter `{name}` is not finite or out of range"),
+            Self::StateDim { expected, found } => write!(f, "state of length {found}, model has {expected} states"),
+        }
+    }
+}
+
+impl core::error::Error for ModelError {}
+
+/// Checks a parameter vector of a `P`-parameter model (finite, at least `min`) and converts it.
+pub(crate) fn params<T: Float, const P: usize>(
+    p: &[f64],
+    names: &[&'static str; P],
+    min: &[f64; P],
+) -> Result<[T; P], ModelError> {
+    let model = "";
+    if p.len() != P {
+        return Err(ModelError::ParamCount { model, expected: P, found: p.len() });
+    }
+    let mut out = [T::zero(); P];
+    for (((o, v), name), lo) in out.iter_mut().zip(p).zip(names).zip(min) {
+        if !v.is_finite() || *v < *lo {
+            return Err(ModelError::BadParam { name });
+        }
+        *o = T::from(*v).ok_or(ModelError::BadParam { name })?;
+    }
+    Ok(out)
+}
+
+/// A fixed-capacity vector of inputs (a control or a disturbance), no allocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputVec {
+    values: [f32; MAX_INPUTS],
+    len: u8,
+}
+
+impl InputVec {
+    /// From an array of at most [`MAX_INPUTS`] entries (checked at compile time).
+    pub fn new<const M: usize>(v: &[f32; M]) -> Self {
+        const { assert!(M <= MAX_INPUTS) };
+        let mut values = [0.0; MAX_INPUTS];
+        for (o, i) in values.iter_mut().zip(v) {
+            *o = *i;
+        }
+        Self { values, len: M as u8 }
+    }
+    /// The entries.
+    pub fn as_slice(&self) -> &[f32] {
+        self.values.get(..usize::from(self.len)).unwrap_or(&[])
+    }
+}
+
+/// A registered model with `f32` parameters, dispatched at run time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Model {
+    /// See [`DoubleIntegrator`].
+    DoubleIntegrator(DoubleIntegrator<f32>),
+    /// See [`Air3d`].
+    Air3d(Air3d<f32>),
+    /// See [`PlanarPointMass`].
+    PlanarPointMass(PlanarPointMass<f32>),
+    /// See [`SpatialPointMass`].
+    SpatialPointMass(SpatialPointMass<f32>),
+}
+
+fn arr<const N: usize>(v: &[f32]) -> Result<&[f32; N], ModelError> {
+    v.try_into().map_err(|_| ModelError::StateDim { expected: N, found: v.len() })
+}
+
+fn control_of<S, const N: usize, const M: usize, const K: usize>(
+    m: &S,
+    x: &[f32],
+    p: &[f32],
+    role: Role,
+) -> Result<InputVec, ModelError>
+where
+    S: ControlAffine<f32, N, M, K>,
+{
+    Ok(InputVec::new(&optimal_control(m, arr::<N>(x)?, arr::<N>(p)?, role)))
+}
+
+fn disturbance_of<S, const N: usize, const M: usize, const K: usize>(
+    m: &S,
+    x: &[f32],
+    p: &[f32],
+    role: Role,
+) -> Result<InputVec, ModelError>
+where
+    S: ControlAffine<f32, N, M, K>,
+{
+    Ok(InputVec::new(&optimal_disturbance(m, arr::<N>(x)?, arr::<N>(p)?, role)))
+}
+
+fn hamiltonian_of<S, const N: usize, const M: usize, const K: usize>(
+    m: &S,
+    x: &[f32],
+    p: &[f32],
+    roles: (Role, Role),
+) -> Result<f32, ModelError>
+where
+    S: ControlAffine<f32, N, M, K>,
+{
+    Ok(hamiltonian(m, arr::<N>(x)?, arr::<N>(p)?, roles.0, roles.1))
+}
+
+fn dynamics_of<S, const N: usize, const M: usize, const K: usize>(
+    m: &S,
+    x: &[f32],
+    u: &[f32],
+    d: &[f32],
+    out: &mut [f32],
+) -> Result<(), ModelError>
+where
+    S: ControlAffine<f32, N, M, K>,
+{
+    let u: &[f32; M] = u.try_into().map_err(|_| ModelError::StateDim { expected: M, found: u.len() })?;
+    let d: &[f32; K] = d.try_into().map_err(|_| ModelError::StateDim { expected: K, found: d.len() })?;
+    let f = dynamics(m, arr::<N>(x)?, u, d);
+    let found = out.len();
+    let out: &mut [f32; N] = out.try_into().map_err(|_| ModelError::StateDim { expected: N, found })?;
+    *out = f;
+    Ok(())
+}
+
+macro_rules! each_model {
+    ($self:expr, $m:ident => $body:expr) => {
+        match $self {
+            Model::DoubleIntegrator($m) => $body,
+            Model::Air3d($m) => $body,
+            Model::PlanarPointMass($m) => $body,
+            Model::SpatialPointMass($m) => $body,
+        }
+    };
+}
+
+impl Model {
+    /// Rebuilds a model from the id and parameter vector stored in a table.
+    pub fn from_params(id: u32, params: &[f64]) -> Result<Self, ModelError> {
+        let model_id = ModelId::from_u32(id).ok_or(ModelError::UnknownModel { id })?;
+        let named = |e: ModelError| match e {
+            ModelError::ParamCount { expected, found, .. } => {
+                ModelError::ParamCount { model: model_id.name(), expected, found }
+            }
+            other => other,
+        };
+        Ok(match model_id {
+            ModelId::DoubleIntegrator => Model::DoubleIntegrator(DoubleIntegrator::from_params(params).map_err(named)?),
+            ModelId::Air3d => Model::Air3d(Air3d::from_params(params).map_err(named)?),
+            ModelId::PlanarPointMass => Model::PlanarPointMass(PlanarPointMass::from_params(params).map_err(named)?),
+            ModelId::SpatialPointMass => {
+                Model::SpatialPointMass(SpatialPointMass::from_params(params).map_err(named)?)
+            }
+        })
+    }
+
+    /// The registry id.
+    pub fn id(&self) -> ModelId {
+        match self {
+            Model::DoubleIntegrator(_) => ModelId::DoubleIntegrator,
+            Model::Air3d(_) => ModelId::Air3d,
+            Model::PlanarPointMass(_) => ModelId::PlanarPointMass,
+            Model::SpatialPointMass(_) => ModelId::SpatialPointMass,
+        }
+    }
+
+    /// Number of states.
+    pub fn state_dim(&self) -> usize {
+        self.id().state_dim()
+    }
+
+    /// Optimal control for gradient `p` at state `x` (see [`optimal_control`]).
+    pub fn optimal_control(&self, x: &[f32], p: &[f32], role: Role) -> Result<InputVec, ModelError> {
+        each_model!(self, m => control_of(m, x, p, role))
+    }
+
+    /// Optimal disturbance for gradient `p` at state `x` (see [`optimal_disturbance`]).
+    pub fn optimal_disturbance(&self, x: &[f32], p: &[f32], role: Role) -> Result<InputVec, ModelError> {
+        each_model!(self, m => disturbance_of(m, x, p, role))
+    }
+
+    /// The Hamiltonian `H(x, p)` for the given roles of control and disturbance.
+    pub fn hamiltonian(&self, x: &[f32], p: &[f32], control: Role, disturbance: Role) -> Result<f32, ModelError> {
+        each_model!(self, m => hamiltonian_of(m, x, p, (control, disturbance)))
+    }
+
+    /// Writes `f(x, u, d)` into `out` (all lengths must fit the model).
+    pub fn dynamics(&self, x: &[f32], u: &[f32], d: &[f32], out: &mut [f32]) -> Result<(), ModelError> {
+        each_model!(self, m => dynamics_of(m, x, u, d, out))
+    }
+}

@@ -1,0 +1,126 @@
+//! Model formulas against hand-derived values and against brute force over the input boxes.
+
+use super::*;
+use reachtab_tables::Role;
+
+const TOL: f64 = 1e-12;
+
+fn air() -> Air3d<f64> {
+    Air3d { evader_speed: 5.0, pursuer_speed: 4.0, evader_turn_rate: 1.0, pursuer_turn_rate: 0.5 }
+}
+
+/// Brute force over a fine lattice of each box: the Hamiltonian is the optimum of p · f.
+fn brute_force_h(x: &[f64; 3], p: &[f64; 3], c: Role, d: Role) -> f64 {
+    let m = air();
+    let grid = |r: f64| (0..=40).map(move |i| -r + 2.0 * r * i as f64 / 40.0);
+    let pick = |role: Role, a: f64, b: f64| if role == Role::Maximize { a.max(b) } else { a.min(b) };
+    let mut best_u: Option<f64> = None;
+    for u in grid(1.0) {
+        let mut best_d: Option<f64> = None;
+        for dd in grid(0.5) {
+            let f = dynamics(&m, x, &[u], &[dd]);
+            let v: f64 = f.iter().zip(p).map(|(a, b)| a * b).sum();
+            best_d = Some(best_d.map_or(v, |b| pick(d, b, v)));
+        }
+        let v = best_d.unwrap();
+        best_u = Some(best_u.map_or(v, |b| pick(c, b, v)));
+    }
+    best_u.unwrap()
+}
+
+#[test]
+fn air3d_hamiltonian_matches_brute_force_over_the_input_boxes() {
+    let states = [[1.0, 2.0, 0.3], [-3.0, 0.5, 2.0], [0.0, -1.0, 4.0]];
+    let grads = [[0.5, -1.0, 0.25], [-2.0, 0.1, 1.0], [0.0, 0.0, -1.0]];
+    for x in &states {
+        for p in &grads {
+            for (c, d) in [(Role::Maximize, Role::Minimize), (Role::Minimize, Role::Maximize)] {
+                let h = hamiltonian(&air(), x, p, c, d);
+                let b = brute_force_h(x, p, c, d);
+                assert!((h - b).abs() < 1e-9, "x={x:?} p={p:?}: closed form {h}, brute force {b}");
+            }
+        }
+    }
+}
+
+#[test]
+fn air3d_evader_control_is_the_documented_sign_rule() {
+    // ue = we sign(p1 x2 - p2 x1 - p3) when the evader maximizes.
+    let m = air();
+    let x = [1.0, 2.0, 0.3];
+    for p in [[0.5, -1.0, 0.25], [-2.0, 0.1, 1.0], [0.1, 0.3, 5.0]] {
+        let s: f64 = p[0] * x[1] - p[1] * x[0] - p[2];
+        let u = optimal_control(&m, &x, &p, Role::Maximize)[0];
+        assert!((u - 1.0 * s.signum()).abs() < TOL, "p={p:?}: u={u}, sign rule {}", s.signum());
+        // The pursuer minimizes: up = -wp sign(p3).
+        let d = optimal_disturbance(&m, &x, &p, Role::Minimize)[0];
+        assert!((d + 0.5 * p[2].signum()).abs() < TOL);
+    }
+}
+
+#[test]
+fn zero_coefficient_gives_the_midpoint() {
+    let b = Bounds { lo: [-1.0f64, 0.0], hi: [3.0, 2.0] };
+    assert_eq!(bang_bang(&[0.0, 1.0], &b, Role::Maximize), [1.0, 2.0]);
+    assert_eq!(bang_bang(&[-1.0, 0.0], &b, Role::Minimize), [3.0, 1.0]);
+}
+
+#[test]
+fn air3d_dynamics_are_the_relative_kinematics() {
+    // Pursuer straight ahead and pointing back at the evader (x3 = pi), evader turning left at
+    // rate 1: closing speed ve + vp along x1, and the turn makes the pursuer appear to swing to
+    // the evader's right (x2' = -ue x1).
+    let m = air();
+    let f = dynamics(&m, &[10.0, 0.0, core::f64::consts::PI], &[1.0], &[0.0]);
+    assert!((f[0] - (-9.0)).abs() < 1e-12);
+    assert!((f[1] - (-10.0)).abs() < 1e-9);
+    assert!((f[2] - (-1.0)).abs() < 1e-12);
+}
+
+#[test]
+fn double_integrator_partials_bound_the_hamiltonian_slope() {
+    let m = PlanarPointMass { max_accel: 2.0f64, max_disturbance: 0.5 };
+    let x = [0.3, -1.5, 2.0, 0.7];
+    let a = max_abs_partials(&m, &x);
+    assert_eq!(a, [1.5, 2.5, 0.7, 2.5]);
+    // |H(p + h e_i) - H(p)| <= a_i h.
+    let p = [0.2, -0.4, 1.0, 0.05];
+    for i in 0..4 {
+        let mut q = p;
+        q[i] += 1e-3;
+        let dh = hamiltonian(&m, &x, &q, Role::Minimize, Role::Maximize) - hamiltonian(&m, &x, &p, Role::Minimize, Role::Maximize);
+        assert!(dh.abs() <= a[i] * 1e-3 + 1e-12, "axis {i}: {dh}");
+    }
+}
+
+#[test]
+fn registry_rebuilds_models_and_rejects_bad_parameters() {
+    let m = Model::from_params(2, &[5.0, 5.0, 1.0, 1.0]).unwrap();
+    assert_eq!(m.id(), ModelId::Air3d);
+    assert_eq!(m.state_dim(), 3);
+    assert_eq!(Model::from_params(99, &[]), Err(ModelError::UnknownModel { id: 99 }));
+    assert_eq!(
+        Model::from_params(2, &[5.0, 5.0, 1.0]),
+        Err(ModelError::ParamCount { model: "air3d", expected: 4, found: 3 })
+    );
+    assert_eq!(Model::from_params(2, &[5.0, -5.0, 1.0, 1.0]), Err(ModelError::BadParam { name: "pursuer_speed" }));
+    assert_eq!(Model::from_params(1, &[0.0, 0.0]), Err(ModelError::BadParam { name: "max_accel" }));
+    for id in ModelId::ALL {
+        assert_eq!(ModelId::from_u32(id as u32), Some(id));
+        assert_eq!(ModelId::from_name(id.name()), Some(id));
+    }
+    // Slice dispatch checks lengths instead of panicking.
+    assert_eq!(
+        m.optimal_control(&[1.0, 2.0], &[0.0; 3], Role::Maximize),
+        Err(ModelError::StateDim { expected: 3, found: 2 })
+    );
+}
+
+#[test]
+fn f32_and_f64_models_agree() {
+    let m64 = air();
+    let m32 = Air3d { evader_speed: 5.0f32, pursuer_speed: 4.0, evader_turn_rate: 1.0, pursuer_turn_rate: 0.5 };
+    let h64 = hamiltonian(&m64, &[1.0, 2.0, 0.3], &[0.5, -1.0, 0.25], Role::Maximize, Role::Minimize);
+    let h32 = hamiltonian(&m32, &[1.0, 2.0, 0.3], &[0.5, -1.0, 0.25], Role::Maximize, Role::Minimize);
+    assert!((h64 - f64::from(h32)).abs() < 1e-5);
+}

@@ -1,0 +1,408 @@
+//! `ValueTable<D>`: a typed view of a value-function table with multilinear interpolation of
+//! the value and its gradient (at most 2^D reads), periodic wrap, and an explicit policy for
+//! states outside the grid.
+
+use crate::models::{InputVec, Model, ModelError};
+use core::fmt;
+use reachtab_tables::{FormatError, Role, SectionKind, Table, TableKind};
+
+/// What a query does with a state outside the grid on a non-periodic axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum DomainPolicy {
+    /// Return [`QueryError::OutOfDomain`]. The default: nothing is extrapolated silently.
+    #[default]
+    Reject,
+    /// Answer with the conservative value (see [`ValueTable::conservative_value`]) and the
+    /// gradient at the nearest point of the grid, and mark the sample `in_domain: false`.
+    Conservative,
+}
+
+/// Why a table cannot be viewed as a `ValueTable<D>`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ViewError {
+    /// The table is of a kind without a value function.
+    WrongKind {
+        /// The table's kind name.
+        found: &'static str,
+    },
+    /// The table's grid has a different number of axes than the view.
+    Dimension {
+        /// Axes of the table.
+        table: usize,
+        /// `D` of the view.
+        view: usize,
+    },
+    /// The value section is not `f32` (this runtime reads `f32` values).
+    ValueDtype,
+    /// The table's model cannot be rebuilt.
+    Model(ModelError),
+    /// The table's model has a different state dimension than the grid.
+    ModelDimension {
+        /// States of the model.
+        model: usize,
+        /// Axes of the grid.
+        grid: usize,
+    },
+    /// The bytes are not a valid table.
+    Format(FormatError),
+}
+
+impl fmt::Display for ViewError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::WrongKind { found } => write!(f, "a {found} table has no value function to view"),
+            Self::Dimension { table, view } => write!(f, "table has {table} axes, view expects {view}"),
+            Self::ValueDtype => write!(f, "value section is not f32"),
+            Self::Model(e) => write!(f, "table's model: {e}"),
+            Self::ModelDimension { model, grid } => write!(f, "model has {model} states but the grid has {grid} axes"),
+            Self::Format(e) => write!(f, "invalid table: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for ViewError {}
+
+impl From<FormatError> for ViewError {
+    fn from(e: FormatError) -> Self {
+        Self::Format(e)
+    }
+}
+
+/// Why a query has no answer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QueryError {
+    /// A state coordinate is NaN or infinite.
+    NonFiniteState {
+        /// The axis.
+        axis: usize,
+    },
+    /// The state lies outside the grid on a non-periodic axis (policy `Reject`).
+    OutOfDomain {
+        /// The first such axis.
+        axis: usize,
+    },
+    /// The table records no model, so there is no optimal control to give.
+    NoModel,
+    /// The model refused the query.
+    Model(ModelError),
+    /// An index fell outside the value section. Cannot happen for a validated table; reported
+    /// rather than panicking.
+    Corrupt,
+}
+
+impl fmt::Display for QueryError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::NonFiniteState { axis } => write!(f, "state coordinate {axis} is not finite"),
+            Self::OutOfDomain { axis } => write!(f, "state is outside the grid on axis {axis}"),
+            Self::NoModel => write!(f, "table has no model, so no optimal input"),
+            Self::Model(e) => write!(f, "{e}"),
+            Self::Corrupt => write!(f, "value index outside the table (corrupt view)"),
+        }
+    }
+}
+
+impl core::error::Error for QueryError {}
+
+impl From<ModelError> for QueryError {
+    fn from(e: ModelError) -> Self {
+        Self::Model(e)
+    }
+}
+
+/// The value and gradient at a state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample<const D: usize> {
+    /// Interpolated value (the conservative value outside the grid, policy `Conservative`).
+    pub value: f32,
+    /// Gradient of the interpolant (at the nearest grid point, outside the grid).
+    pub gradient: [f32; D],
+    /// Whether the state was inside the grid.
+    pub in_domain: bool,
+}
+
+impl<const D: usize> Sample<D> {
+    /// Whether the state is in the set the table describes (`V <= 0`).
+    pub fn inside(&self) -> bool {
+        self.value <= 0.0
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct GridAxis {
+    lo: f32,
+    hi: f32,
+    inv_dx: f32,
+    /// Nodes along the axis.
+    n: usize,
+    /// `n` as a float (the period in cells, on a periodic axis).
+    n_f: f32,
+    stride: usize,
+    periodic: bool,
+}
+
+/// Where a state falls along one axis: offsets of the two bracketing nodes and the fraction.
+#[derive(Clone, Copy)]
+struct Bracket {
+    off0: usize,
+    off1: usize,
+    t: f32,
+}
+
+impl GridAxis {
+    /// `None` if `x` is outside a non-periodic axis.
+    #[inline(always)]
+    fn bracket(&self, x: f32) -> Option<Bracket> {
+        let s = (x - self.lo) * self.inv_dx;
+        if self.periodic {
+            // Wrap into [0, n) cells; a tiny negative remainder can round up to exactly n.
+            let mut s = s % self.n_f;
+            if s < 0.0 {
+                s += self.n_f;
+            }
+            let mut i = s as usize;
+            let mut t = s - i as f32;
+            if i >= self.n {
+                i = 0;
+                t = 0.0;
+            }
+            let j = if i + 1 == self.n { 0 } else { i + 1 };
+            Some(Bracket { off0: i * self.stride, off1: j * self.stride, t: t.clamp(0.0, 1.0) })
+        } else {
+            if !(x >= self.lo && x <= self.hi) {
+                return None;
+            }
+            // s >= 0 here, so the cast is a floor; the last cell also holds x == hi.
+            let i = (s as usize).min(self.n - 2);
+            let t = (s - i as f32).clamp(0.0, 1.0);
+            Some(Bracket { off0: i * self.stride, off1: (i + 1) * self.stride, t })
+        }
+    }
+
+    fn clamp(&self, x: f32) -> f32 {
+        x.clamp(self.lo, self.hi)
+    }
+}
+
+/// A value-function table viewed with `D` axes.
+#[derive(Clone, Copy, Debug)]
+pub struct ValueTable<'a, const D: usize> {
+    values: &'a [f32],
+    axes: [GridAxis; D],
+    policy: DomainPolicy,
+    model: Option<Model>,
+    control_role: Role,
+    disturbance_role: Role,
+}
+
+impl<'a, const D: usize> ValueTable<'a, D> {
+    /// Views `table`: checks its kind, that it has `D` axes and `f32` values, and rebuilds its
+    /// model (if it records one). The policy starts as [`DomainPolicy::Reject`].
+    pub fn new(table: &Table<'a>) -> Result<Self, ViewError> {
+        match table.kind() {
+            TableKind::ValueFunction | TableKind::TrackingErrorBound => {}
+            other => return Err(ViewError::WrongKind { found: other.name() }),
+        }
+        let axes_in = table.axes();
+        if axes_in.len() != D {
+            return Err(ViewError::Dimension { table: axes_in.len(), view: D });
+        }
+        let section = table
+            .section(SectionKind::Value)
+            .ok_or(ViewError::Format(FormatError::MissingSection { kind: "value" }))?;
+        let values = section.as_f32().ok_or(ViewError::ValueDtype)?;
+
+        let mut axes = [GridAxis { lo: 0.0, hi: 0.0, inv_dx: 0.0, n: 2, n_f: 2.0, stride: 1, periodic: false }; D];
+        // Row-major: the last axis is contiguous.
+        let mut stride = 1usize;
+        for (out, a) in axes.iter_mut().zip(axes_in).rev() {
+            let n = usize::try_from(a.n).map_err(|_| FormatError::ElementCountOverflow { section: None })?;
+            *out = GridAxis {
+                lo: a.lo as f32,
+                hi: a.hi as f32,
+                inv_dx: (1.0 / a.spacing()) as f32,
+                n,
+                n_f: n as f32,
+                stride,
+                periodic: a.periodic,
+            };
+            stride = stride.saturating_mul(n);
+        }
+        if stride != values.len() {
+            return Err(ViewError::Format(FormatError::SectionShape { section: 0 }));
+        }
+        let model = match table.model_id() {
+            0 => None,
+            id => {
+                let m = Model::from_params(id, table.params()).map_err(ViewError::Model)?;
+                if m.state_dim() != D {
+                    return Err(ViewError::ModelDimension { model: m.state_dim(), grid: D });
+                }
+                Some(m)
+            }
+        };
+        Ok(Self {
+            values,
+            axes,
+            policy: DomainPolicy::Reject,
+            model,
+            control_role: table.control_role(),
+            disturbance_role: table.disturbance_role(),
+        })
+    }
+
+    /// The same view with another out-of-domain policy.
+    pub fn with_policy(mut self, policy: DomainPolicy) -> Self {
+        self.policy = policy;
+        self
+    }
+
+    /// The out-of-domain policy.
+    pub fn policy(&self) -> DomainPolicy {
+        self.policy
+    }
+
+    /// The model the table was computed for, if it records one.
+    pub fn model(&self) -> Option<&Model> {
+        self.model.as_ref()
+    }
+
+    /// Roles of the control and the disturbance.
+    pub fn roles(&self) -> (Role, Role) {
+        (self.control_role, self.disturbance_role)
+    }
+
+    /// The value reported outside the grid under [`DomainPolicy::Conservative`]: the worst
+    /// value for the controller. Where the control maximizes V or there is none (an avoid or
+    /// capture set: V <= 0 is unsafe) that is `-inf`, "inside, not safe"; where it minimizes
+    /// (a reach set: V <= 0 is the goal) it is `+inf`, "cannot reach".
+    pub fn conservative_value(&self) -> f32 {
+        match self.control_role {
+            Role::Minimize => f32::INFINITY,
+            Role::Maximize | Role::Absent => f32::NEG_INFINITY,
+        }
+    }
+
+    /// Brackets every axis. The flag is false where a state was clamped into the grid.
+    #[inline(always)]
+    fn locate(&self, x: &[f32; D]) -> Result<([Bracket; D], bool), QueryError> {
+        let mut b = [Bracket { off0: 0, off1: 0, t: 0.0 }; D];
+        let mut in_domain = true;
+        for (axis, ((out, ax), &xk)) in b.iter_mut().zip(&self.axes).zip(x).enumerate() {
+            if !xk.is_finite() {
+                return Err(QueryError::NonFiniteState { axis });
+            }
+            *out = match ax.bracket(xk) {
+                Some(br) => br,
+                None => match self.policy {
+                    DomainPolicy::Reject => return Err(QueryError::OutOfDomain { axis }),
+                    DomainPolicy::Conservative => {
+                        in_domain = false;
+                        ax.bracket(ax.clamp(xk)).ok_or(QueryError::OutOfDomain { axis })?
+                    }
+                },
+            };
+        }
+        Ok((b, in_domain))
+    }
+
+    /// Interpolated value (multilinear, 2^D reads).
+    pub fn value(&self, x: &[f32; D]) -> Result<f32, QueryError> {
+        let (b, in_domain) = self.locate(x)?;
+        if !in_domain {
+            return Ok(self.conservative_value());
+        }
+        let mut value = 0.0f32;
+        for corner in 0..(1usize << D) {
+            let mut off = 0usize;
+            let mut w = 1.0f32;
+            for (k, br) in b.iter().enumerate() {
+                if (corner >> k) & 1 == 1 {
+                    off += br.off1;
+                    w *= br.t;
+                } else {
+                    off += br.off0;
+                    w *= 1.0 - br.t;
+                }
+            }
+            value += w * *self.values.get(off).ok_or(QueryError::Corrupt)?;
+        }
+        Ok(value)
+    }
+
+    /// Gradient of the multilinear interpolant. On a cell face the one-sided derivative of the
+    /// cell the state was bracketed into is returned.
+    pub fn gradient(&self, x: &[f32; D]) -> Result<[f32; D], QueryError> {
+        Ok(self.value_and_gradient(x)?.gradient)
+    }
+
+    /// Value and gradient from one set of 2^D reads.
+    pub fn value_and_gradient(&self, x: &[f32; D]) -> Result<Sample<D>, QueryError> {
+        let (b, in_domain) = self.locate(x)?;
+        let mut value = 0.0f32;
+        let mut gradient = [0.0f32; D];
+        for corner in 0..(1usize << D) {
+            let mut off = 0usize;
+            let mut w = 1.0f32;
+            for (k, br) in b.iter().enumerate() {
+                if (corner >> k) & 1 == 1 {
+                    off += br.off1;
+                    w *= br.t;
+                } else {
+                    off += br.off0;
+                    w *= 1.0 - br.t;
+                }
+            }
+            let v = *self.values.get(off).ok_or(QueryError::Corrupt)?;
+            value += w * v;
+            // d/dt_k of the weight: the product of the other factors, signed by the corner's
+            // side along k.
+            for (k, g) in gradient.iter_mut().enumerate() {
+                let mut dw = if (corner >> k) & 1 == 1 { 1.0f32 } else { -1.0f32 };
+                for (j, br) in b.iter().enumerate() {
+                    if j != k {
+                        dw *= if (corner >> j) & 1 == 1 { br.t } else { 1.0 - br.t };
+                    }
+                }
+                *g += dw * v;
+            }
+        }
+        for (g, ax) in gradient.iter_mut().zip(&self.axes) {
+            *g *= ax.inv_dx;
+        }
+        if !in_domain {
+            value = self.conservative_value();
+        }
+        Ok(Sample { value, gradient, in_domain })
+    }
+
+    /// Whether `x` is in the set the table describes (`V(x) <= 0`).
+    pub fn is_inside(&self, x: &[f32; D]) -> Result<bool, QueryError> {
+        Ok(self.value(x)? <= 0.0)
+    }
+
+    /// The optimal control at `x`: bang-bang from the gradient there, in the role the table
+    /// records (see [`crate::models::optimal_control`]).
+    pub fn optimal_control(&self, x: &[f32; D]) -> Result<InputVec, QueryError> {
+        let s = self.value_and_gradient(x)?;
+        self.optimal_control_for(x, &s.gradient)
+    }
+
+    /// The optimal control at `x` for an already computed gradient `p` (saves the reads).
+    pub fn optimal_control_for(&self, x: &[f32; D], p: &[f32; D]) -> Result<InputVec, QueryError> {
+        let m = self.model.as_ref().ok_or(QueryError::NoModel)?;
+        Ok(m.optimal_control(x, p, self.control_role)?)
+    }
+
+    /// The worst-case disturbance at `x`, in the role the table records.
+    pub fn optimal_disturbance(&self, x: &[f32; D]) -> Result<InputVec, QueryError> {
+        let s = self.value_and_gradient(x)?;
+        self.optimal_disturbance_for(x, &s.gradient)
+    }
+
+    /// The worst-case disturbance at `x` for an already computed gradient `p`.
+    pub fn optimal_disturbance_for(&self, x: &[f32; D], p: &[f32; D]) -> Result<InputVec, QueryError> {
+        let m = self.model.as_ref().ok_or(QueryError::NoModel)?;
+        Ok(m.optimal_disturbance(x, p, self.disturbance_role)?)
+    }
+}

@@ -1,0 +1,231 @@
+//! Interpolation is exact on multilinear functions (value and gradient), wraps periodic axes,
+//! and follows the out-of-domain policy at and beyond the edges.
+
+use proptest::prelude::*;
+use reachtab_runtime::models::{Model, ModelId};
+use reachtab_runtime::*;
+use reachtab_tables::{AlignedBytes, TableBuilder};
+
+/// f32 storage of values of size ~10 rounds at ~1e-6; interpolation adds a few roundings.
+const VALUE_TOL: f32 = 2e-4;
+/// Gradients divide by dx ~ 0.1..1, so allow ten times more.
+const GRAD_TOL: f32 = 2e-3;
+
+fn nodes(axes: &[Axis]) -> Vec<Vec<f64>> {
+    axes.iter().map(|a| (0..a.n).map(|i| a.node(i)).collect()).collect()
+}
+
+/// Tabulates `f` on the grid, row-major.
+fn tabulate(axes: &[Axis], f: &dyn Fn(&[f64]) -> f64) -> Vec<f32> {
+    let coords = nodes(axes);
+    let total: usize = axes.iter().map(|a| a.n as usize).product();
+    let mut out = Vec::with_capacity(total);
+    let mut idx = vec![0usize; axes.len()];
+    for _ in 0..total {
+        let x: Vec<f64> = idx.iter().zip(&coords).map(|(&i, c)| c[i]).collect();
+        out.push(f(&x) as f32);
+        for k in (0..axes.len()).rev() {
+            idx[k] += 1;
+            if idx[k] < axes[k].n as usize {
+                break;
+            }
+            idx[k] = 0;
+        }
+    }
+    out
+}
+
+fn build(axes: &[Axis], values: &[f32], model: Option<(u32, &[f64])>, control: Role) -> AlignedBytes {
+    let shape: Vec<u64> = axes.iter().map(|a| a.n).collect();
+    let mut b = TableBuilder::new(TableKind::ValueFunction, axes).section_f32(SectionKind::Value, &shape, values);
+    if let Some((id, p)) = model {
+        b = b.model(id, p).roles(control, Role::Minimize);
+    }
+    b.build().unwrap()
+}
+
+/// A multilinear function of 3 variables: every monomial in at most one power of each.
+fn multilinear3(c: &[f64; 8], x: &[f64]) -> f64 {
+    let (a, b, d) = (x[0], x[1], x[2]);
+    c[0] + c[1] * a + c[2] * b + c[3] * d + c[4] * a * b + c[5] * a * d + c[6] * b * d + c[7] * a * b * d
+}
+fn multilinear3_grad(c: &[f64; 8], x: &[f64]) -> [f64; 3] {
+    let (a, b, d) = (x[0], x[1], x[2]);
+    [
+        c[1] + c[4] * b + c[5] * d + c[7] * b * d,
+        c[2] + c[4] * a + c[6] * d + c[7] * a * d,
+        c[3] + c[5] * a + c[6] * b + c[7] * a * b,
+    ]
+}
+
+fn axes3() -> [Axis; 3] {
+    [Axis::bounded(-2.0, 3.0, 11), Axis::bounded(0.0, 1.0, 5), Axis::bounded(-1.0, 1.0, 7)]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    #[test]
+    fn exact_on_multilinear_functions(
+        c in prop::array::uniform8(-2.0f64..2.0),
+        u in prop::array::uniform3(0.0f64..=1.0),
+    ) {
+        let axes = axes3();
+        let bytes = build(&axes, &tabulate(&axes, &|x| multilinear3(&c, x)), None, Role::Absent);
+        let table = Table::from_bytes(&bytes).unwrap();
+        let v = ValueTable::<3>::new(&table).unwrap();
+        let x: Vec<f64> = axes.iter().zip(&u).map(|(a, t)| a.lo + t * (a.hi - a.lo)).collect();
+        let xf = [x[0] as f32, x[1] as f32, x[2] as f32];
+        let s = v.value_and_gradient(&xf).unwrap();
+        let want = multilinear3(&c, &x) as f32;
+        prop_assert!((s.value - want).abs() <= VALUE_TOL, "value {} want {}", s.value, want);
+        prop_assert_eq!(s.value, v.value(&xf).unwrap());
+        let g = multilinear3_grad(&c, &x);
+        for k in 0..3 {
+            prop_assert!((s.gradient[k] - g[k] as f32).abs() <= GRAD_TOL, "axis {}: {} want {}", k, s.gradient[k], g[k]);
+        }
+        prop_assert!(s.in_domain);
+    }
+
+    #[test]
+    fn periodic_axis_wraps(theta in -20.0f32..20.0, turns in -3i32..3) {
+        // 1 x periodic: the value is exact for f linear in y and sin-sampled in theta, and the
+        // interpolant is the same one full period away.
+        let axes = [Axis::bounded(0.0, 1.0, 3), Axis::periodic(0.0, std::f64::consts::TAU, 16)];
+        let bytes = build(&axes, &tabulate(&axes, &|x| x[0] + x[1].sin()), None, Role::Absent);
+        let table = Table::from_bytes(&bytes).unwrap();
+        let v = ValueTable::<2>::new(&table).unwrap();
+        let a = v.value(&[0.5, theta]).unwrap();
+        let b = v.value(&[0.5, theta + turns as f32 * std::f32::consts::TAU]).unwrap();
+        prop_assert!((a - b).abs() <= 1e-3, "{} vs {} (turns {})", a, b, turns);
+        // Linear interpolation of sin on 16 nodes is within dx^2/8 of sin.
+        let dx = std::f32::consts::TAU / 16.0;
+        prop_assert!((a - (0.5 + theta.sin())).abs() <= dx * dx / 8.0 + 1e-3);
+    }
+}
+
+#[test]
+fn last_periodic_cell_interpolates_between_the_last_node_and_the_first() {
+    let axes = [Axis::periodic(0.0, 4.0, 4)];
+    let values = [10.0f32, 20.0, 30.0, 50.0];
+    let bytes = build(&axes, &values, None, Role::Absent);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let v = ValueTable::<1>::new(&table).unwrap();
+    // Between node 3 (x = 3, 50) and node 0 again (x = 4, 10).
+    assert_eq!(v.value(&[3.25]).unwrap(), 40.0);
+    assert_eq!(v.gradient(&[3.5]).unwrap(), [-40.0]);
+    assert_eq!(v.value(&[-0.75]).unwrap(), 40.0);
+    assert_eq!(v.value(&[4.0]).unwrap(), 10.0);
+    assert!((v.value(&[103.25]).unwrap() - 40.0).abs() < 1e-3);
+}
+
+#[test]
+fn edges_are_in_the_domain_and_beyond_them_the_policy_decides() {
+    let axes = axes3();
+    let c = [1.0, 0.5, -0.25, 2.0, 0.1, -0.3, 0.2, 0.05];
+    let values = tabulate(&axes, &|x| multilinear3(&c, x));
+    for (role, conservative) in [(Role::Maximize, f32::NEG_INFINITY), (Role::Minimize, f32::INFINITY)] {
+        let bytes = build(&axes, &values, Some((ModelId::Air3d as u32, &[5.0, 5.0, 1.0, 1.0])), role);
+        let table = Table::from_bytes(&bytes).unwrap();
+        let v = ValueTable::<3>::new(&table).unwrap();
+        assert_eq!(v.policy(), DomainPolicy::Reject);
+        // Exactly at the corners: the node values.
+        let lo = [-2.0f32, 0.0, -1.0];
+        let hi = [3.0f32, 1.0, 1.0];
+        assert!((v.value(&lo).unwrap() - values[0]).abs() < 1e-6);
+        assert!((v.value(&hi).unwrap() - values[values.len() - 1]).abs() < 1e-5);
+        // Just outside each axis, both sides.
+        for axis in 0..3 {
+            for (base, delta) in [(lo, -1e-3f32), (hi, 1e-3)] {
+                let mut x = [0.5f32, 0.5, 0.0];
+                x[axis] = base[axis] + delta;
+                assert_eq!(v.value(&x), Err(QueryError::OutOfDomain { axis }));
+                assert_eq!(v.value_and_gradient(&x), Err(QueryError::OutOfDomain { axis }));
+                assert_eq!(v.optimal_control(&x), Err(QueryError::OutOfDomain { axis }));
+                let cv = v.with_policy(DomainPolicy::Conservative);
+                let s = cv.value_and_gradient(&x).unwrap();
+                assert_eq!(s.value, conservative);
+                assert_eq!(cv.value(&x).unwrap(), conservative);
+                assert!(!s.in_domain);
+                // The gradient is the one at the nearest grid point.
+                let mut clamped = x;
+                clamped[axis] = base[axis];
+                assert_eq!(s.gradient, v.gradient(&clamped).unwrap());
+                assert_eq!(s.inside(), role == Role::Maximize);
+            }
+        }
+    }
+}
+
+#[test]
+fn non_finite_states_are_errors_under_every_policy() {
+    let axes = axes3();
+    let bytes = build(&axes, &vec![1.0; 11 * 5 * 7], None, Role::Absent);
+    let table = Table::from_bytes(&bytes).unwrap();
+    for policy in [DomainPolicy::Reject, DomainPolicy::Conservative] {
+        let v = ValueTable::<3>::new(&table).unwrap().with_policy(policy);
+        assert_eq!(v.value(&[f32::NAN, 0.5, 0.0]), Err(QueryError::NonFiniteState { axis: 0 }));
+        assert_eq!(v.value_and_gradient(&[0.0, 0.5, f32::INFINITY]), Err(QueryError::NonFiniteState { axis: 2 }));
+        assert_eq!(v.is_inside(&[0.0, f32::NEG_INFINITY, 0.0]), Err(QueryError::NonFiniteState { axis: 1 }));
+    }
+}
+
+#[test]
+fn views_check_kind_dimension_and_model() {
+    let axes = axes3();
+    let values = vec![0.0f32; 11 * 5 * 7];
+    let bytes = build(&axes, &values, None, Role::Absent);
+    let table = Table::from_bytes(&bytes).unwrap();
+    assert_eq!(ValueTable::<2>::new(&table).unwrap_err(), ViewError::Dimension { table: 3, view: 2 });
+    let v = ValueTable::<3>::new(&table).unwrap();
+    assert!(v.model().is_none());
+    assert_eq!(v.optimal_control(&[0.0, 0.5, 0.0]), Err(QueryError::NoModel));
+    // A 2-state model on a 3-axis grid.
+    let bytes = build(&axes, &values, Some((ModelId::DoubleIntegrator as u32, &[1.0, 0.0])), Role::Minimize);
+    let table = Table::from_bytes(&bytes).unwrap();
+    assert_eq!(ValueTable::<3>::new(&table).unwrap_err(), ViewError::ModelDimension { model: 2, grid: 3 });
+    // Bad parameters are caught when the view is made, not at the first query.
+    let bytes = build(&axes, &values, Some((ModelId::Air3d as u32, &[5.0, 5.0, -1.0, 1.0])), Role::Maximize);
+    let table = Table::from_bytes(&bytes).unwrap();
+    assert!(matches!(ValueTable::<3>::new(&table).unwrap_err(), ViewError::Model(_)));
+    // Other kinds have no value function.
+    let bytes = TableBuilder::new(TableKind::CaptureSet, &axes).build().unwrap();
+    let table = Table::from_bytes(&bytes).unwrap();
+    assert_eq!(ValueTable::<3>::new(&table).unwrap_err(), ViewError::WrongKind { found: "capture_set" });
+    // f64 values are refused by name.
+    let bytes = TableBuilder::new(TableKind::ValueFunction, &axes)
+        .section_f64(SectionKind::Value, &[11, 5, 7], &vec![0.0; 385])
+        .build()
+        .unwrap();
+    let table = Table::from_bytes(&bytes).unwrap();
+    assert_eq!(ValueTable::<3>::new(&table).unwrap_err(), ViewError::ValueDtype);
+}
+
+#[test]
+fn optimal_control_is_the_models_answer_for_the_interpolated_gradient() {
+    let axes = [Axis::bounded(-6.0, 20.0, 27), Axis::bounded(-10.0, 10.0, 21), Axis::periodic(0.0, std::f64::consts::TAU, 24)];
+    let f = |x: &[f64]| (x[0] * x[0] + x[1] * x[1]).sqrt() - 5.0 + 0.3 * x[2].sin() * x[1];
+    let params = [5.0, 5.0, 1.0, 1.0];
+    let bytes = build(&axes, &tabulate(&axes, &f), Some((ModelId::Air3d as u32, &params)), Role::Maximize);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let v = ValueTable::<3>::new(&table).unwrap();
+    let model = Model::from_params(2, &params).unwrap();
+    let mut agree = 0;
+    for i in 0..200 {
+        let t = i as f32 / 200.0;
+        let x = [-5.0 + 24.0 * t, 9.0 - 17.0 * t, 13.0 * t];
+        let s = v.value_and_gradient(&x).unwrap();
+        let u = v.optimal_control(&x).unwrap();
+        let want = model.optimal_control(&x, &s.gradient, Role::Maximize).unwrap();
+        assert_eq!(u, want);
+        // The documented sign rule for the evader.
+        let sw = s.gradient[0] * x[1] - s.gradient[1] * x[0] - s.gradient[2];
+        if sw != 0.0 {
+            assert_eq!(u.as_slice(), &[sw.signum()]);
+            agree += 1;
+        }
+        let d = v.optimal_disturbance(&x).unwrap();
+        assert_eq!(d.as_slice(), &[if s.gradient[2] > 0.0 { -1.0 } else if s.gradient[2] < 0.0 { 1.0 } else { 0.0 }]);
+    }
+    assert!(agree > 190);
+}
