@@ -254,28 +254,26 @@ impl fmt::Display for FormatError {
                 "truncated: {len} bytes is shorter than the {} byte header",
                 crate::HEADER_LEN
             ),
-            UnsupportedVersion { major, minor, supported } => write!(
+            UnsupportedVersion {
+                major,
+                minor,
+                supported,
+            } => write!(
                 f,
                 "unsupported format version {major}.{minor}: this reader supports major version {supported}"
             ),
-            HeaderLength { found } => write!(
-                f,
-                "header length field is {found}, expected {}",
-                crate::HEADER_LEN
-            ),
+            HeaderLength { found } => write!(f, "header length field is {found}, expected {}", crate::HEADER_LEN),
             FileTooLarge { declared } => write!(
                 f,
                 "declared file length {declared} exceeds the limit of {} bytes",
                 crate::MAX_FILE_LEN
             ),
-            Truncated { declared, actual } => write!(
-                f,
-                "truncated: header declares {declared} bytes, file has {actual}"
-            ),
-            TrailingBytes { declared, actual } => write!(
-                f,
-                "trailing bytes: header declares {declared} bytes, file has {actual}"
-            ),
+            Truncated { declared, actual } => {
+                write!(f, "truncated: header declares {declared} bytes, file has {actual}")
+            }
+            TrailingBytes { declared, actual } => {
+                write!(f, "trailing bytes: header declares {declared} bytes, file has {actual}")
+            }
             BufferMisaligned { misalignment } => write!(
                 f,
                 "buffer starts {misalignment} bytes past a multiple of {}",
@@ -306,27 +304,29 @@ impl fmt::Display for FormatError {
                 crate::MAX_PARAMS
             ),
             ParamNonFinite { index } => write!(f, "model parameter {index} is not finite"),
-            TooManyScalars { nscalars } => write!(f, "{nscalars} scalars exceeds the maximum of {}", crate::MAX_SCALARS),
+            TooManyScalars { nscalars } => {
+                write!(f, "{nscalars} scalars exceeds the maximum of {}", crate::MAX_SCALARS)
+            }
             ScalarName { index } => write!(f, "scalar {index}: invalid name"),
             DuplicateScalar { index } => write!(f, "scalar {index}: name used twice"),
             ScalarNonFinite { index } => write!(f, "scalar {index}: value is not finite"),
-            TooManySections { nsections } => write!(
-                f,
-                "{nsections} sections exceeds the maximum of {}",
-                crate::MAX_SECTIONS
-            ),
+            TooManySections { nsections } => {
+                write!(f, "{nsections} sections exceeds the maximum of {}", crate::MAX_SECTIONS)
+            }
             UnknownSectionKind { section, value } => write!(f, "section {section}: unknown kind {value}"),
             DuplicateSection { section } => write!(f, "section {section}: a second section of the same kind"),
             UnknownDtype { section, value } => write!(f, "section {section}: unknown dtype {value}"),
-            SectionRank { section, rank } => write!(
-                f,
-                "section {section}: rank {rank} is not in 1..={}",
-                crate::MAX_RANK
-            ),
+            SectionRank { section, rank } => {
+                write!(f, "section {section}: rank {rank} is not in 1..={}", crate::MAX_RANK)
+            }
             ZeroExtent { section } => write!(f, "section {section}: a shape entry is zero"),
             ElementCountOverflow { section: Some(s) } => write!(f, "section {s}: element count overflows"),
             ElementCountOverflow { section: None } => write!(f, "grid node count overflows"),
-            SectionLength { section, expected, declared } => write!(
+            SectionLength {
+                section,
+                expected,
+                declared,
+            } => write!(
                 f,
                 "section {section}: length {declared} bytes, shape and dtype need {expected}"
             ),
@@ -339,15 +339,11 @@ impl fmt::Display for FormatError {
             SectionGap { section } => write!(f, "section {section}: bytes before it belong to no section"),
             SectionOutOfBounds { section } => write!(f, "section {section}: runs past the end of the file"),
             NonZeroPadding { offset } => write!(f, "alignment padding at offset {offset} is not zero"),
-            UncoveredTail { end, file_len } => write!(
-                f,
-                "bytes {end}..{file_len} after the last section belong to no section"
-            ),
+            UncoveredTail { end, file_len } => {
+                write!(f, "bytes {end}..{file_len} after the last section belong to no section")
+            }
             MissingSection { kind } => write!(f, "required section `{kind}` is missing"),
-            SectionShape { section } => write!(
-                f,
-                "section {section}: dtype or shape does not fit this table's grid"
-            ),
+            SectionShape { section } => write!(f, "section {section}: dtype or shape does not fit this table's grid"),
         }
     }
 }

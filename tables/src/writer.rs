@@ -33,10 +33,10 @@ pub enum WriteError {
 impl core::fmt::Display for WriteError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            Self::Invalid(e) => write!(f, "table would be invalid: {e}"),
+            Self::Invalid(_) => write!(f, "table would be invalid"),
             Self::ScalarName(n) => write!(f, "invalid scalar name {n:?}: use [a-z][a-z0-9_.]*, at most 24 bytes"),
-            Self::Metadata(e) => write!(f, "{e}"),
-            Self::Io { path, source } => write!(f, "cannot write {}: {source}", path.display()),
+            Self::Metadata(_) => write!(f, "cannot encode the metadata section"),
+            Self::Io { path, .. } => write!(f, "cannot write {}", path.display()),
         }
     }
 }
@@ -140,7 +140,12 @@ impl TableBuilder {
 
     /// Adds a section of already little-endian bytes.
     pub fn section_raw(mut self, kind: SectionKind, dtype: Dtype, shape: &[u64], data: Vec<u8>) -> Self {
-        self.sections.push(PendingSection { kind, dtype, shape: shape.to_vec(), data });
+        self.sections.push(PendingSection {
+            kind,
+            dtype,
+            shape: shape.to_vec(),
+            data,
+        });
         self
     }
 
@@ -148,13 +153,18 @@ impl TableBuilder {
     pub fn build(&self) -> Result<AlignedBytes, WriteError> {
         use FormatError::*;
         let count = |n: usize, max: usize| -> Option<u32> { (n <= max).then_some(n as u32) };
-        let ndims = count(self.axes.len(), MAX_DIMS).ok_or(TooManyDims { ndims: self.axes.len() as u32 })?;
-        let nparams =
-            count(self.params.len(), MAX_PARAMS).ok_or(TooManyParams { nparams: self.params.len() as u32 })?;
-        let nscalars =
-            count(self.scalars.len(), MAX_SCALARS).ok_or(TooManyScalars { nscalars: self.scalars.len() as u32 })?;
-        let nsections = count(self.sections.len(), MAX_SECTIONS)
-            .ok_or(TooManySections { nsections: self.sections.len() as u32 })?;
+        let ndims = count(self.axes.len(), MAX_DIMS).ok_or(TooManyDims {
+            ndims: self.axes.len() as u32,
+        })?;
+        let nparams = count(self.params.len(), MAX_PARAMS).ok_or(TooManyParams {
+            nparams: self.params.len() as u32,
+        })?;
+        let nscalars = count(self.scalars.len(), MAX_SCALARS).ok_or(TooManyScalars {
+            nscalars: self.scalars.len() as u32,
+        })?;
+        let nsections = count(self.sections.len(), MAX_SECTIONS).ok_or(TooManySections {
+            nsections: self.sections.len() as u32,
+        })?;
         let mut scalars = Vec::with_capacity(self.scalars.len());
         for (name, value) in &self.scalars {
             scalars.push(Scalar::new(name, *value).ok_or_else(|| WriteError::ScalarName(name.clone()))?);
@@ -227,7 +237,10 @@ impl TableBuilder {
     /// Builds and writes the table atomically to `path`.
     pub fn write(&self, path: &Path) -> Result<(), WriteError> {
         let bytes = self.build()?;
-        write_atomic(path, &bytes).map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
+        write_atomic(path, &bytes).map_err(|source| WriteError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
     }
 }
 

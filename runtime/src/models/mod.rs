@@ -29,11 +29,17 @@ pub struct Bounds<T, const M: usize> {
 impl<T: Float, const M: usize> Bounds<T, M> {
     /// `-r <= v <= r` in every coordinate.
     pub fn symmetric(r: T) -> Self {
-        Self { lo: [-r; M], hi: [r; M] }
+        Self {
+            lo: [-r; M],
+            hi: [r; M],
+        }
     }
     /// Whether `v` lies in the box.
     pub fn contains(&self, v: &[T; M]) -> bool {
-        v.iter().zip(&self.lo).zip(&self.hi).all(|((v, lo), hi)| *lo <= *v && *v <= *hi)
+        v.iter()
+            .zip(&self.lo)
+            .zip(&self.hi)
+            .all(|((v, lo), hi)| *lo <= *v && *v <= *hi)
     }
 }
 
@@ -108,7 +114,11 @@ where
     T: Float,
     S: ControlAffine<T, N, M, K>,
 {
-    bang_bang(&coefficients(&model.control_matrix(x), p), &model.control_bounds(), role)
+    bang_bang(
+        &coefficients(&model.control_matrix(x), p),
+        &model.control_bounds(),
+        role,
+    )
 }
 
 /// The disturbance that optimizes `p · f(x, u, d)` as `role` says.
@@ -122,7 +132,11 @@ where
     T: Float,
     S: ControlAffine<T, N, M, K>,
 {
-    bang_bang(&coefficients(&model.disturbance_matrix(x), p), &model.disturbance_bounds(), role)
+    bang_bang(
+        &coefficients(&model.disturbance_matrix(x), p),
+        &model.disturbance_bounds(),
+        role,
+    )
 }
 
 /// `H(x, p) = p · f0(x) + opt_u p^T G u + opt_d p^T E d`, in closed form.
@@ -139,8 +153,16 @@ where
 {
     let drift = model.drift(x).iter().zip(p).fold(T::zero(), |s, (f, pi)| s + *f * *pi);
     drift
-        + optimal_term(&coefficients(&model.control_matrix(x), p), &model.control_bounds(), control)
-        + optimal_term(&coefficients(&model.disturbance_matrix(x), p), &model.disturbance_bounds(), disturbance)
+        + optimal_term(
+            &coefficients(&model.control_matrix(x), p),
+            &model.control_bounds(),
+            control,
+        )
+        + optimal_term(
+            &coefficients(&model.disturbance_matrix(x), p),
+            &model.disturbance_bounds(),
+            disturbance,
+        )
 }
 
 /// `f(x, u, d) = f0(x) + G(x) u + E(x) d`, for simulation.

@@ -1,0 +1,382 @@
+//! A validated problem: what a spec means, with every inconsistency reported against the key
+//! that causes it.
+
+use crate::grid::Grid;
+use crate::shapes::Shape;
+use crate::spec::{self, GameSpec, RoleSpec, ShapeSpec, SolveSpec, SpecError, SpecFile};
+use reachtab_runtime::Role;
+use reachtab_runtime::models::{Model, ModelId};
+use reachtab_tables::{Axis, MAX_AXIS_NODES, MAX_DIMS};
+use std::path::{Path, PathBuf};
+
+/// Largest grid a spec may ask for (nodes). Keeps a typo from asking for terabytes.
+pub const MAX_GRID_NODES: u64 = 1 << 34;
+
+/// The model of a problem: registry id plus the `f64` parameter vector in registry order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelSpec {
+    /// Registry id.
+    pub id: ModelId,
+    /// Parameters, in the order of `id.param_names()`.
+    pub params: Vec<f64>,
+}
+
+/// Everything a solve needs, validated.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    /// Problem name (spec `name`, or the file stem).
+    pub name: String,
+    /// The spec text as read.
+    pub spec_text: String,
+    /// Where it was read from.
+    pub spec_path: Option<PathBuf>,
+    /// The state grid.
+    pub grid: Grid,
+    /// The dynamics, if any.
+    pub model: Option<ModelSpec>,
+    /// Role of the control.
+    pub control_role: Role,
+    /// Role of the disturbance.
+    pub disturbance_role: Role,
+    /// Target set; its signed distance is l(x).
+    pub target: Shape,
+    /// Obstacle set, if any.
+    pub obstacle: Option<Shape>,
+    /// Solver settings.
+    pub solve: SolveSpec,
+}
+
+struct Ctx<'a> {
+    text: &'a str,
+    path: Option<&'a Path>,
+}
+
+impl Ctx<'_> {
+    fn err(&self, key: impl Into<String>, message: impl Into<String>) -> SpecError {
+        let key = key.into();
+        SpecError {
+            path: self.path.map(Path::to_path_buf),
+            line: spec::line_of(self.text, &key),
+            key,
+            message: message.into(),
+        }
+    }
+}
+
+impl Problem {
+    /// Reads and validates a spec file.
+    pub fn from_file(path: &Path) -> Result<Self, SpecError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+            path: Some(path.to_path_buf()),
+            key: String::new(),
+            line: None,
+            message: format!("cannot read spec: {e}"),
+        })?;
+        Self::from_str(&text, Some(path))
+    }
+
+    /// Validates spec text (`path` is for messages and the default name).
+    pub fn from_str(text: &str, path: Option<&Path>) -> Result<Self, SpecError> {
+        let file = spec::parse(text, path)?;
+        let cx = Ctx { text, path };
+        let grid = grid(&cx, &file)?;
+        let model = model(&cx, &file, grid.ndim())?;
+        let (control_role, disturbance_role) = roles(&cx, file.game.as_ref(), model.is_some())?;
+        let target = shape(&cx, &file.target, "target", grid.ndim())?;
+        let obstacle = file
+            .obstacle
+            .as_ref()
+            .map(|o| shape(&cx, o, "obstacle", grid.ndim()))
+            .transpose()?;
+        let solve = solve(&cx, &file.solve, model.is_some(), obstacle.is_some())?;
+        let name = match &file.name {
+            Some(n) if n.trim().is_empty() => return Err(cx.err("name", "must not be empty")),
+            Some(n) => n.clone(),
+            None => path
+                .and_then(|p| p.file_stem())
+                .map_or("table".into(), |s| s.to_string_lossy().into_owned()),
+        };
+        Ok(Problem {
+            name,
+            spec_text: text.to_string(),
+            spec_path: path.map(Path::to_path_buf),
+            grid,
+            model,
+            control_role,
+            disturbance_role,
+            target,
+            obstacle,
+            solve,
+        })
+    }
+
+    /// The runtime model (the same code the controller runs).
+    pub fn runtime_model(&self) -> Option<Model> {
+        // Parameters were validated by this very call when the problem was made.
+        self.model
+            .as_ref()
+            .and_then(|m| Model::from_params(m.id as u32, &m.params).ok())
+    }
+
+    /// l(x): the target's signed distance at every node.
+    pub fn initial_value(&self) -> Vec<f32> {
+        let periods = self.grid.periods();
+        self.grid.tabulate(|x| self.target.signed_distance(x, &periods))
+    }
+}
+
+fn grid(cx: &Ctx<'_>, f: &SpecFile) -> Result<Grid, SpecError> {
+    let g = &f.grid;
+    let d = g.lo.len();
+    if d == 0 {
+        return Err(cx.err("grid.lo", "empty grid: give at least one axis"));
+    }
+    if d > MAX_DIMS {
+        return Err(cx.err("grid.lo", format!("{d} axes; at most {MAX_DIMS} are supported")));
+    }
+    if g.hi.len() != d {
+        return Err(cx.err("grid.hi", format!("{} entries, but grid.lo has {d}", g.hi.len())));
+    }
+    if g.n.len() != d {
+        return Err(cx.err("grid.n", format!("{} entries, but grid.lo has {d}", g.n.len())));
+    }
+    let periodic = match &g.periodic {
+        Some(p) if p.len() != d => {
+            return Err(cx.err("grid.periodic", format!("{} entries, but grid.lo has {d}", p.len())));
+        }
+        Some(p) => p.clone(),
+        None => vec![false; d],
+    };
+    let mut axes = Vec::with_capacity(d);
+    let mut nodes: u64 = 1;
+    for (i, (((&lo, &hi), &n), &periodic)) in g.lo.iter().zip(&g.hi).zip(&g.n).zip(&periodic).enumerate() {
+        if !lo.is_finite() {
+            return Err(cx.err(format!("grid.lo[{i}]"), "must be finite"));
+        }
+        if !hi.is_finite() {
+            return Err(cx.err(format!("grid.hi[{i}]"), "must be finite"));
+        }
+        if lo >= hi {
+            return Err(cx.err(
+                format!("grid.hi[{i}]"),
+                format!("{hi} is not above grid.lo[{i}] = {lo}"),
+            ));
+        }
+        if n < 2 {
+            return Err(cx.err(format!("grid.n[{i}]"), format!("{n} nodes; at least 2 are needed")));
+        }
+        if n > MAX_AXIS_NODES {
+            return Err(cx.err(
+                format!("grid.n[{i}]"),
+                format!("{n} nodes; at most {MAX_AXIS_NODES} per axis"),
+            ));
+        }
+        nodes = nodes.saturating_mul(n);
+        axes.push(Axis { lo, hi, n, periodic });
+    }
+    if nodes > MAX_GRID_NODES {
+        return Err(cx.err("grid.n", format!("{nodes} nodes in all; at most {MAX_GRID_NODES}")));
+    }
+    Ok(Grid::new(axes))
+}
+
+fn model(cx: &Ctx<'_>, f: &SpecFile, ndim: usize) -> Result<Option<ModelSpec>, SpecError> {
+    let Some(table) = &f.model else { return Ok(None) };
+    let known = || ModelId::ALL.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ");
+    let name = match table.get("type") {
+        Some(toml::Value::String(s)) => s.as_str(),
+        Some(_) => return Err(cx.err("model.type", "must be a string naming the model")),
+        None => return Err(cx.err("model", format!("missing `type` (one of: {})", known()))),
+    };
+    let id = ModelId::from_name(name)
+        .ok_or_else(|| cx.err("model.type", format!("unknown model `{name}` (known: {})", known())))?;
+    let names = id.param_names();
+    for key in table.keys() {
+        if key != "type" && !names.contains(&key.as_str()) {
+            return Err(cx.err(
+                format!("model.{key}"),
+                format!("unknown parameter of model {name} (expected: {})", names.join(", ")),
+            ));
+        }
+    }
+    let mut params = Vec::with_capacity(names.len());
+    for p in names {
+        let v = match table.get(*p) {
+            Some(toml::Value::Float(v)) => *v,
+            Some(toml::Value::Integer(v)) => *v as f64,
+            Some(_) => return Err(cx.err(format!("model.{p}"), "must be a number")),
+            None => return Err(cx.err("model", format!("missing parameter `{p}` of model {name}"))),
+        };
+        params.push(v);
+    }
+    if let Err(e) = Model::from_params(id as u32, &params) {
+        let key = match e {
+            reachtab_runtime::models::ModelError::BadParam { name } => format!("model.{name}"),
+            _ => "model".into(),
+        };
+        return Err(cx.err(key, e.to_string()));
+    }
+    if id.state_dim() != ndim {
+        return Err(cx.err(
+            "model.type",
+            format!(
+                "model {name} has {} states but the grid has {ndim} axes",
+                id.state_dim()
+            ),
+        ));
+    }
+    Ok(Some(ModelSpec { id, params }))
+}
+
+fn roles(cx: &Ctx<'_>, game: Option<&GameSpec>, has_model: bool) -> Result<(Role, Role), SpecError> {
+    let to = |r: RoleSpec| match r {
+        RoleSpec::Maximize => Role::Maximize,
+        RoleSpec::Minimize => Role::Minimize,
+    };
+    match (game, has_model) {
+        (None, false) => Ok((Role::Absent, Role::Absent)),
+        (None, true) => Err(cx.err(
+            "model",
+            "a model needs a [game] table: control = \"maximize\" (avoid) or \"minimize\" (reach)",
+        )),
+        (Some(_), false) => Err(cx.err("game", "[game] without a [model]")),
+        (Some(g), true) => {
+            let c = to(g.control);
+            let d = match g.disturbance {
+                Some(d) => to(d),
+                None if c == Role::Maximize => Role::Minimize,
+                None => Role::Maximize,
+            };
+            Ok((c, d))
+        }
+    }
+}
+
+fn shape(cx: &Ctx<'_>, s: &ShapeSpec, key: &str, ndim: usize) -> Result<Shape, SpecError> {
+    let check_axes = |axes: &[usize], what: &str| -> Result<(), SpecError> {
+        if axes.is_empty() {
+            return Err(cx.err(format!("{key}.axes"), "must list at least one axis"));
+        }
+        for (i, &a) in axes.iter().enumerate() {
+            if a >= ndim {
+                return Err(cx.err(
+                    format!("{key}.axes[{i}]"),
+                    format!("axis {a} does not exist (grid has {ndim})"),
+                ));
+            }
+            if axes[..i].contains(&a) {
+                return Err(cx.err(
+                    format!("{key}.axes[{i}]"),
+                    format!("axis {a} listed twice in the {what}"),
+                ));
+            }
+        }
+        Ok(())
+    };
+    let check_len = |v: &[f64], field: &str, want: usize| -> Result<(), SpecError> {
+        if v.len() != want {
+            return Err(cx.err(format!("{key}.{field}"), format!("{} entries for {want} axes", v.len())));
+        }
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(cx.err(format!("{key}.{field}[{i}]"), "must be finite"));
+        }
+        Ok(())
+    };
+    let all = || (0..ndim).collect::<Vec<_>>();
+    let ball = |axes: Vec<usize>, center: &[f64], radius: f64, what: &str| -> Result<Shape, SpecError> {
+        check_axes(&axes, what)?;
+        check_len(center, "center", axes.len())?;
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(cx.err(format!("{key}.radius"), "must be positive and finite"));
+        }
+        Ok(Shape::Ball {
+            axes,
+            center: center.to_vec(),
+            radius,
+        })
+    };
+    Ok(match s {
+        ShapeSpec::Ball { axes, center, radius } => ball(axes.clone().unwrap_or_else(all), center, *radius, "ball")?,
+        ShapeSpec::Cylinder { axes, center, radius } => ball(axes.clone(), center, *radius, "cylinder")?,
+        ShapeSpec::Box { axes, lo, hi } => {
+            let axes = axes.clone().unwrap_or_else(all);
+            check_axes(&axes, "box")?;
+            check_len(lo, "lo", axes.len())?;
+            check_len(hi, "hi", axes.len())?;
+            if let Some(i) = lo.iter().zip(hi).position(|(l, h)| l >= h) {
+                return Err(cx.err(
+                    format!("{key}.hi[{i}]"),
+                    format!("{} is not above lo[{i}] = {}", hi[i], lo[i]),
+                ));
+            }
+            Shape::Box {
+                axes,
+                lo: lo.clone(),
+                hi: hi.clone(),
+            }
+        }
+        ShapeSpec::HalfSpace { normal, offset } => {
+            check_len(normal, "normal", ndim)?;
+            let norm = normal.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if norm == 0.0 {
+                return Err(cx.err(format!("{key}.normal"), "must not be zero"));
+            }
+            if !offset.is_finite() {
+                return Err(cx.err(format!("{key}.offset"), "must be finite"));
+            }
+            Shape::HalfSpace {
+                normal: normal.iter().map(|v| v / norm).collect(),
+                offset: offset / norm,
+            }
+        }
+        ShapeSpec::Union { of } | ShapeSpec::Intersection { of } => {
+            if of.is_empty() {
+                return Err(cx.err(format!("{key}.of"), "must list at least one shape"));
+            }
+            let members = of
+                .iter()
+                .enumerate()
+                .map(|(i, m)| shape(cx, m, &format!("{key}.of[{i}]"), ndim))
+                .collect::<Result<Vec<_>, _>>()?;
+            if matches!(s, ShapeSpec::Union { .. }) {
+                Shape::Union(members)
+            } else {
+                Shape::Intersection(members)
+            }
+        }
+        ShapeSpec::Complement { of } => Shape::Complement(Box::new(shape(cx, of, &format!("{key}.of"), ndim)?)),
+    })
+}
+
+fn solve(cx: &Ctx<'_>, s: &SolveSpec, has_model: bool, has_obstacle: bool) -> Result<SolveSpec, SpecError> {
+    if !(s.horizon.is_finite() && s.horizon >= 0.0) {
+        return Err(cx.err("solve.horizon", "must be finite and >= 0"));
+    }
+    if !(s.cfl.is_finite() && s.cfl > 0.0 && s.cfl <= 1.0) {
+        return Err(cx.err("solve.cfl", "must be in (0, 1]"));
+    }
+    for (i, t) in s.save_times.iter().enumerate() {
+        if !(t.is_finite() && *t > 0.0 && *t <= s.horizon) {
+            return Err(cx.err(
+                format!("solve.save_times[{i}]"),
+                format!("{t} is not in (0, horizon = {}]", s.horizon),
+            ));
+        }
+    }
+    if let Some(tol) = s.converge_tol
+        && !(tol.is_finite() && tol > 0.0)
+    {
+        return Err(cx.err("solve.converge_tol", "must be positive"));
+    }
+    if s.horizon > 0.0 && !has_model {
+        return Err(cx.err("solve.horizon", "a horizon above 0 needs a [model] to integrate"));
+    }
+    if s.horizon > 0.0 {
+        return Err(cx.err(
+            "solve.horizon",
+            "this build writes horizon-0 tables (l(x)) only; the HJ solver lands with issue #3",
+        ));
+    }
+    let _ = has_obstacle;
+    Ok(s.clone())
+}

@@ -1,0 +1,325 @@
+//! Specs: the TOML a table author writes. Parsed with serde (unknown keys rejected), then
+//! validated into a [`Problem`](crate::Problem); every error names the key and its line.
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A spec that cannot be used, with where the problem is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpecError {
+    /// The spec file, when read from one.
+    pub path: Option<PathBuf>,
+    /// Dotted key, e.g. `grid.n[2]` or `target.of[1].radius` (empty for syntax errors).
+    pub key: String,
+    /// 1-based line of the key (or of the syntax error), when known.
+    pub line: Option<usize>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for SpecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(p) = &self.path {
+            write!(f, "{}", p.display())?;
+            if let Some(l) = self.line {
+                write!(f, ":{l}")?;
+            }
+            write!(f, ": ")?;
+        } else if let Some(l) = self.line {
+            write!(f, "line {l}: ")?;
+        }
+        if !self.key.is_empty() {
+            write!(f, "`{}`: ", self.key)?;
+        }
+        write!(f, "{}", self.message)
+    }
+}
+
+impl std::error::Error for SpecError {}
+
+/// The top level of a spec file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecFile {
+    /// Name of the problem; the default output file is `<name>.rtab`.
+    pub name: Option<String>,
+    /// One line for people.
+    pub description: Option<String>,
+    /// The state grid.
+    pub grid: GridSpec,
+    /// The dynamics: `type` names a registered model, the other keys are its parameters.
+    pub model: Option<BTreeMap<String, toml::Value>>,
+    /// Who optimizes which way.
+    pub game: Option<GameSpec>,
+    /// The target set, whose signed distance is the initial value l(x).
+    pub target: ShapeSpec,
+    /// A set to avoid (its signed distance g(x); the value is kept above -g).
+    pub obstacle: Option<ShapeSpec>,
+    /// Solver settings.
+    #[serde(default)]
+    pub solve: SolveSpec,
+}
+
+/// `[grid]`: one entry per axis in each array.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridSpec {
+    /// Lower bounds.
+    pub lo: Vec<f64>,
+    /// Upper bounds (excluded on periodic axes).
+    pub hi: Vec<f64>,
+    /// Nodes per axis.
+    pub n: Vec<u64>,
+    /// Which axes wrap around; default none.
+    pub periodic: Option<Vec<bool>>,
+}
+
+/// `[game]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GameSpec {
+    /// `"maximize"` (avoid: stay out of V <= 0) or `"minimize"` (reach V <= 0).
+    pub control: RoleSpec,
+    /// Default: the opposite of `control`.
+    pub disturbance: Option<RoleSpec>,
+}
+
+/// Optimization direction of an input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RoleSpec {
+    /// Maximize the Hamiltonian.
+    Maximize,
+    /// Minimize the Hamiltonian.
+    Minimize,
+}
+
+/// A set, as a signed distance (negative inside).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShapeSpec {
+    /// `|x_A - center| <= radius` over `axes` (default: all axes).
+    Ball {
+        /// Axes the ball lives in (0-based).
+        axes: Option<Vec<usize>>,
+        /// Centre, one entry per axis in `axes`.
+        center: Vec<f64>,
+        /// Radius.
+        radius: f64,
+    },
+    /// A ball over some axes, unbounded along the others (`axes` required).
+    Cylinder {
+        /// Axes of the cross-section.
+        axes: Vec<usize>,
+        /// Centre of the cross-section.
+        center: Vec<f64>,
+        /// Radius.
+        radius: f64,
+    },
+    /// `lo <= x_A <= hi` over `axes` (default: all axes).
+    Box {
+        /// Axes constrained.
+        axes: Option<Vec<usize>>,
+        /// Lower corner.
+        lo: Vec<f64>,
+        /// Upper corner.
+        hi: Vec<f64>,
+    },
+    /// `normal · x <= offset` (normal over all axes).
+    HalfSpace {
+        /// Outward normal, one entry per axis.
+        normal: Vec<f64>,
+        /// Offset.
+        offset: f64,
+    },
+    /// Points in any of `of`.
+    Union {
+        /// Member shapes.
+        of: Vec<ShapeSpec>,
+    },
+    /// Points in all of `of`.
+    Intersection {
+        /// Member shapes.
+        of: Vec<ShapeSpec>,
+    },
+    /// Points not in `of`.
+    Complement {
+        /// The shape to complement.
+        of: Box<ShapeSpec>,
+    },
+}
+
+/// Spatial scheme for the one-sided derivatives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SchemeSpec {
+    /// First-order upwind differences.
+    Upwind1,
+    /// Second-order ENO.
+    Eno2,
+    /// Third-order ENO.
+    Eno3,
+    /// Fifth-order WENO.
+    #[default]
+    Weno5,
+}
+
+/// TVD Runge–Kutta order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorSpec {
+    /// Forward Euler.
+    Rk1,
+    /// Second-order TVD RK (Heun).
+    Rk2,
+    /// Third-order TVD RK (Shu–Osher).
+    #[default]
+    Rk3,
+}
+
+/// Lax–Friedrichs dissipation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DissipationSpec {
+    /// Bounds of |dH/dp_i| over the whole grid.
+    #[default]
+    Global,
+    /// Bounds over the neighbourhood of each node.
+    Local,
+    /// Bounds at each node, per axis.
+    LocalLocal,
+}
+
+/// What the solve computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ModeSpec {
+    /// Backward reachable set: no restriction on the Hamiltonian.
+    Brs,
+    /// Backward reachable tube: V = min(V, l) after every step.
+    #[default]
+    Brt,
+    /// Max over time: V = max(V, l) after every step (FaSTrack).
+    MaxOverTime,
+}
+
+/// `[solve]`; every key optional.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolveSpec {
+    /// What to compute (default `brt`).
+    pub mode: ModeSpec,
+    /// Time horizon T in seconds; 0 writes l(x) itself (default 0).
+    pub horizon: f64,
+    /// Spatial scheme (default `weno5`).
+    pub scheme: SchemeSpec,
+    /// Time integrator (default `rk3`).
+    pub integrator: IntegratorSpec,
+    /// Dissipation (default `global`).
+    pub dissipation: DissipationSpec,
+    /// CFL number (default 0.75).
+    pub cfl: f64,
+    /// Extra times (in (0, horizon]) at which to store the value as well.
+    pub save_times: Vec<f64>,
+    /// Stop once max |ΔV| per unit time stays below this (default: never stop early).
+    pub converge_tol: Option<f64>,
+    /// Worker threads; 0 = one per core (default 0).
+    pub threads: usize,
+}
+
+impl Default for SolveSpec {
+    fn default() -> Self {
+        Self {
+            mode: ModeSpec::Brt,
+            horizon: 0.0,
+            scheme: SchemeSpec::Weno5,
+            integrator: IntegratorSpec::Rk3,
+            dissipation: DissipationSpec::Global,
+            cfl: 0.75,
+            save_times: Vec::new(),
+            converge_tol: None,
+            threads: 0,
+        }
+    }
+}
+
+/// Finds the line of a dotted key (`grid.n[2]`) in a TOML document, for error messages.
+pub(crate) fn line_of(text: &str, key: &str) -> Option<usize> {
+    use toml::de::{DeTable, DeValue};
+    let doc = DeTable::parse(text).ok()?;
+    let mut span = doc.span();
+    let root = DeValue::Table(doc.into_inner());
+    let mut cur = &root;
+    for part in split_key(key) {
+        match part {
+            KeyPart::Name(name) => {
+                let DeValue::Table(t) = cur else { break };
+                let Some(v) = t.get(name) else { break };
+                span = v.span();
+                cur = v.get_ref();
+            }
+            KeyPart::Index(i) => {
+                let DeValue::Array(a) = cur else { break };
+                let Some(v) = a.get(i) else { break };
+                span = v.span();
+                cur = v.get_ref();
+            }
+        }
+    }
+    Some(text.get(..span.start)?.matches('\n').count() + 1)
+}
+
+enum KeyPart<'k> {
+    Name(&'k str),
+    Index(usize),
+}
+
+fn split_key(key: &str) -> Vec<KeyPart<'_>> {
+    let mut parts = Vec::new();
+    for seg in key.split('.') {
+        let (name, rest) = seg.split_once('[').map_or((seg, ""), |(a, b)| (a, b));
+        if !name.is_empty() {
+            parts.push(KeyPart::Name(name));
+        }
+        for idx in rest.split('[') {
+            if let Ok(i) = idx.trim_end_matches(']').parse() {
+                parts.push(KeyPart::Index(i));
+            }
+        }
+    }
+    parts
+}
+
+/// Parses spec text. `path` is only used in messages.
+pub fn parse(text: &str, path: Option<&Path>) -> Result<SpecFile, SpecError> {
+    toml::from_str(text).map_err(|e: toml::de::Error| {
+        let mut line = e
+            .span()
+            .and_then(|s| text.get(..s.start))
+            .map(|pre| pre.matches('\n').count() + 1);
+        // Inside tagged tables (shapes) serde reports the table's span, not the key's: find the
+        // offending key itself from there on.
+        let unknown = e
+            .message()
+            .strip_prefix("unknown field `")
+            .and_then(|r| r.split('`').next());
+        if let (Some(key), Some(from)) = (unknown, line) {
+            let hit = text.lines().enumerate().skip(from - 1).find(|(_, l)| {
+                l.trim_start()
+                    .strip_prefix(key)
+                    .is_some_and(|r| r.trim_start().starts_with('='))
+            });
+            if let Some((i, _)) = hit {
+                line = Some(i + 1);
+            }
+        }
+        SpecError {
+            path: path.map(Path::to_path_buf),
+            key: String::new(),
+            line,
+            message: e.message().to_string(),
+        }
+    })
+}

@@ -1,0 +1,405 @@
+//! `reachtab inspect`: one report of what a table is, how it was made and whether it is
+//! intact, printed for people or as one JSON object. Reads with the same parser as everything
+//! else; the checksum is verified separately so a corrupt table's header can still be shown.
+
+use crate::{Format, Outcome};
+use reachtab_runtime::models::ModelId;
+use reachtab_tables::{Dtype, Metadata, ReadOptions, SECTION_ALIGN, SectionKind, Table, TableFile};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The table (.rtab).
+    table: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t)]
+    format: Format,
+}
+
+#[derive(Serialize)]
+struct Report {
+    path: String,
+    valid: bool,
+    kind: &'static str,
+    version: Version,
+    file_len: u64,
+    checksum: String,
+    checksum_ok: bool,
+    storage: &'static str,
+    axes: Vec<AxisReport>,
+    sections: Vec<SectionReport>,
+    model: Option<ModelReport>,
+    control_role: &'static str,
+    disturbance_role: &'static str,
+    scalars: BTreeMap<String, f64>,
+    values: Option<ValueStats>,
+    metadata: Option<MetaReport>,
+    /// Why the table is not valid (only when `valid` is false).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+}
+
+#[derive(Serialize)]
+struct Version {
+    major: u16,
+    minor: u16,
+}
+
+#[derive(Serialize)]
+struct AxisReport {
+    name: Option<&'static str>,
+    lo: f64,
+    hi: f64,
+    n: u64,
+    periodic: bool,
+    spacing: f64,
+}
+
+#[derive(Serialize)]
+struct SectionReport {
+    kind: &'static str,
+    dtype: &'static str,
+    offset: u64,
+    length: u64,
+    shape: Vec<u64>,
+    aligned: bool,
+}
+
+#[derive(Serialize)]
+struct ModelReport {
+    id: u32,
+    name: Option<&'static str>,
+    #[serde(serialize_with = "ordered_map")]
+    params: Vec<(String, f64)>,
+}
+
+#[derive(Serialize)]
+struct ValueStats {
+    nodes: usize,
+    min: Option<f64>,
+    max: Option<f64>,
+    nan_count: usize,
+    inside_fraction: f64,
+}
+
+#[derive(Serialize)]
+struct MetaReport {
+    solver: String,
+    created_unix_s: u64,
+    created_utc: String,
+    spec_name: String,
+    spec_path: Option<String>,
+    status: &'static str,
+    steps: u64,
+    wall_time_s: f64,
+    threads: u32,
+    #[serde(serialize_with = "ordered_map")]
+    settings: Vec<(String, String)>,
+    notes: Vec<String>,
+    spec_toml: String,
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let path = args.table.display().to_string();
+    let file = match TableFile::open_with(&args.table, ReadOptions { verify_checksum: false }) {
+        Ok(f) => f,
+        Err(e) => {
+            let msg = crate::chain(&e);
+            eprintln!("error: {msg}");
+            if args.format == Format::Json {
+                let v = serde_json::json!({ "path": path, "valid": false, "error": msg });
+                print_out(&format!("{v}\n"))?;
+            }
+            return Ok(Outcome::BadInput);
+        }
+    };
+    let table = file.table();
+    let report = report(&table, path);
+    match args.format {
+        Format::Json => print_out(&format!("{}\n", serde_json::to_string_pretty(&report)?))?,
+        Format::Text => print_out(&text(&report))?,
+    }
+    if let Some(e) = &report.error {
+        eprintln!("error: {}: {e}", report.path);
+        return Ok(Outcome::BadInput);
+    }
+    Ok(Outcome::Success)
+}
+
+fn print_out(s: &str) -> std::io::Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(s.as_bytes())?;
+    out.flush()
+}
+
+fn report(table: &Table<'_>, path: String) -> Report {
+    let model_id = ModelId::from_u32(table.model_id());
+    let names = model_id.map(|m| m.state_names());
+    let axes = table
+        .axes()
+        .iter()
+        .enumerate()
+        .map(|(i, a)| AxisReport {
+            name: names.and_then(|n| n.get(i).copied()),
+            lo: a.lo,
+            hi: a.hi,
+            n: a.n,
+            periodic: a.periodic,
+            spacing: a.spacing(),
+        })
+        .collect();
+    let sections = table
+        .sections()
+        .iter()
+        .map(|s| SectionReport {
+            kind: s.kind.name(),
+            dtype: s.dtype.name(),
+            offset: s.offset,
+            length: s.length,
+            shape: s.shape().to_vec(),
+            aligned: s.offset % SECTION_ALIGN as u64 == 0,
+        })
+        .collect();
+    let model = (table.model_id() != 0).then(|| ModelReport {
+        id: table.model_id(),
+        name: model_id.map(ModelId::name),
+        params: table
+            .params()
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let name = model_id.and_then(|m| m.param_names().get(i).copied());
+                (name.map_or_else(|| format!("p{i}"), str::to_string), *v)
+            })
+            .collect(),
+    });
+    let scalars = table
+        .scalars()
+        .iter()
+        .map(|s| (s.name().to_string(), s.value))
+        .collect();
+    let values = table.section(SectionKind::Value).map(|s| match s.info.dtype {
+        Dtype::F64 => stats(s.as_f64().unwrap_or(&[]).iter().copied()),
+        _ => stats(s.as_f32().unwrap_or(&[]).iter().map(|&v| f64::from(v))),
+    });
+    let (metadata, meta_error) = match table.metadata_bytes().map(Metadata::decode) {
+        None => (None, None),
+        Some(Ok(m)) => (Some(meta_report(m)), None),
+        Some(Err(e)) => (None, Some(e.to_string())),
+    };
+    let checksum_ok = table.checksum_ok();
+    let error = if !checksum_ok {
+        Some(format!(
+            "checksum mismatch: header says {:#010x}, bytes give {:#010x} (file is corrupt)",
+            table.checksum(),
+            reachtab_tables::checksum(table.bytes())
+        ))
+    } else {
+        meta_error.map(|e| format!("metadata section: {e}"))
+    };
+    let (major, minor) = table.version();
+    Report {
+        path,
+        valid: error.is_none(),
+        kind: table.kind().name(),
+        version: Version { major, minor },
+        file_len: table.bytes().len() as u64,
+        checksum: format!("{:#010x}", table.checksum()),
+        checksum_ok,
+        storage: "row-major (last axis fastest)",
+        axes,
+        sections,
+        model,
+        control_role: table.control_role().name(),
+        disturbance_role: table.disturbance_role().name(),
+        scalars,
+        values,
+        metadata,
+        error,
+    }
+}
+
+/// Serializes pairs as a JSON object in their own order (the registry's, the solver's).
+fn ordered_map<S: serde::Serializer, V: Serialize>(pairs: &[(String, V)], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut m = s.serialize_map(Some(pairs.len()))?;
+    for (k, v) in pairs {
+        m.serialize_entry(k, v)?;
+    }
+    m.end()
+}
+
+fn stats(values: impl Iterator<Item = f64>) -> ValueStats {
+    let (mut nodes, mut nan, mut inside) = (0usize, 0usize, 0usize);
+    let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values {
+        nodes += 1;
+        if v.is_nan() {
+            nan += 1;
+            continue;
+        }
+        min = min.min(v);
+        max = max.max(v);
+        if v <= 0.0 {
+            inside += 1;
+        }
+    }
+    let finite = nan < nodes;
+    ValueStats {
+        nodes,
+        min: finite.then_some(min),
+        max: finite.then_some(max),
+        nan_count: nan,
+        inside_fraction: if nodes > 0 { inside as f64 / nodes as f64 } else { 0.0 },
+    }
+}
+
+fn meta_report(m: Metadata) -> MetaReport {
+    MetaReport {
+        created_utc: utc(m.created_unix_s),
+        solver: m.solver,
+        created_unix_s: m.created_unix_s,
+        spec_name: m.spec_name,
+        spec_path: m.spec_path,
+        status: m.status.name(),
+        steps: m.steps,
+        wall_time_s: m.wall_time_s,
+        threads: m.threads,
+        settings: m.settings,
+        notes: m.notes,
+        spec_toml: m.spec_toml,
+    }
+}
+
+/// `YYYY-MM-DD hh:mm:ss UTC` from Unix seconds (Hinnant's days-to-civil).
+fn utc(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+fn num(v: f64) -> String {
+    if v == v.trunc() && v.abs() < 1e9 {
+        format!("{v}")
+    } else {
+        format!("{v:.6}").trim_end_matches('0').to_string()
+    }
+}
+
+fn text(r: &Report) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: {} table, format {}.{}, {} bytes, checksum {} {}",
+        r.path,
+        r.kind,
+        r.version.major,
+        r.version.minor,
+        r.file_len,
+        r.checksum,
+        if r.checksum_ok { "ok" } else { "MISMATCH" }
+    );
+    let _ = writeln!(s, "grid, {}:", r.storage);
+    for (i, a) in r.axes.iter().enumerate() {
+        let close = if a.periodic { ")" } else { "]" };
+        let _ = writeln!(
+            s,
+            "  {i} {:<14} [{}, {}{close}  {} nodes  spacing {}{}",
+            a.name.unwrap_or("-"),
+            num(a.lo),
+            num(a.hi),
+            a.n,
+            num(a.spacing),
+            if a.periodic { "  periodic" } else { "" }
+        );
+    }
+    match &r.model {
+        Some(m) => {
+            let params: Vec<String> = m.params.iter().map(|(k, v)| format!("{k}={}", num(*v))).collect();
+            let _ = writeln!(
+                s,
+                "model: {} (id {})  {}",
+                m.name.unwrap_or("unknown"),
+                m.id,
+                params.join(" ")
+            );
+            let _ = writeln!(
+                s,
+                "roles: control {}, disturbance {}",
+                r.control_role, r.disturbance_role
+            );
+        }
+        None => {
+            let _ = writeln!(s, "model: none");
+        }
+    }
+    if !r.scalars.is_empty() {
+        let sc: Vec<String> = r.scalars.iter().map(|(k, v)| format!("{k}={}", num(*v))).collect();
+        let _ = writeln!(s, "scalars: {}", sc.join(" "));
+    }
+    let _ = writeln!(s, "sections:");
+    for sec in &r.sections {
+        let shape: Vec<String> = sec.shape.iter().map(u64::to_string).collect();
+        let _ = writeln!(
+            s,
+            "  {:<13} {:<4} offset {:>10}  length {:>10}  shape [{}]  {}",
+            sec.kind,
+            sec.dtype,
+            sec.offset,
+            sec.length,
+            shape.join(", "),
+            if sec.aligned { "aligned" } else { "MISALIGNED" }
+        );
+    }
+    if let Some(v) = &r.values {
+        let _ = writeln!(
+            s,
+            "values: min {} max {}, {} NaN, {:.2}% of {} nodes with V <= 0",
+            v.min.map_or("-".into(), num),
+            v.max.map_or("-".into(), num),
+            v.nan_count,
+            100.0 * v.inside_fraction,
+            v.nodes
+        );
+    }
+    if let Some(m) = &r.metadata {
+        let _ = writeln!(
+            s,
+            "made by {} on {}: status {}, {} steps, {:.3} s on {} threads",
+            m.solver, m.created_utc, m.status, m.steps, m.wall_time_s, m.threads
+        );
+        let settings: Vec<String> = m.settings.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let _ = writeln!(s, "settings: {}", settings.join(" "));
+        let _ = writeln!(
+            s,
+            "spec: {} ({})",
+            m.spec_name,
+            m.spec_path.as_deref().unwrap_or("inline")
+        );
+        for n in &m.notes {
+            let _ = writeln!(s, "note: {n}");
+        }
+    }
+    if let Some(e) = &r.error {
+        let _ = writeln!(s, "INVALID: {e}");
+    }
+    s
+}

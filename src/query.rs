@@ -1,0 +1,210 @@
+//! `reachtab query`: the runtime's answers at given states, one result line per state in
+//! input order. Uses the same `ValueTable` a controller embeds.
+
+use crate::{Format, Outcome};
+use anyhow::{Context, bail};
+use reachtab_runtime::{DomainPolicy, QueryError, Table, TableFile, ValueTable};
+use serde::Serialize;
+use std::io::{BufRead, BufWriter, Write};
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The table (.rtab).
+    table: PathBuf,
+    /// One state, comma-separated (e.g. `--state 2,-1.5,0.3`).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        conflicts_with = "states",
+        required_unless_present = "states"
+    )]
+    state: Option<String>,
+    /// A file of states, one comma-separated state per line (`-` for stdin); blank lines and
+    /// lines starting with `#` are skipped.
+    #[arg(long)]
+    states: Option<PathBuf>,
+    /// Output format: text, or one JSON object per state.
+    #[arg(long, value_enum, default_value_t)]
+    format: Format,
+    /// What to answer outside the grid: an error, or the conservative value (see docs).
+    #[arg(long, value_enum, default_value_t)]
+    outside: Outside,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
+enum Outside {
+    /// An error for that state (exit code 2 at the end).
+    #[default]
+    Reject,
+    /// The conservative value and the gradient at the nearest grid point.
+    Conservative,
+}
+
+/// One answer. Non-finite numbers (the conservative value outside the grid) are JSON null.
+#[derive(Serialize)]
+struct Answer<'a> {
+    state: &'a [f32],
+    value: f32,
+    gradient: &'a [f32],
+    control: Option<&'a [f32]>,
+    disturbance: Option<&'a [f32]>,
+    inside: bool,
+    in_domain: bool,
+}
+
+#[derive(Serialize)]
+struct Failure<'a> {
+    line: usize,
+    state: Option<&'a [f32]>,
+    error: String,
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    let file = TableFile::open(&args.table)?;
+    let table = file.table();
+    let policy = match args.outside {
+        Outside::Reject => DomainPolicy::Reject,
+        Outside::Conservative => DomainPolicy::Conservative,
+    };
+    let lines: Box<dyn Iterator<Item = std::io::Result<String>>> = match (&args.state, &args.states) {
+        (Some(s), _) => Box::new(std::iter::once(Ok(s.clone()))),
+        (None, Some(p)) if p.as_os_str() == "-" => Box::new(std::io::stdin().lock().lines()),
+        (None, Some(p)) => {
+            let f = std::fs::File::open(p).with_context(|| format!("cannot read states from {}", p.display()))?;
+            Box::new(std::io::BufReader::new(f).lines())
+        }
+        (None, None) => bail!("give --state or --states"),
+    };
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    let any_failed = match table.axes().len() {
+        1 => answer::<1>(&table, policy, lines, &mut out, args.format)?,
+        2 => answer::<2>(&table, policy, lines, &mut out, args.format)?,
+        3 => answer::<3>(&table, policy, lines, &mut out, args.format)?,
+        4 => answer::<4>(&table, policy, lines, &mut out, args.format)?,
+        5 => answer::<5>(&table, policy, lines, &mut out, args.format)?,
+        6 => answer::<6>(&table, policy, lines, &mut out, args.format)?,
+        7 => answer::<7>(&table, policy, lines, &mut out, args.format)?,
+        8 => answer::<8>(&table, policy, lines, &mut out, args.format)?,
+        d => bail!("table has {d} axes; query supports 1 to 8"),
+    };
+    out.flush()?;
+    Ok(if any_failed {
+        Outcome::BadInput
+    } else {
+        Outcome::Success
+    })
+}
+
+fn parse_state(line: &str) -> Result<Vec<f32>, String> {
+    line.split(',')
+        .map(|t| t.trim())
+        .enumerate()
+        .map(|(i, t)| {
+            t.parse::<f32>()
+                .map_err(|_| format!("coordinate {i} `{t}` is not a number"))
+        })
+        .collect()
+}
+
+fn answer<const D: usize>(
+    table: &Table<'_>,
+    policy: DomainPolicy,
+    lines: Box<dyn Iterator<Item = std::io::Result<String>> + '_>,
+    out: &mut impl Write,
+    format: Format,
+) -> anyhow::Result<bool> {
+    let view = ValueTable::<D>::new(table)
+        .context("cannot query this table")?
+        .with_policy(policy);
+    let mut any_failed = false;
+    for (i, line) in lines.enumerate() {
+        let line = line.context("reading states")?;
+        let trimmed = line.trim();
+        if trimmed.is_empty() || trimmed.starts_with('#') {
+            continue;
+        }
+        let lineno = i + 1;
+        let parsed = parse_state(trimmed);
+        let result = parsed.as_ref().map_err(Clone::clone).and_then(|v| {
+            let x: [f32; D] = v
+                .as_slice()
+                .try_into()
+                .map_err(|_| format!("{} coordinates, the table has {D} axes", v.len()))?;
+            query(&view, &x).map_err(|e| e.to_string()).map(|r| (x, r))
+        });
+        match result {
+            Ok((x, (s, u, d))) => {
+                let a = Answer {
+                    state: &x,
+                    value: s.value,
+                    gradient: &s.gradient,
+                    control: u.as_ref().map(|u| u.as_slice()),
+                    disturbance: d.as_ref().map(|d| d.as_slice()),
+                    inside: s.inside(),
+                    in_domain: s.in_domain,
+                };
+                match format {
+                    Format::Json => writeln!(out, "{}", serde_json::to_string(&a)?)?,
+                    Format::Text => writeln!(out, "{}", text(&a))?,
+                }
+            }
+            Err(error) => {
+                any_failed = true;
+                let f = Failure {
+                    line: lineno,
+                    state: parsed.as_deref().ok(),
+                    error,
+                };
+                match format {
+                    Format::Json => writeln!(out, "{}", serde_json::to_string(&f)?)?,
+                    Format::Text => writeln!(out, "line {}: error: {}", f.line, f.error)?,
+                }
+            }
+        }
+    }
+    Ok(any_failed)
+}
+
+type Inputs = Option<reachtab_runtime::models::InputVec>;
+
+fn query<const D: usize>(
+    view: &ValueTable<'_, D>,
+    x: &[f32; D],
+) -> Result<(reachtab_runtime::Sample<D>, Inputs, Inputs), QueryError> {
+    let s = view.value_and_gradient(x)?;
+    let (u, d) = match view.model() {
+        Some(_) => (
+            Some(view.optimal_control_for(x, &s.gradient)?),
+            Some(view.optimal_disturbance_for(x, &s.gradient)?),
+        ),
+        None => (None, None),
+    };
+    Ok((s, u, d))
+}
+
+fn list(v: &[f32]) -> String {
+    v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ")
+}
+
+fn text(a: &Answer<'_>) -> String {
+    let mut s = format!(
+        "state ({}): value {} {}{}, gradient ({})",
+        list(a.state),
+        a.value,
+        if a.inside { "inside" } else { "outside" },
+        if a.in_domain {
+            ""
+        } else {
+            " (outside the grid: conservative)"
+        },
+        list(a.gradient)
+    );
+    if let Some(u) = a.control {
+        s += &format!(", control ({})", list(u));
+    }
+    if let Some(d) = a.disturbance {
+        s += &format!(", disturbance ({})", list(d));
+    }
+    s
+}

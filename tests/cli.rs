@@ -1,0 +1,337 @@
+//! End to end through the binary: solve a tiny spec, inspect and query it, and break it.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_reachtab");
+
+/// Double integrator, target box |x| <= 0.5, |v| <= 0.25; 21 x 11 nodes.
+const SPEC: &str = r#"
+name = "di_box"
+[grid]
+lo = [-2.0, -1.0]
+hi = [2.0, 1.0]
+n = [21, 11]
+
+[model]
+type = "double_integrator"
+max_accel = 1.0
+max_disturbance = 0.0
+
+[game]
+control = "minimize"
+
+[target]
+type = "box"
+lo = [-0.5, -0.25]
+hi = [0.5, 0.25]
+"#;
+
+struct Dir(PathBuf);
+impl Dir {
+    fn new(tag: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("reachtab-cli-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Dir(d)
+    }
+    fn path(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+impl Drop for Dir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+fn no_panic(o: &Output) {
+    let e = stderr(o);
+    assert!(
+        !e.contains("panicked") && !e.contains("RUST_BACKTRACE"),
+        "panic text in stderr: {e}"
+    );
+}
+
+fn solved(dir: &Dir) -> PathBuf {
+    let spec = dir.path("di.toml");
+    std::fs::write(&spec, SPEC).unwrap();
+    let out = dir.path("di.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "solve failed: {}", stderr(&o));
+    out
+}
+
+fn inspect_json(table: &Path) -> (Output, serde_json::Value) {
+    let o = run(&["inspect", table.to_str().unwrap(), "--format", "json"]);
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null);
+    (o, v)
+}
+
+#[test]
+fn solve_then_inspect_reports_the_documented_fields() {
+    let dir = Dir::new("inspect");
+    let table = solved(&dir);
+    let (o, v) = inspect_json(&table);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(v["kind"], "value_function");
+    assert_eq!(v["valid"], true);
+    assert_eq!(v["checksum_ok"], true);
+    assert_eq!(v["version"]["major"], 1);
+    let axes = v["axes"].as_array().unwrap();
+    assert_eq!(axes.len(), 2);
+    assert_eq!(
+        (axes[0]["lo"].as_f64(), axes[0]["hi"].as_f64(), axes[0]["n"].as_u64()),
+        (Some(-2.0), Some(2.0), Some(21))
+    );
+    assert_eq!(axes[1]["n"], 11);
+    assert_eq!(axes[1]["periodic"], false);
+    assert_eq!(axes[0]["name"], "position");
+    let sections = v["sections"].as_array().unwrap();
+    assert!(
+        sections
+            .iter()
+            .all(|s| s["offset"].as_u64().unwrap() % 64 == 0 && s["aligned"] == true)
+    );
+    assert_eq!(sections[0]["kind"], "value");
+    assert_eq!(sections[0]["shape"], serde_json::json!([21, 11]));
+    assert_eq!(v["scalars"]["horizon"], 0.0);
+    assert_eq!(v["model"]["name"], "double_integrator");
+    assert_eq!(v["model"]["params"]["max_accel"], 1.0);
+    assert_eq!(v["control_role"], "minimize");
+    assert_eq!(v["metadata"]["status"], "initial");
+    assert!(v["metadata"]["spec_toml"].as_str().unwrap().contains("di_box"));
+    // Nodes inside the box: x in {-0.4, ..., 0.4} (5 of 21, |x| <= 0.5 at spacing 0.2) and
+    // v in {-0.2, 0, 0.2} (3 of 11, spacing 0.2); the boundary nodes have V = 0 exactly or
+    // within rounding, so count from the analytic rule with a margin-free grid.
+    let frac = v["values"]["inside_fraction"].as_f64().unwrap();
+    assert!((frac - 15.0 / 231.0).abs() < 1e-12, "inside fraction {frac}");
+    assert_eq!(v["values"]["nan_count"], 0);
+    // min is minus the distance from the centre node to the nearest face (v face at 0.25).
+    assert!((v["values"]["min"].as_f64().unwrap() + 0.25).abs() < 1e-6);
+    // The text report says the same things.
+    let o = run(&["inspect", table.to_str().unwrap()]);
+    let t = stdout(&o);
+    assert!(
+        t.contains("value_function table") && t.contains("checksum") && t.contains("ok"),
+        "{t}"
+    );
+    assert!(t.contains("double_integrator") && t.contains("21 nodes"), "{t}");
+}
+
+#[test]
+fn query_gives_value_gradient_control_and_inside() {
+    let dir = Dir::new("query");
+    let table = solved(&dir);
+    let o = run(&[
+        "query",
+        table.to_str().unwrap(),
+        "--state",
+        "1.5,0.1",
+        "--format",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    // Outside the box along x only: V = 1.5 - 0.5 = 1 (exact: l is linear there).
+    assert!((v["value"].as_f64().unwrap() - 1.0).abs() < 1e-5, "{v}");
+    let g = v["gradient"].as_array().unwrap();
+    assert!(
+        (g[0].as_f64().unwrap() - 1.0).abs() < 1e-4 && g[1].as_f64().unwrap().abs() < 1e-4,
+        "{v}"
+    );
+    assert_eq!(v["inside"], false);
+    assert_eq!(v["in_domain"], true);
+    // Reach problem: the control minimizes p2 u, and p2 = 0 here -> midpoint 0. At a state
+    // above the box in v (p2 > 0) it brakes: u = -1.
+    assert_eq!(v["control"], serde_json::json!([0.0]));
+    let o = run(&["query", table.to_str().unwrap(), "--state", "0,0.6", "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(v["control"], serde_json::json!([-1.0]), "{v}");
+    let o = run(&["query", table.to_str().unwrap(), "--state", "0,0", "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(v["inside"], true);
+}
+
+#[test]
+fn bulk_query_answers_in_input_order_and_flags_bad_lines() {
+    let dir = Dir::new("bulk");
+    let table = solved(&dir);
+    let states = dir.path("states.csv");
+    std::fs::write(&states, "1.5,0.1\n# comment\n\n3.0,0.0\n0.2\n-1.5,-0.1\nnan,0\n").unwrap();
+    let o = run(&[
+        "query",
+        table.to_str().unwrap(),
+        "--states",
+        states.to_str().unwrap(),
+        "--format",
+        "json",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "bad lines make the exit code 2");
+    no_panic(&o);
+    let lines: Vec<serde_json::Value> = stdout(&o).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 5);
+    assert!((lines[0]["value"].as_f64().unwrap() - 1.0).abs() < 1e-5);
+    assert!(
+        lines[1]["error"]
+            .as_str()
+            .unwrap()
+            .contains("outside the grid on axis 0")
+    );
+    assert_eq!(lines[1]["line"], 4);
+    assert!(
+        lines[2]["error"]
+            .as_str()
+            .unwrap()
+            .contains("1 coordinates, the table has 2 axes")
+    );
+    assert!(
+        (lines[3]["value"].as_f64().unwrap() - 1.0).abs() < 1e-5,
+        "symmetric state"
+    );
+    assert!(lines[4]["error"].as_str().unwrap().contains("not finite"));
+    // Conservative policy answers outside the grid instead (reach table: +inf, JSON null).
+    let o = run(&[
+        "query",
+        table.to_str().unwrap(),
+        "--state",
+        "3,0",
+        "--outside",
+        "conservative",
+        "--format",
+        "json",
+    ]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(
+        (v["value"].is_null(), v["in_domain"].as_bool(), v["inside"].as_bool()),
+        (true, Some(false), Some(false))
+    );
+    // States from stdin.
+    let mut child = Command::new(BIN)
+        .args(["query", table.to_str().unwrap(), "--states", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(b"1.5,0.1\n0,0\n").unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success());
+    let t = stdout(&o);
+    assert_eq!(t.lines().count(), 2);
+    assert!(t.lines().nth(1).unwrap().contains("inside"), "{t}");
+}
+
+#[test]
+fn a_closed_pipe_is_not_an_error() {
+    let dir = Dir::new("pipe");
+    let table = solved(&dir);
+    let mut child = Command::new(BIN)
+        .args(["query", table.to_str().unwrap(), "--states", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let writer = std::thread::spawn(move || {
+        for _ in 0..200_000 {
+            if stdin.write_all(b"1.5,0.1\n").is_err() {
+                break;
+            }
+        }
+    });
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.contains("value"));
+    // Reader gone: the next writes hit a broken pipe.
+    let o = child.wait_with_output().unwrap();
+    writer.join().unwrap();
+    assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
+    no_panic(&o);
+}
+
+#[test]
+fn a_flipped_byte_is_exit_2_naming_the_checksum() {
+    let dir = Dir::new("flip");
+    let table = solved(&dir);
+    let mut bytes = std::fs::read(&table).unwrap();
+    bytes[4096 + 10] ^= 0x01;
+    std::fs::write(&table, &bytes).unwrap();
+    let (o, v) = inspect_json(&table);
+    assert_eq!(o.status.code(), Some(2));
+    no_panic(&o);
+    assert!(stderr(&o).contains("checksum mismatch"), "{}", stderr(&o));
+    assert_eq!(v["checksum_ok"], false);
+    assert_eq!(v["valid"], false);
+    let o = run(&["query", table.to_str().unwrap(), "--state", "0,0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("checksum mismatch"));
+    no_panic(&o);
+}
+
+#[test]
+fn a_truncated_file_is_exit_2_naming_the_truncation() {
+    let dir = Dir::new("trunc");
+    let table = solved(&dir);
+    let bytes = std::fs::read(&table).unwrap();
+    for cut in [bytes.len() - 1, 5000, 100, 0] {
+        std::fs::write(&table, &bytes[..cut]).unwrap();
+        let o = run(&["inspect", table.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "cut at {cut}");
+        no_panic(&o);
+        assert!(stderr(&o).contains("truncated"), "cut at {cut}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn other_bad_input_is_exit_2_with_a_message() {
+    let dir = Dir::new("bad");
+    let not_table = dir.path("notes.txt");
+    std::fs::write(
+        &not_table,
+        "hello, this is not a table, but it is long enough to have a magic",
+    )
+    .unwrap();
+    let o = run(&["inspect", not_table.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not an .rtab table"), "{}", stderr(&o));
+    let o = run(&["inspect", dir.path("missing.rtab").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("missing.rtab"));
+    // A spec error names file, line and key.
+    let spec = dir.path("bad.toml");
+    std::fs::write(&spec, SPEC.replace("n = [21, 11]", "n = [21, 1]")).unwrap();
+    let o = run(&[
+        "solve",
+        spec.to_str().unwrap(),
+        "-o",
+        dir.path("x.rtab").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    no_panic(&o);
+    let line = SPEC.lines().position(|l| l.starts_with("n = ")).unwrap() + 1;
+    assert!(
+        stderr(&o).contains(&format!("bad.toml:{line}: `grid.n[1]`")),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.path("x.rtab").exists(), "no table is written for a bad spec");
+    // A wrong-dimension state.
+    let table = solved(&dir);
+    let o = run(&["query", table.to_str().unwrap(), "--state", "1,2,3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stdout(&o).contains("3 coordinates, the table has 2 axes"));
+}
