@@ -1,1 +1,122 @@
-fn main() {}
+//! Runtime query latency: `value_and_gradient` and `optimal_control` on D = 2, 3, 4, 6 tables.
+//! Each iteration answers one state, cycling through 4096 pre-drawn states spread over the whole
+//! grid, so cache misses on big tables are part of the figure.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use reachtab_runtime::models::ModelId;
+use reachtab_runtime::{Axis, Role, SectionKind, Table, TableKind, ValueTable};
+use reachtab_tables::{AlignedBytes, TableBuilder};
+use std::hint::black_box;
+
+const STATES: usize = 4096;
+
+/// A table of `axes` with a smooth value and the given model.
+fn table(axes: &[Axis], model: ModelId, params: &[f64]) -> AlignedBytes {
+    let shape: Vec<u64> = axes.iter().map(|a| a.n).collect();
+    let total: usize = shape.iter().product::<u64>() as usize;
+    let values: Vec<f32> = (0..total).map(|i| ((i as f32) * 0.618).sin()).collect();
+    TableBuilder::new(TableKind::ValueFunction, axes)
+        .model(model as u32, params)
+        .roles(Role::Maximize, Role::Minimize)
+        .section_f32(SectionKind::Value, &shape, &values)
+        .build()
+        .expect("bench table")
+}
+
+/// Deterministic states inside the grid (a small LCG; no rand dependency needed).
+fn states<const D: usize>(axes: &[Axis]) -> Vec<[f32; D]> {
+    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+    (0..STATES)
+        .map(|_| {
+            std::array::from_fn(|k| {
+                s = s
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                let u = (s >> 40) as f64 / (1u64 << 24) as f64;
+                (axes[k].lo + u * (axes[k].hi - axes[k].lo) * 0.999) as f32
+            })
+        })
+        .collect()
+}
+
+fn bench_dim<const D: usize>(c: &mut Criterion, name: &str, axes: &[Axis], model: ModelId, params: &[f64]) {
+    let bytes = table(axes, model, params);
+    let table = Table::from_bytes(&bytes).expect("valid");
+    let view = ValueTable::<D>::new(&table).expect("view");
+    let xs = states::<D>(axes);
+    let mut g = c.benchmark_group("runtime");
+    let mut i = 0usize;
+    g.bench_function(BenchmarkId::new("value_and_gradient", name), |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            black_box(view.value_and_gradient(black_box(&xs[i])))
+        })
+    });
+    g.bench_function(BenchmarkId::new("optimal_control", name), |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            black_box(view.optimal_control(black_box(&xs[i])))
+        })
+    });
+    g.bench_function(BenchmarkId::new("value", name), |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            black_box(view.value(black_box(&xs[i])))
+        })
+    });
+    g.finish();
+}
+
+fn runtime(c: &mut Criterion) {
+    let tau = std::f64::consts::TAU;
+    bench_dim::<2>(
+        c,
+        "D=2 double_integrator 201x201",
+        &[Axis::bounded(-2.0, 2.0, 201), Axis::bounded(-2.0, 2.0, 201)],
+        ModelId::DoubleIntegrator,
+        &[1.0, 0.0],
+    );
+    bench_dim::<3>(
+        c,
+        "D=3 air3d 51x40x50",
+        &[
+            Axis::bounded(-6.0, 20.0, 51),
+            Axis::bounded(-10.0, 10.0, 40),
+            Axis::periodic(0.0, tau, 50),
+        ],
+        ModelId::Air3d,
+        &[5.0, 5.0, 1.0, 1.0],
+    );
+    bench_dim::<3>(
+        c,
+        "D=3 air3d 101^3",
+        &[
+            Axis::bounded(-6.0, 20.0, 101),
+            Axis::bounded(-10.0, 10.0, 101),
+            Axis::periodic(0.0, tau, 101),
+        ],
+        ModelId::Air3d,
+        &[5.0, 5.0, 1.0, 1.0],
+    );
+    bench_dim::<4>(
+        c,
+        "D=4 planar_point_mass 31^4",
+        &[Axis::bounded(-1.0, 1.0, 31); 4],
+        ModelId::PlanarPointMass,
+        &[1.0, 0.1],
+    );
+    bench_dim::<6>(
+        c,
+        "D=6 spatial_point_mass 11^6",
+        &[Axis::bounded(-1.0, 1.0, 11); 6],
+        ModelId::SpatialPointMass,
+        &[1.0, 0.1],
+    );
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
+    targets = runtime
+}
+criterion_main!(benches);

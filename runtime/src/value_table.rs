@@ -332,28 +332,101 @@ impl<'a, const D: usize> ValueTable<'a, D> {
         Ok((b, in_domain))
     }
 
+    /// Reads the 2^D corner values into the first 2^D entries of a buffer of `N >= 2^D`,
+    /// corner `c` holding bit `k` for the upper node along axis `k`.
+    #[inline(always)]
+    fn gather<const N: usize>(&self, b: &[Bracket; D]) -> Result<[f32; N], QueryError> {
+        let mut offs = [0usize; N];
+        if let Some(first) = offs.first_mut() {
+            *first = b.iter().map(|br| br.off0).sum();
+        }
+        let mut h = 1usize;
+        for br in b {
+            let (lo, hi) = offs.split_at_mut_checked(h).ok_or(QueryError::Corrupt)?;
+            for (src, dst) in lo.iter().zip(hi.iter_mut()) {
+                // `src` includes `off0` of this axis, so this never underflows.
+                *dst = *src - br.off0 + br.off1;
+            }
+            h *= 2;
+        }
+        let mut vals = [0.0f32; N];
+        for (v, o) in vals.iter_mut().zip(&offs).take(1 << D) {
+            *v = *self.values.get(*o).ok_or(QueryError::Corrupt)?;
+        }
+        Ok(vals)
+    }
+
+    /// Multilinear value from the corner values: lerp along the last axis, then the one
+    /// before, and so on (2^D - 1 lerps).
+    #[inline(always)]
+    fn reduce_value<const N: usize>(&self, b: &[Bracket; D]) -> Result<f32, QueryError> {
+        let mut val = self.gather::<N>(b)?;
+        let mut len = 1usize << D;
+        for br in b.iter().rev() {
+            let half = len / 2;
+            let (lo, hi) = val.split_at_mut_checked(half).ok_or(QueryError::Corrupt)?;
+            for (a, z) in lo.iter_mut().zip(hi.iter()).take(half) {
+                *a += br.t * (*z - *a);
+            }
+            len = half;
+        }
+        val.first().copied().ok_or(QueryError::Corrupt)
+    }
+
+    /// Value and gradient from the corner values in one reduction. When axis `a` is reduced,
+    /// its derivative (upper minus lower, per unit fraction) is taken from the current values,
+    /// and the derivatives of the axes already reduced are lerped along `a` like the values.
+    /// The derivative along axis `k` lives in `der[2^k .. 2^(k+1))`, shrinking in place.
+    #[inline(always)]
+    fn reduce_value_and_gradient<const N: usize>(&self, b: &[Bracket; D]) -> Result<(f32, [f32; D]), QueryError> {
+        let mut val = self.gather::<N>(b)?;
+        let mut der = [0.0f32; N];
+        let mut len = 1usize << D;
+        for (a, br) in b.iter().enumerate().rev() {
+            let half = len / 2;
+            let t = br.t;
+            let (v_lo, v_hi) = val.split_at_mut_checked(half).ok_or(QueryError::Corrupt)?;
+            let d_a = der.get_mut(half..len).ok_or(QueryError::Corrupt)?;
+            for ((d, lo), hi) in d_a.iter_mut().zip(v_lo.iter()).zip(v_hi.iter()) {
+                *d = *hi - *lo;
+            }
+            for (lo, hi) in v_lo.iter_mut().zip(v_hi.iter()).take(half) {
+                *lo += t * (*hi - *lo);
+            }
+            for k in (a + 1)..D {
+                let start = 1usize << k;
+                let r = der.get_mut(start..start + len).ok_or(QueryError::Corrupt)?;
+                let (lo, hi) = r.split_at_mut_checked(half).ok_or(QueryError::Corrupt)?;
+                for (l, h) in lo.iter_mut().zip(hi.iter()) {
+                    *l += t * (*h - *l);
+                }
+            }
+            len = half;
+        }
+        let value = val.first().copied().ok_or(QueryError::Corrupt)?;
+        let mut gradient = [0.0f32; D];
+        for (k, (g, ax)) in gradient.iter_mut().zip(&self.axes).enumerate() {
+            *g = der.get(1usize << k).copied().ok_or(QueryError::Corrupt)? * ax.inv_dx;
+        }
+        Ok((value, gradient))
+    }
+
     /// Interpolated value (multilinear, 2^D reads).
     pub fn value(&self, x: &[f32; D]) -> Result<f32, QueryError> {
         let (b, in_domain) = self.locate(x)?;
         if !in_domain {
             return Ok(self.conservative_value());
         }
-        let mut value = 0.0f32;
-        for corner in 0..(1usize << D) {
-            let mut off = 0usize;
-            let mut w = 1.0f32;
-            for (k, br) in b.iter().enumerate() {
-                if (corner >> k) & 1 == 1 {
-                    off += br.off1;
-                    w *= br.t;
-                } else {
-                    off += br.off0;
-                    w *= 1.0 - br.t;
-                }
-            }
-            value += w * *self.values.get(off).ok_or(QueryError::Corrupt)?;
+        // The buffer only needs 2^D entries; the branch is resolved at compile time.
+        if D <= 2 {
+            self.reduce_value::<4>(&b)
+        } else if D <= 4 {
+            self.reduce_value::<16>(&b)
+        } else if D <= 6 {
+            self.reduce_value::<64>(&b)
+        } else {
+            self.reduce_value::<256>(&b)
         }
-        Ok(value)
     }
 
     /// Gradient of the multilinear interpolant. On a cell face the one-sided derivative of the
@@ -365,40 +438,16 @@ impl<'a, const D: usize> ValueTable<'a, D> {
     /// Value and gradient from one set of 2^D reads.
     pub fn value_and_gradient(&self, x: &[f32; D]) -> Result<Sample<D>, QueryError> {
         let (b, in_domain) = self.locate(x)?;
-        let mut value = 0.0f32;
-        let mut gradient = [0.0f32; D];
-        for corner in 0..(1usize << D) {
-            let mut off = 0usize;
-            let mut w = 1.0f32;
-            for (k, br) in b.iter().enumerate() {
-                if (corner >> k) & 1 == 1 {
-                    off += br.off1;
-                    w *= br.t;
-                } else {
-                    off += br.off0;
-                    w *= 1.0 - br.t;
-                }
-            }
-            let v = *self.values.get(off).ok_or(QueryError::Corrupt)?;
-            value += w * v;
-            // d/dt_k of the weight: the product of the other factors, signed by the corner's
-            // side along k.
-            for (k, g) in gradient.iter_mut().enumerate() {
-                let mut dw = if (corner >> k) & 1 == 1 { 1.0f32 } else { -1.0f32 };
-                for (j, br) in b.iter().enumerate() {
-                    if j != k {
-                        dw *= if (corner >> j) & 1 == 1 { br.t } else { 1.0 - br.t };
-                    }
-                }
-                *g += dw * v;
-            }
-        }
-        for (g, ax) in gradient.iter_mut().zip(&self.axes) {
-            *g *= ax.inv_dx;
-        }
-        if !in_domain {
-            value = self.conservative_value();
-        }
+        let (value, gradient) = if D <= 2 {
+            self.reduce_value_and_gradient::<4>(&b)?
+        } else if D <= 4 {
+            self.reduce_value_and_gradient::<16>(&b)?
+        } else if D <= 6 {
+            self.reduce_value_and_gradient::<64>(&b)?
+        } else {
+            self.reduce_value_and_gradient::<256>(&b)?
+        };
+        let value = if in_domain { value } else { self.conservative_value() };
         Ok(Sample {
             value,
             gradient,

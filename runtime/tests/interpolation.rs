@@ -109,6 +109,75 @@ proptest! {
     }
 }
 
+/// `prod_k (a_k + b_k x_k) + sum_k c_k x_k`: multilinear in any dimension.
+fn product_form(a: &[f64], b: &[f64], c: &[f64], x: &[f64]) -> (f64, Vec<f64>) {
+    let factors: Vec<f64> = (0..x.len()).map(|k| a[k] + b[k] * x[k]).collect();
+    let prod: f64 = factors.iter().product();
+    let value = prod + (0..x.len()).map(|k| c[k] * x[k]).sum::<f64>();
+    let grad = (0..x.len())
+        .map(|k| b[k] * (0..x.len()).filter(|&j| j != k).map(|j| factors[j]).product::<f64>() + c[k])
+        .collect();
+    (value, grad)
+}
+
+fn check_product_form<const D: usize>(axes: &[Axis]) {
+    let a: Vec<f64> = (0..D).map(|k| 0.5 + 0.1 * k as f64).collect();
+    let b: Vec<f64> = (0..D).map(|k| if k % 2 == 0 { 0.8 } else { -0.6 }).collect();
+    let c: Vec<f64> = (0..D).map(|k| 0.2 * k as f64 - 0.3).collect();
+    let bytes = build(
+        axes,
+        &tabulate(axes, &|x| product_form(&a, &b, &c, x).0),
+        None,
+        Role::Absent,
+    );
+    let table = Table::from_bytes(&bytes).unwrap();
+    let v = ValueTable::<D>::new(&table).unwrap();
+    let mut s: u64 = 12345;
+    for _ in 0..500 {
+        let x: Vec<f64> = axes
+            .iter()
+            .map(|ax| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ax.lo + (s >> 11) as f64 / (1u64 << 53) as f64 * (ax.hi - ax.lo)
+            })
+            .collect();
+        let xf: [f32; D] = std::array::from_fn(|k| x[k] as f32);
+        let (want, grad) = product_form(&a, &b, &c, &x);
+        let got = v.value_and_gradient(&xf).unwrap();
+        assert!(
+            (got.value - want as f32).abs() <= VALUE_TOL,
+            "D={D} value {} want {want}",
+            got.value
+        );
+        assert!((v.value(&xf).unwrap() - got.value).abs() <= 1e-6);
+        for k in 0..D {
+            assert!(
+                (got.gradient[k] - grad[k] as f32).abs() <= GRAD_TOL,
+                "D={D} axis {k}: {} want {}",
+                got.gradient[k],
+                grad[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn exact_on_multilinear_functions_in_1_2_4_5_6_and_8_dimensions() {
+    check_product_form::<1>(&[Axis::bounded(-1.0, 2.0, 7)]);
+    check_product_form::<2>(&[Axis::bounded(-1.0, 2.0, 7), Axis::bounded(0.0, 1.0, 4)]);
+    check_product_form::<4>(&[Axis::bounded(-1.0, 1.0, 5); 4]);
+    check_product_form::<5>(&[Axis::bounded(-1.0, 1.0, 4); 5]);
+    check_product_form::<6>(&[
+        Axis::bounded(-1.0, 1.0, 4),
+        Axis::bounded(0.0, 2.0, 3),
+        Axis::bounded(-1.0, 1.0, 4),
+        Axis::bounded(-1.0, 1.0, 3),
+        Axis::bounded(-1.0, 0.5, 4),
+        Axis::bounded(-1.0, 1.0, 3),
+    ]);
+    check_product_form::<8>(&[Axis::bounded(-1.0, 1.0, 3); 8]);
+}
+
 #[test]
 fn last_periodic_cell_interpolates_between_the_last_node_and_the_first() {
     let axes = [Axis::periodic(0.0, 4.0, 4)];
