@@ -75,13 +75,14 @@ pub fn bang_bang<T: Float, const M: usize>(c: &[T; M], bounds: &Bounds<T, M>, ro
     let mut v = [T::zero(); M];
     for (((vj, cj), lo), hi) in v.iter_mut().zip(c).zip(&bounds.lo).zip(&bounds.hi) {
         let mid = (*lo + *hi) / two;
-        *vj = match role {
-            Role::Maximize if *cj > T::zero() => *hi,
-            Role::Maximize if *cj < T::zero() => *lo,
-            Role::Minimize if *cj > T::zero() => *lo,
-            Role::Minimize if *cj < T::zero() => *hi,
-            _ => mid,
+        // Written as selects (no data-dependent jumps): gradients' signs are unpredictable.
+        let (pos, neg) = match role {
+            Role::Maximize => (*hi, *lo),
+            Role::Minimize => (*lo, *hi),
+            Role::Absent => (mid, mid),
         };
+        let w = if *cj > T::zero() { pos } else { mid };
+        *vj = if *cj < T::zero() { neg } else { w };
     }
     v
 }
