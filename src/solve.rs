@@ -1,9 +1,14 @@
-//! `reachtab solve`: spec -> problem -> solution -> table.
+//! `reachtab solve`: spec -> problem -> solution -> table, with a progress bar, periodic
+//! checkpoints, Ctrl-C that leaves a resumable checkpoint, and `--resume`.
 
 use crate::Outcome;
 use anyhow::Context;
-use reachtab_precompute::{Problem, SolveOptions};
-use std::path::PathBuf;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use reachtab_precompute::{Control, Observer, Problem, Progress, RunInfo, SolveOptions, SolveState, checkpoint};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -15,9 +20,34 @@ pub struct Args {
     /// Worker threads [default: the spec's `solve.threads`; 0 there means one per core].
     #[arg(long)]
     threads: Option<usize>,
-    /// Print nothing but errors.
+    /// Continue from the checkpoint `<output>.ckpt` left by an interrupted solve.
+    #[arg(long)]
+    resume: bool,
+    /// Print nothing but errors (no progress bar).
     #[arg(short, long)]
     quiet: bool,
+}
+
+/// Draws simulated time, steps and ETA on stderr (hidden when stderr is not a terminal).
+struct Bar {
+    bar: ProgressBar,
+}
+
+impl Observer for Bar {
+    fn started(&mut self, info: &RunInfo) {
+        self.bar.set_length((info.horizon * 1000.0).round() as u64);
+        self.bar.set_message(format!(
+            "dt {:.2e} s, {} nodes, {:.1} MiB",
+            info.dt,
+            info.nodes,
+            info.memory_bytes as f64 / (1 << 20) as f64
+        ));
+    }
+    fn stepped(&mut self, p: &Progress) {
+        self.bar.set_position((p.tau * 1000.0).round() as u64);
+        self.bar
+            .set_prefix(format!("step {:>6}  max|dV| {:.2e}", p.steps, p.max_change));
+    }
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
@@ -25,26 +55,97 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let out = args
         .output
         .unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
-    let solution = reachtab_precompute::solve(&problem, &SolveOptions { threads: args.threads })?;
+    let ckpt = checkpoint::path_for(&out);
+    let resume: Option<SolveState> = if args.resume {
+        let s = checkpoint::read(&problem, &ckpt).with_context(|| format!("cannot resume from {}", ckpt.display()))?;
+        if !args.quiet {
+            eprintln!(
+                "resuming from {} at t = -{} after {} steps",
+                ckpt.display(),
+                s.tau,
+                s.steps
+            );
+        }
+        Some(s)
+    } else {
+        None
+    };
+
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // A second handler cannot be installed (tests call run twice in one process); then
+        // Ctrl-C simply ends the process, which the atomic writer makes harmless.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let draw = !args.quiet && std::io::stderr().is_terminal();
+    let bar = ProgressBar::with_draw_target(
+        Some(0),
+        if draw {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    bar.set_style(
+        ProgressStyle::with_template("{prefix}  [{bar:30}] t = -{pos}/{len} ms  {elapsed} < {eta}  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let mut observer = Bar { bar: bar.clone() };
+    let every = problem.solve.checkpoint_every;
+    let mut save = |s: &SolveState| save_checkpoint(&problem, s, &ckpt);
+    let mut control = Control {
+        observer: &mut observer,
+        interrupt: Some(&interrupt),
+        checkpoint: Some((every, &mut save)),
+    };
+    let solution =
+        reachtab_precompute::solve_with(&problem, &SolveOptions { threads: args.threads }, resume, &mut control)?;
+    bar.finish_and_clear();
+
+    if solution.status == reachtab_precompute::SolveStatus::Interrupted {
+        eprintln!(
+            "interrupted at t = -{} after {} steps; checkpoint {} (continue with --resume)",
+            solution.state.tau,
+            solution.state.steps,
+            ckpt.display()
+        );
+        return Ok(Outcome::Shortfall);
+    }
     reachtab_precompute::write_table(&problem, &solution, &out)
         .with_context(|| format!("writing {}", out.display()))?;
+    if ckpt.exists() {
+        let _ = std::fs::remove_file(&ckpt);
+    }
     if !args.quiet {
         let shape: Vec<String> = problem.grid.axes().iter().map(|a| a.n.to_string()).collect();
-        eprintln!(
-            "wrote {}: {} on {} grid, status {}, {} steps to t = {}, {:.3} s on {} threads",
+        let mut line = format!(
+            "wrote {}: {} on {} grid, status {}, {} steps to t = {}, {:.3} s on {} threads, {:.1} MiB",
             out.display(),
             problem.name,
             shape.join("x"),
             solution.status.name(),
-            solution.steps,
-            -solution.time_reached + 0.0,
+            solution.state.steps,
+            -solution.state.tau + 0.0,
             solution.wall_time_s,
-            solution.threads
+            solution.info.threads,
+            solution.info.memory_bytes as f64 / (1 << 20) as f64,
         );
+        if let Some((at, residual)) = solution.converged {
+            line += &format!(", converged at t = -{at} (residual {residual:.2e})");
+        }
+        eprintln!("{line}");
     }
     Ok(if solution.status.is_success() {
         Outcome::Success
     } else {
         Outcome::Shortfall
     })
+}
+
+fn save_checkpoint(problem: &Problem, state: &SolveState, path: &Path) {
+    if let Err(e) = checkpoint::write(problem, state, path) {
+        eprintln!("warning: checkpoint not written: {}", crate::chain(&e));
+    }
 }

@@ -4,15 +4,18 @@
 //! Numerical outcomes (horizon reached, converged, interrupted) are a [`SolveStatus`] in the
 //! [`Solution`], not an error; errors are bad input and I/O.
 
+pub mod checkpoint;
 pub mod grid;
 pub mod problem;
 pub mod shapes;
+pub mod solver;
 pub mod spec;
 
 pub use grid::Grid;
 pub use problem::{ModelSpec, Problem};
 pub use reachtab_tables::SolveStatus;
 pub use shapes::Shape;
+pub use solver::{Control, Ending, Observer, Progress, RunInfo, Silent, SolveState};
 pub use spec::SpecError;
 
 use reachtab_tables::{METADATA_VERSION, Metadata, SectionKind, TableBuilder, TableKind, WriteError};
@@ -33,18 +36,23 @@ pub struct SolveOptions {
 /// What a solve produced.
 #[derive(Debug, Clone)]
 pub struct Solution {
-    /// The value function at the final time, row-major over the problem's grid.
-    pub values: Vec<f32>,
+    /// Final state (value, time to reach, stored slices).
+    pub state: SolveState,
     /// How the solve ended.
     pub status: SolveStatus,
-    /// Time steps taken.
-    pub steps: u64,
-    /// Time integrated (s), `<= horizon`.
-    pub time_reached: f64,
-    /// Wall-clock seconds.
+    /// Wall-clock seconds of this run (not counting earlier runs of a resumed solve).
     pub wall_time_s: f64,
-    /// Worker threads used.
-    pub threads: usize,
+    /// Facts of the run (time step, memory, threads).
+    pub info: RunInfo,
+    /// τ at which the convergence test passed, and the residual it saw.
+    pub converged: Option<(f64, f64)>,
+}
+
+impl Solution {
+    /// The value function at the final time.
+    pub fn values(&self) -> &[f32] {
+        &self.state.value
+    }
 }
 
 /// Why a solve could not run.
@@ -60,50 +68,94 @@ pub enum SolveError {
     },
 }
 
-fn pool(threads: usize) -> Result<rayon::ThreadPool, SolveError> {
-    rayon::ThreadPoolBuilder::new()
+/// Threads a solve of `problem` will use.
+pub fn thread_count(problem: &Problem, options: &SolveOptions) -> usize {
+    match options.threads.filter(|&t| t > 0).unwrap_or(problem.solve.threads) {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    }
+}
+
+/// Solves a problem from the start, silently.
+pub fn solve(problem: &Problem, options: &SolveOptions) -> Result<Solution, SolveError> {
+    let mut silent = solver::Silent;
+    let mut control = Control {
+        observer: &mut silent,
+        interrupt: None,
+        checkpoint: None,
+    };
+    solve_with(problem, options, None, &mut control)
+}
+
+/// Solves a problem from `resume` (a checkpoint's state) or from the start.
+pub fn solve_with(
+    problem: &Problem,
+    options: &SolveOptions,
+    resume: Option<SolveState>,
+    control: &mut Control<'_>,
+) -> Result<Solution, SolveError> {
+    let threads = thread_count(problem, options);
+    let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| SolveError::Threads {
             threads,
             message: e.to_string(),
-        })
-}
-
-/// Solves a problem.
-pub fn solve(problem: &Problem, options: &SolveOptions) -> Result<Solution, SolveError> {
-    let threads = match options.threads.filter(|&t| t > 0).unwrap_or(problem.solve.threads) {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        t => t,
-    };
+        })?;
     let start = Instant::now();
-    let values = pool(threads)?.install(|| problem.initial_value());
+    let outcome = pool.install(|| {
+        let state = resume.unwrap_or_else(|| solver::initial_state(problem));
+        solver::run(problem, state, threads, control)
+    });
+    let status = match outcome.ending {
+        _ if problem.solve.horizon == 0.0 => SolveStatus::Initial,
+        Ending::Horizon if problem.solve.converge_tol.is_some() => SolveStatus::NotConverged,
+        Ending::Horizon => SolveStatus::HorizonReached,
+        Ending::Converged => SolveStatus::Converged,
+        Ending::Interrupted => SolveStatus::Interrupted,
+        Ending::Diverged => SolveStatus::Diverged,
+    };
     Ok(Solution {
-        values,
-        status: SolveStatus::Initial,
-        steps: 0,
-        time_reached: 0.0,
+        state: outcome.state,
+        status,
         wall_time_s: start.elapsed().as_secs_f64(),
-        threads,
+        info: outcome.info,
+        converged: outcome.converged,
     })
 }
 
 /// The solver settings as text pairs, for the metadata.
 pub fn settings(problem: &Problem) -> Vec<(String, String)> {
     let s = &problem.solve;
-    vec![
-        ("mode".into(), format!("{:?}", s.mode).to_lowercase()),
+    let name = |d: &dyn std::fmt::Debug| {
+        let t = format!("{d:?}");
+        let mut out = String::new();
+        for (i, c) in t.chars().enumerate() {
+            if c.is_uppercase() && i > 0 {
+                out.push('_');
+            }
+            out.extend(c.to_lowercase());
+        }
+        out
+    };
+    let mut v = vec![
+        ("mode".into(), name(&s.mode)),
+        ("tube".into(), name(&s.tube)),
         ("horizon".into(), s.horizon.to_string()),
-        ("scheme".into(), format!("{:?}", s.scheme).to_lowercase()),
-        ("integrator".into(), format!("{:?}", s.integrator).to_lowercase()),
-        ("dissipation".into(), format!("{:?}", s.dissipation).to_lowercase()),
+        ("scheme".into(), name(&s.scheme)),
+        ("integrator".into(), name(&s.integrator)),
+        ("dissipation".into(), name(&s.dissipation)),
         ("cfl".into(), s.cfl.to_string()),
-    ]
+    ];
+    if let Some(t) = s.converge_tol {
+        v.push(("converge_tol".into(), t.to_string()));
+        v.push(("converge_window".into(), s.converge_window.to_string()));
+    }
+    v
 }
 
-/// Assembles the table for a solution (not yet written).
-pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuilder, WriteError> {
-    let meta = Metadata {
+fn metadata(problem: &Problem, status: SolveStatus, steps: u64, wall: f64, threads: usize) -> Metadata {
+    Metadata {
         version: METADATA_VERSION,
         solver: SOLVER.into(),
         created_unix_s: SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs()),
@@ -111,17 +163,59 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
         spec_path: problem.spec_path.as_ref().map(|p| p.display().to_string()),
         spec_toml: problem.spec_text.clone(),
         settings: settings(problem),
-        status: solution.status,
-        steps: solution.steps,
-        wall_time_s: solution.wall_time_s,
-        threads: solution.threads as u32,
+        status,
+        steps,
+        wall_time_s: wall,
+        threads: threads as u32,
         notes: Vec::new(),
-    };
+    }
+}
+
+/// The sections and scalars shared by tables and checkpoints.
+fn with_state(mut b: TableBuilder, problem: &Problem, state: &SolveState) -> TableBuilder {
+    let shape = problem.grid.shape();
+    b = b.section_f32(SectionKind::Value, &shape, &state.value);
+    if let Some(ttr) = &state.time_to_reach {
+        b = b.section_f32(SectionKind::TimeToReach, &shape, ttr);
+    }
+    if !state.slices.is_empty() {
+        let times: Vec<f64> = state.slices.iter().map(|(t, _)| -t).collect();
+        let mut slice_shape = vec![times.len() as u64];
+        slice_shape.extend(&shape);
+        let data: Vec<f32> = state.slices.iter().flat_map(|(_, v)| v.iter().copied()).collect();
+        b = b
+            .section_f64(SectionKind::Times, &[times.len() as u64], &times)
+            .section_f32(SectionKind::ValueSlices, &slice_shape, &data);
+    }
+    b
+}
+
+/// Assembles the table for a solution (not yet written).
+pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuilder, WriteError> {
+    let meta = metadata(
+        problem,
+        solution.status,
+        solution.state.steps,
+        solution.wall_time_s,
+        solution.info.threads,
+    );
     let mut b = TableBuilder::new(TableKind::ValueFunction, problem.grid.axes())
         .roles(problem.control_role, problem.disturbance_role)
         .scalar("horizon", problem.solve.horizon)
-        .scalar("time_reached", solution.time_reached)
-        .section_f32(SectionKind::Value, &problem.grid.shape(), &solution.values);
+        .scalar("time_reached", solution.state.tau)
+        .scalar("steps", solution.state.steps as f64);
+    if solution.info.dt.is_finite() && solution.state.steps > 0 {
+        b = b.scalar("dt", solution.info.dt).scalar("cfl", problem.solve.cfl);
+    }
+    if let Some(tol) = problem.solve.converge_tol {
+        b = b
+            .scalar("converge_tol", tol)
+            .scalar("converge_window", problem.solve.converge_window);
+    }
+    if let Some((at, residual)) = solution.converged {
+        b = b.scalar("converged_at", at).scalar("residual", residual);
+    }
+    b = with_state(b, problem, &solution.state);
     if let Some(m) = &problem.model {
         b = b.model(m.id as u32, &m.params);
     }

@@ -371,12 +371,17 @@ fn solve(cx: &Ctx<'_>, s: &SolveSpec, has_model: bool, has_obstacle: bool) -> Re
     if s.horizon > 0.0 && !has_model {
         return Err(cx.err("solve.horizon", "a horizon above 0 needs a [model] to integrate"));
     }
-    if s.horizon > 0.0 {
-        return Err(cx.err(
-            "solve.horizon",
-            "this build writes horizon-0 tables (l(x)) only; the HJ solver lands with issue #3",
-        ));
+    if !(s.converge_window.is_finite() && s.converge_window > 0.0) {
+        return Err(cx.err("solve.converge_window", "must be positive"));
     }
-    let _ = has_obstacle;
+    if !(s.checkpoint_every.is_finite() && s.checkpoint_every > 0.0) {
+        return Err(cx.err("solve.checkpoint_every", "must be positive (seconds)"));
+    }
+    if s.mode == crate::spec::ModeSpec::ReachAvoid && !has_obstacle {
+        return Err(cx.err("solve.mode", "reach_avoid needs an [obstacle]"));
+    }
+    if s.mode == crate::spec::ModeSpec::MaxOverTime && has_obstacle {
+        return Err(cx.err("obstacle", "max_over_time takes no obstacle"));
+    }
     Ok(s.clone())
 }

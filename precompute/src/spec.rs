@@ -196,13 +196,27 @@ pub enum DissipationSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum ModeSpec {
-    /// Backward reachable set: no restriction on the Hamiltonian.
+    /// Backward reachable set: no restriction (states that reach the target exactly at T).
     Brs,
-    /// Backward reachable tube: V = min(V, l) after every step.
+    /// Backward reachable tube: states that reach the target at some time within T
+    /// (how: see `tube`).
     #[default]
     Brt,
-    /// Max over time: V = max(V, l) after every step (FaSTrack).
+    /// Reach the target while avoiding the obstacle: V = max(min(V, l), g) after every step.
+    ReachAvoid,
+    /// Max over time: V = max(V, l) after every step (FaSTrack's tracking-error value).
     MaxOverTime,
+}
+
+/// How a backward reachable tube is kept from shrinking.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TubeSpec {
+    /// `min(H, 0)`: the Hamiltonian may only lower V (as hj_reachability's tube).
+    #[default]
+    Hamiltonian,
+    /// `V = min(V, l)` after every step (needs one more grid: l).
+    Value,
 }
 
 /// `[solve]`; every key optional.
@@ -211,6 +225,8 @@ pub enum ModeSpec {
 pub struct SolveSpec {
     /// What to compute (default `brt`).
     pub mode: ModeSpec,
+    /// For `brt`: how the tube is formed (default `hamiltonian`).
+    pub tube: TubeSpec,
     /// Time horizon T in seconds; 0 writes l(x) itself (default 0).
     pub horizon: f64,
     /// Spatial scheme (default `weno5`).
@@ -223,8 +239,15 @@ pub struct SolveSpec {
     pub cfl: f64,
     /// Extra times (in (0, horizon]) at which to store the value as well.
     pub save_times: Vec<f64>,
-    /// Stop once max |ΔV| per unit time stays below this (default: never stop early).
+    /// Stop once V changes by less than this (value units) over a whole `converge_window`
+    /// (default: never stop early). The change is bounded by the sum of per-step max |ΔV|.
     pub converge_tol: Option<f64>,
+    /// Length of the convergence window in seconds (default 0.5).
+    pub converge_window: f64,
+    /// Also store the time to reach (earliest τ with V <= 0) per node (default false).
+    pub time_to_reach: bool,
+    /// Wall-clock seconds between checkpoints (default 60).
+    pub checkpoint_every: f64,
     /// Worker threads; 0 = one per core (default 0).
     pub threads: usize,
 }
@@ -233,6 +256,7 @@ impl Default for SolveSpec {
     fn default() -> Self {
         Self {
             mode: ModeSpec::Brt,
+            tube: TubeSpec::Hamiltonian,
             horizon: 0.0,
             scheme: SchemeSpec::Weno5,
             integrator: IntegratorSpec::Rk3,
@@ -240,6 +264,9 @@ impl Default for SolveSpec {
             cfl: 0.75,
             save_times: Vec::new(),
             converge_tol: None,
+            converge_window: 0.5,
+            time_to_reach: false,
+            checkpoint_every: 60.0,
             threads: 0,
         }
     }

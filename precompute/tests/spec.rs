@@ -251,9 +251,9 @@ fn horizon_zero_solution_is_l_at_the_nodes_on_any_thread_count() {
     let p = Problem::from_str(AIR3D, None).unwrap();
     let one = solve(&p, &SolveOptions { threads: Some(1) }).unwrap();
     let two = solve(&p, &SolveOptions { threads: Some(2) }).unwrap();
-    assert_eq!(one.values, two.values);
+    assert_eq!(one.values(), two.values());
     let mut x = [0.0; 3];
-    for (i, v) in one.values.iter().enumerate() {
+    for (i, v) in one.values().iter().enumerate() {
         p.grid.coords(i, &mut x);
         let want = (x[0] * x[0] + x[1] * x[1]).sqrt() - 5.0;
         assert!((f64::from(*v) - want).abs() < 1e-5, "node {i} at {x:?}: {v} vs {want}");

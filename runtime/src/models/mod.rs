@@ -8,14 +8,58 @@
 
 mod air3d;
 mod double_integrator;
+mod dubins;
 mod registry;
 
 pub use air3d::Air3d;
 pub use double_integrator::{DoubleIntegrator, PlanarPointMass, SpatialPointMass};
+pub use dubins::DubinsCar;
 pub use num_traits::Float;
 pub use registry::{InputVec, MAX_INPUTS, Model, ModelError, ModelId};
 
+use core::ops::{Add, Div, Mul, Neg, Sub};
 use reachtab_tables::Role;
+
+/// The arithmetic the Hamiltonian formulas need: a field with `min`, `max` and `abs`. `f32`
+/// and `f64` are `Real`; so is the offline solver's lane type (eight nodes at once), which
+/// is how the solver evaluates these very functions vectorized.
+pub trait Real:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// 0.
+    const ZERO: Self;
+    /// 1/2.
+    const HALF: Self;
+    /// The smaller (per lane).
+    fn minimum(self, other: Self) -> Self;
+    /// The larger (per lane).
+    fn maximum(self, other: Self) -> Self;
+    /// Absolute value (per lane).
+    fn magnitude(self) -> Self;
+}
+
+macro_rules! real_float {
+    ($t:ty) => {
+        impl Real for $t {
+            const ZERO: Self = 0.0;
+            const HALF: Self = 0.5;
+            #[inline(always)]
+            fn minimum(self, other: Self) -> Self {
+                <$t>::min(self, other)
+            }
+            #[inline(always)]
+            fn maximum(self, other: Self) -> Self {
+                <$t>::max(self, other)
+            }
+            #[inline(always)]
+            fn magnitude(self) -> Self {
+                Float::abs(self)
+            }
+        }
+    };
+}
+real_float!(f32);
+real_float!(f64);
 
 /// Box bounds `lo <= v <= hi`, per coordinate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,8 +102,9 @@ pub trait ControlAffine<T: Float, const N: usize, const M: usize, const K: usize
 }
 
 /// `p^T B`: the coefficient of each input in `p · f`.
-fn coefficients<T: Float, const N: usize, const M: usize>(b: &[[T; M]; N], p: &[T; N]) -> [T; M] {
-    let mut c = [T::zero(); M];
+#[inline(always)]
+fn coefficients<T: Real, const N: usize, const M: usize>(b: &[[T; M]; N], p: &[T; N]) -> [T; M] {
+    let mut c = [T::ZERO; M];
     for (row, pi) in b.iter().zip(p) {
         for (cj, bij) in c.iter_mut().zip(row) {
             *cj = *cj + *pi * *bij;
@@ -88,16 +133,16 @@ pub fn bang_bang<T: Float, const M: usize>(c: &[T; M], bounds: &Bounds<T, M>, ro
 }
 
 /// `opt over the box of c · v`, as `role` says (`Absent`: the value at the midpoint).
-fn optimal_term<T: Float, const M: usize>(c: &[T; M], bounds: &Bounds<T, M>, role: Role) -> T {
-    let two = T::one() + T::one();
-    let mut sum = T::zero();
+#[inline(always)]
+fn optimal_term<T: Real, const M: usize>(c: &[T; M], bounds: &Bounds<T, M>, role: Role) -> T {
+    let mut sum = T::ZERO;
     for ((cj, lo), hi) in c.iter().zip(&bounds.lo).zip(&bounds.hi) {
         let (a, b) = (*cj * *lo, *cj * *hi);
         sum = sum
             + match role {
-                Role::Maximize => a.max(b),
-                Role::Minimize => a.min(b),
-                Role::Absent => (a + b) / two,
+                Role::Maximize => a.maximum(b),
+                Role::Minimize => a.minimum(b),
+                Role::Absent => (a + b) * T::HALF,
             };
     }
     sum
@@ -112,7 +157,7 @@ pub fn optimal_control<T, S, const N: usize, const M: usize, const K: usize>(
     role: Role,
 ) -> [T; M]
 where
-    T: Float,
+    T: Float + Real,
     S: ControlAffine<T, N, M, K>,
 {
     bang_bang(
@@ -130,7 +175,7 @@ pub fn optimal_disturbance<T, S, const N: usize, const M: usize, const K: usize>
     role: Role,
 ) -> [T; K]
 where
-    T: Float,
+    T: Float + Real,
     S: ControlAffine<T, N, M, K>,
 {
     bang_bang(
@@ -138,6 +183,139 @@ where
         &model.disturbance_bounds(),
         role,
     )
+}
+
+/// The pieces of a control-affine model evaluated at one state: `f0(x)`, `G(x)`, `E(x)`.
+/// The offline solver caches these per grid node; `hamiltonian` and friends evaluate them on
+/// the spot. Both then go through the same `*_from_parts` functions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Parts<T, const N: usize, const M: usize, const K: usize> {
+    /// Drift `f0(x)`.
+    pub drift: [T; N],
+    /// Control matrix `G(x)`.
+    pub control: [[T; M]; N],
+    /// Disturbance matrix `E(x)`.
+    pub disturbance: [[T; K]; N],
+}
+
+impl<T: Float, const N: usize, const M: usize, const K: usize> Parts<T, N, M, K> {
+    /// Evaluates the model's pieces at `x`.
+    #[inline(always)]
+    pub fn of<S: ControlAffine<T, N, M, K>>(model: &S, x: &[T; N]) -> Self {
+        Self {
+            drift: model.drift(x),
+            control: model.control_matrix(x),
+            disturbance: model.disturbance_matrix(x),
+        }
+    }
+}
+
+/// `H = p · f0 + opt_u p^T G u + opt_d p^T E d` from evaluated pieces.
+#[inline(always)]
+pub fn hamiltonian_from_parts<T: Real, const N: usize, const M: usize, const K: usize>(
+    parts: &Parts<T, N, M, K>,
+    p: &[T; N],
+    bounds: (&Bounds<T, M>, &Bounds<T, K>),
+    roles: (Role, Role),
+) -> T {
+    let drift = parts.drift.iter().zip(p).fold(T::ZERO, |s, (f, pi)| s + *f * *pi);
+    drift
+        + optimal_term(&coefficients(&parts.control, p), bounds.0, roles.0)
+        + optimal_term(&coefficients(&parts.disturbance, p), bounds.1, roles.1)
+}
+
+/// `|∂H/∂p_i| <= |f0_i| + Σ_j |G_ij| max|u_j| + Σ_k |E_ik| max|d_k|` from evaluated pieces:
+/// the bound over every gradient (global and local Lax–Friedrichs dissipation, and the CFL).
+#[inline(always)]
+pub fn max_abs_partials_from_parts<T: Real, const N: usize, const M: usize, const K: usize>(
+    parts: &Parts<T, N, M, K>,
+    bounds: (&Bounds<T, M>, &Bounds<T, K>),
+) -> [T; N] {
+    let umax: [T; M] = core::array::from_fn(|j| extent(bounds.0, j));
+    let dmax: [T; K] = core::array::from_fn(|k| extent(bounds.1, k));
+    let mut a = parts.drift;
+    for ((ai, gi), ei) in a.iter_mut().zip(&parts.control).zip(&parts.disturbance) {
+        *ai = ai.magnitude()
+            + gi.iter().zip(&umax).fold(T::ZERO, |s, (g, m)| s + g.magnitude() * *m)
+            + ei.iter().zip(&dmax).fold(T::ZERO, |s, (e, m)| s + e.magnitude() * *m);
+    }
+    a
+}
+
+/// `max |∂H/∂p_i|` over the gradients in the box `[lo, hi]` (per coordinate): where the
+/// switching coefficient of an input keeps its sign over the box, the optimal input is fixed
+/// and contributes exactly; elsewhere it contributes its full range. This is the
+/// local-local Lax–Friedrichs dissipation, never larger than `max_abs_partials_from_parts`.
+#[inline(always)]
+pub fn partial_bounds_over_box<T: Float + Real, const N: usize, const M: usize, const K: usize>(
+    parts: &Parts<T, N, M, K>,
+    bounds: (&Bounds<T, M>, &Bounds<T, K>),
+    roles: (Role, Role),
+    lo: &[T; N],
+    hi: &[T; N],
+) -> [T; N] {
+    // Range of the coefficient c_j = Σ_i p_i B_ij over the box.
+    fn fixed_inputs<T: Float, const N: usize, const J: usize>(
+        b: &[[T; J]; N],
+        lo: &[T; N],
+        hi: &[T; N],
+        bounds: &Bounds<T, J>,
+        role: Role,
+    ) -> [Option<T>; J] {
+        let mut out = [None; J];
+        for (j, o) in out.iter_mut().enumerate() {
+            let (mut cmin, mut cmax) = (T::zero(), T::zero());
+            for ((row, l), h) in b.iter().zip(lo).zip(hi) {
+                let bij = row.get(j).copied().unwrap_or(T::zero());
+                let (x, y) = (bij * *l, bij * *h);
+                cmin = cmin + x.min(y);
+                cmax = cmax + x.max(y);
+            }
+            let sign = if cmin > T::zero() {
+                Some(T::one())
+            } else if cmax < T::zero() {
+                Some(-T::one())
+            } else {
+                None
+            };
+            *o = sign.map(|s| bang_bang(&[s], &single(bounds, j), role)[0]);
+        }
+        out
+    }
+    fn single<T: Float, const J: usize>(b: &Bounds<T, J>, j: usize) -> Bounds<T, 1> {
+        Bounds {
+            lo: [b.lo.get(j).copied().unwrap_or(T::zero())],
+            hi: [b.hi.get(j).copied().unwrap_or(T::zero())],
+        }
+    }
+    let u = fixed_inputs(&parts.control, lo, hi, bounds.0, roles.0);
+    let d = fixed_inputs(&parts.disturbance, lo, hi, bounds.1, roles.1);
+    let mut a = parts.drift;
+    for ((ai, gi), ei) in a.iter_mut().zip(&parts.control).zip(&parts.disturbance) {
+        let mut exact = *ai;
+        let mut free = <T as Real>::ZERO;
+        for (j, (g, uj)) in gi.iter().zip(&u).enumerate() {
+            match uj {
+                Some(v) => exact = exact + *g * *v,
+                None => free = free + g.magnitude() * extent(bounds.0, j),
+            }
+        }
+        for (k, (e, dk)) in ei.iter().zip(&d).enumerate() {
+            match dk {
+                Some(v) => exact = exact + *e * *v,
+                None => free = free + e.magnitude() * extent(bounds.1, k),
+            }
+        }
+        *ai = exact.magnitude() + free;
+    }
+    a
+}
+
+#[inline(always)]
+fn extent<T: Real, const J: usize>(b: &Bounds<T, J>, j: usize) -> T {
+    let lo = b.lo.get(j).copied().unwrap_or(T::ZERO);
+    let hi = b.hi.get(j).copied().unwrap_or(T::ZERO);
+    lo.magnitude().maximum(hi.magnitude())
 }
 
 /// `H(x, p) = p · f0(x) + opt_u p^T G u + opt_d p^T E d`, in closed form.
@@ -149,21 +327,11 @@ pub fn hamiltonian<T, S, const N: usize, const M: usize, const K: usize>(
     disturbance: Role,
 ) -> T
 where
-    T: Float,
+    T: Float + Real,
     S: ControlAffine<T, N, M, K>,
 {
-    let drift = model.drift(x).iter().zip(p).fold(T::zero(), |s, (f, pi)| s + *f * *pi);
-    drift
-        + optimal_term(
-            &coefficients(&model.control_matrix(x), p),
-            &model.control_bounds(),
-            control,
-        )
-        + optimal_term(
-            &coefficients(&model.disturbance_matrix(x), p),
-            &model.disturbance_bounds(),
-            disturbance,
-        )
+    let (ub, db) = (model.control_bounds(), model.disturbance_bounds());
+    hamiltonian_from_parts(&Parts::of(model, x), p, (&ub, &db), (control, disturbance))
 }
 
 /// `f(x, u, d) = f0(x) + G(x) u + E(x) d`, for simulation.
@@ -174,7 +342,7 @@ pub fn dynamics<T, S, const N: usize, const M: usize, const K: usize>(
     d: &[T; K],
 ) -> [T; N]
 where
-    T: Float,
+    T: Float + Real,
     S: ControlAffine<T, N, M, K>,
 {
     let mut f = model.drift(x);
@@ -188,34 +356,14 @@ where
     f
 }
 
-/// Upper bound of `|∂H/∂p_i|` at `x` over all inputs: `|f0_i| + Σ_j |G_ij| max|u_j| +
-/// Σ_k |E_ik| max|d_k|`. These are the Lax–Friedrichs dissipation coefficients.
+/// Upper bound of `|∂H/∂p_i|` at `x` over all inputs (see [`max_abs_partials_from_parts`]).
 pub fn max_abs_partials<T, S, const N: usize, const M: usize, const K: usize>(model: &S, x: &[T; N]) -> [T; N]
 where
-    T: Float,
+    T: Float + Real,
     S: ControlAffine<T, N, M, K>,
 {
-    let ub = model.control_bounds();
-    let db = model.disturbance_bounds();
-    let umax: [T; M] = core::array::from_fn(|j| {
-        let lo = ub.lo.get(j).copied().unwrap_or(T::zero());
-        let hi = ub.hi.get(j).copied().unwrap_or(T::zero());
-        lo.abs().max(hi.abs())
-    });
-    let dmax: [T; K] = core::array::from_fn(|k| {
-        let lo = db.lo.get(k).copied().unwrap_or(T::zero());
-        let hi = db.hi.get(k).copied().unwrap_or(T::zero());
-        lo.abs().max(hi.abs())
-    });
-    let mut a = model.drift(x);
-    let g = model.control_matrix(x);
-    let e = model.disturbance_matrix(x);
-    for ((ai, gi), ei) in a.iter_mut().zip(&g).zip(&e) {
-        *ai = ai.abs()
-            + gi.iter().zip(&umax).fold(T::zero(), |s, (g, m)| s + g.abs() * *m)
-            + ei.iter().zip(&dmax).fold(T::zero(), |s, (e, m)| s + e.abs() * *m);
-    }
-    a
+    let (ub, db) = (model.control_bounds(), model.disturbance_bounds());
+    max_abs_partials_from_parts(&Parts::of(model, x), (&ub, &db))
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! it, and `Model` answers for it at run time without knowing its dimensions statically.
 
 use super::{
-    Air3d, ControlAffine, DoubleIntegrator, Float, PlanarPointMass, SpatialPointMass, dynamics, hamiltonian,
+    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, Float, PlanarPointMass, SpatialPointMass, dynamics, hamiltonian,
     optimal_control, optimal_disturbance,
 };
 use core::fmt;
@@ -23,6 +23,8 @@ pub enum ModelId {
     PlanarPointMass = 3,
     /// [`SpatialPointMass`] (6 states, 3 controls, 3 disturbances).
     SpatialPointMass = 4,
+    /// [`DubinsCar`] (3 states, 1 control, 2 disturbances).
+    DubinsCar = 5,
 }
 
 impl ModelId {
@@ -41,6 +43,7 @@ impl ModelId {
             2 => Self::Air3d,
             3 => Self::PlanarPointMass,
             4 => Self::SpatialPointMass,
+            5 => Self::DubinsCar,
             _ => return None,
         })
     }
@@ -51,6 +54,7 @@ impl ModelId {
             Self::Air3d => "air3d",
             Self::PlanarPointMass => "planar_point_mass",
             Self::SpatialPointMass => "spatial_point_mass",
+            Self::DubinsCar => "dubins_car",
         }
     }
     /// Looks a model up by its spec name.
@@ -64,6 +68,7 @@ impl ModelId {
             Self::Air3d => &Air3d::<f32>::PARAMS,
             Self::PlanarPointMass => &PlanarPointMass::<f32>::PARAMS,
             Self::SpatialPointMass => &SpatialPointMass::<f32>::PARAMS,
+            Self::DubinsCar => &DubinsCar::<f32>::PARAMS,
         }
     }
     /// Names of the state coordinates.
@@ -73,6 +78,7 @@ impl ModelId {
             Self::Air3d => &Air3d::<f32>::STATES,
             Self::PlanarPointMass => &PlanarPointMass::<f32>::STATES,
             Self::SpatialPointMass => &SpatialPointMass::<f32>::STATES,
+            Self::DubinsCar => &DubinsCar::<f32>::STATES,
         }
     }
     /// Number of states.
@@ -82,14 +88,18 @@ impl ModelId {
     /// Number of controls.
     pub const fn control_dim(self) -> usize {
         match self {
-            Self::DoubleIntegrator | Self::Air3d => 1,
+            Self::DoubleIntegrator | Self::Air3d | Self::DubinsCar => 1,
             Self::PlanarPointMass => 2,
             Self::SpatialPointMass => 3,
         }
     }
     /// Number of disturbances.
     pub const fn disturbance_dim(self) -> usize {
-        self.control_dim()
+        match self {
+            Self::DoubleIntegrator | Self::Air3d => 1,
+            Self::PlanarPointMass | Self::DubinsCar => 2,
+            Self::SpatialPointMass => 3,
+        }
     }
 }
 
@@ -197,6 +207,8 @@ pub enum Model {
     PlanarPointMass(PlanarPointMass<f32>),
     /// See [`SpatialPointMass`].
     SpatialPointMass(SpatialPointMass<f32>),
+    /// See [`DubinsCar`].
+    DubinsCar(DubinsCar<f32>),
 }
 
 fn arr<const N: usize>(v: &[f32]) -> Result<&[f32; N], ModelError> {
@@ -276,6 +288,7 @@ macro_rules! each_model {
             Model::Air3d($m) => $body,
             Model::PlanarPointMass($m) => $body,
             Model::SpatialPointMass($m) => $body,
+            Model::DubinsCar($m) => $body,
         }
     };
 }
@@ -297,6 +310,7 @@ impl Model {
             ModelId::Air3d => Model::Air3d(Air3d::from_params(params).map_err(named)?),
             ModelId::PlanarPointMass => Model::PlanarPointMass(PlanarPointMass::from_params(params).map_err(named)?),
             ModelId::SpatialPointMass => Model::SpatialPointMass(SpatialPointMass::from_params(params).map_err(named)?),
+            ModelId::DubinsCar => Model::DubinsCar(DubinsCar::from_params(params).map_err(named)?),
         })
     }
 
@@ -307,6 +321,7 @@ impl Model {
             Model::Air3d(_) => ModelId::Air3d,
             Model::PlanarPointMass(_) => ModelId::PlanarPointMass,
             Model::SpatialPointMass(_) => ModelId::SpatialPointMass,
+            Model::DubinsCar(_) => ModelId::DubinsCar,
         }
     }
 

@@ -1,0 +1,319 @@
+//! A cache of the model's pieces `f0(x)`, `G(x)`, `E(x)` on the grid, so the solver does not
+//! re-evaluate trigonometry at every node of every stage. Each entry of the pieces is probed
+//! for the axes it depends on (evaluating the runtime model itself), and tabulated over just
+//! those axes: air3D's `f0_1 = -ve + vp cos x3` becomes a table over x3 alone. Where the
+//! tables would exceed one grid of memory, entries are evaluated by the model per node instead.
+
+use crate::grid::Grid;
+use reachtab_runtime::models::{Bounds, ControlAffine, Parts};
+
+/// How one entry of the pieces varies over the grid.
+#[derive(Debug, Clone)]
+struct Entry {
+    /// Table index step per axis (0 where the entry does not depend on the axis).
+    strides: Vec<usize>,
+    /// Whether it depends on the last (row) axis.
+    along_row: bool,
+    /// Values over the axes it depends on, row-major in grid axis order.
+    table: Vec<f32>,
+}
+
+/// Tabulated or directly evaluated model pieces.
+pub(crate) struct Coefficients<'m, S, const N: usize, const M: usize, const K: usize> {
+    model: &'m S,
+    /// `None`: evaluate the model per node.
+    entries: Option<Vec<Entry>>,
+    nodes: Vec<Vec<f32>>,
+    pub control_bounds: Bounds<f32, M>,
+    pub disturbance_bounds: Bounds<f32, K>,
+}
+
+/// Number of scalar entries in `Parts<_, N, M, K>`.
+pub(crate) const fn entry_count(n: usize, m: usize, k: usize) -> usize {
+    n + n * m + n * k
+}
+
+fn flatten<const N: usize, const M: usize, const K: usize>(p: &Parts<f32, N, M, K>, out: &mut [f32]) {
+    let mut it = out.iter_mut();
+    for v in p
+        .drift
+        .iter()
+        .chain(p.control.iter().flatten())
+        .chain(p.disturbance.iter().flatten())
+    {
+        if let Some(o) = it.next() {
+            *o = *v;
+        }
+    }
+}
+
+impl<'m, S, const N: usize, const M: usize, const K: usize> Coefficients<'m, S, N, M, K>
+where
+    S: ControlAffine<f32, N, M, K> + Sync,
+{
+    pub(crate) const ENTRIES: usize = entry_count(N, M, K);
+
+    /// Probes and tabulates the model's pieces on `grid`.
+    pub(crate) fn new(model: &'m S, grid: &Grid) -> Self {
+        let nodes: Vec<Vec<f32>> = grid
+            .axes()
+            .iter()
+            .map(|a| (0..a.n).map(|i| a.node(i) as f32).collect())
+            .collect();
+        let masks = probe(model, &nodes);
+        let shape: Vec<usize> = grid.axes().iter().map(|a| a.n as usize).collect();
+        let total: usize = masks
+            .iter()
+            .map(|m| {
+                m.iter()
+                    .zip(&shape)
+                    .filter(|(d, _)| **d)
+                    .map(|(_, n)| n)
+                    .product::<usize>()
+            })
+            .sum();
+        let entries = (total <= grid.len()).then(|| {
+            masks
+                .iter()
+                .enumerate()
+                .map(|(e, mask)| tabulate_entry(model, &nodes, &shape, mask, e))
+                .collect()
+        });
+        Self {
+            model,
+            entries,
+            nodes,
+            control_bounds: model.control_bounds(),
+            disturbance_bounds: model.disturbance_bounds(),
+        }
+    }
+
+    /// Whether the pieces are tabulated (rather than evaluated per node).
+    pub(crate) fn tabulated(&self) -> bool {
+        self.entries.is_some()
+    }
+
+    /// Fills `out[e][i]` with entry `e` at node `i` of the row whose leading indices are
+    /// `lead` (the first N-1 axes). `out` holds `ENTRIES` slices of the row's length.
+    pub(crate) fn fill_row(&self, lead: &[usize], out: &mut [Vec<f32>]) {
+        match &self.entries {
+            Some(entries) => {
+                for (entry, row) in entries.iter().zip(out.iter_mut()) {
+                    let base: usize = lead.iter().zip(&entry.strides).map(|(i, s)| i * s).sum();
+                    if entry.along_row {
+                        let src = &entry.table[base..base + row.len()];
+                        row.copy_from_slice(src);
+                    } else {
+                        row.fill(entry.table[base]);
+                    }
+                }
+            }
+            None => {
+                let mut x = [0.0f32; N];
+                for (k, &i) in lead.iter().enumerate() {
+                    x[k] = self.nodes[k][i];
+                }
+                let len = out.first().map_or(0, Vec::len);
+                for i in 0..len {
+                    x[N - 1] = self.nodes[N - 1][i];
+                    let p = Parts::of(self.model, &x);
+                    let values = p
+                        .drift
+                        .iter()
+                        .chain(p.control.iter().flatten())
+                        .chain(p.disturbance.iter().flatten());
+                    for (row, v) in out.iter_mut().zip(values) {
+                        row[i] = *v;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The pieces at one node, from row arrays filled by `fill_row`.
+    #[inline(always)]
+    pub(crate) fn parts_at(rows: &[Vec<f32>], i: usize) -> Parts<f32, N, M, K> {
+        let mut it = rows.iter().map(|r| r[i]);
+        let mut next = || it.next().unwrap_or(0.0);
+        let drift = std::array::from_fn(|_| next());
+        let control = std::array::from_fn(|_| std::array::from_fn(|_| next()));
+        let disturbance = std::array::from_fn(|_| std::array::from_fn(|_| next()));
+        Parts {
+            drift,
+            control,
+            disturbance,
+        }
+    }
+}
+
+/// Which axes each entry depends on. An entry is taken to be independent of axis k when
+/// changing x_k between nodes never changes its value (bit for bit) at a spread of states.
+fn probe<S, const N: usize, const M: usize, const K: usize>(model: &S, nodes: &[Vec<f32>]) -> Vec<[bool; N]>
+where
+    S: ControlAffine<f32, N, M, K>,
+{
+    let count = entry_count(N, M, K);
+    let mut masks = vec![[false; N]; count];
+    let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut pick = |len: usize| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % len as u64) as usize
+    };
+    let mut a = vec![0.0f32; count];
+    let mut b = vec![0.0f32; count];
+    for _ in 0..32 {
+        let x: [f32; N] = std::array::from_fn(|k| nodes[k][pick(nodes[k].len())]);
+        flatten(&Parts::of(model, &x), &mut a);
+        for k in 0..N {
+            let mut y = x;
+            y[k] = nodes[k][pick(nodes[k].len())];
+            flatten(&Parts::of(model, &y), &mut b);
+            for (m, (va, vb)) in masks.iter_mut().zip(a.iter().zip(&b)) {
+                if va.to_bits() != vb.to_bits() {
+                    m[k] = true;
+                }
+            }
+        }
+    }
+    masks
+}
+
+fn tabulate_entry<S, const N: usize, const M: usize, const K: usize>(
+    model: &S,
+    nodes: &[Vec<f32>],
+    shape: &[usize],
+    mask: &[bool; N],
+    e: usize,
+) -> Entry
+where
+    S: ControlAffine<f32, N, M, K>,
+{
+    // Strides over the masked axes, row-major.
+    let mut strides = vec![0usize; N];
+    let mut size = 1usize;
+    for k in (0..N).rev() {
+        if mask[k] {
+            strides[k] = size;
+            size *= shape[k];
+        }
+    }
+    let mut table = vec![0.0f32; size];
+    let mut flat = vec![0.0f32; entry_count(N, M, K)];
+    let mut idx = [0usize; N];
+    for v in table.iter_mut() {
+        let x: [f32; N] = std::array::from_fn(|k| nodes[k][idx[k]]);
+        flatten(&Parts::of(model, &x), &mut flat);
+        *v = flat[e];
+        // Advance the masked multi-index, last axis fastest.
+        for k in (0..N).rev() {
+            if !mask[k] {
+                continue;
+            }
+            idx[k] += 1;
+            if idx[k] < shape[k] {
+                break;
+            }
+            idx[k] = 0;
+        }
+    }
+    Entry {
+        strides,
+        along_row: mask[N - 1],
+        table,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use reachtab_runtime::models::{Air3d, DubinsCar, PlanarPointMass};
+    use reachtab_tables::Axis;
+
+    fn grid3() -> Grid {
+        Grid::new(vec![
+            Axis::bounded(-6.0, 20.0, 9),
+            Axis::bounded(-10.0, 10.0, 7),
+            Axis::periodic(0.0, std::f64::consts::TAU, 8),
+        ])
+    }
+
+    /// Every node's cached pieces equal the model evaluated there, bit for bit.
+    fn check_against_model<S, const N: usize, const M: usize, const K: usize>(model: &S, grid: &Grid)
+    where
+        S: ControlAffine<f32, N, M, K> + Sync,
+    {
+        let c = Coefficients::new(model, grid);
+        let row_len = grid.axes()[N - 1].n as usize;
+        let mut rows = vec![vec![0.0f32; row_len]; Coefficients::<S, N, M, K>::ENTRIES];
+        let mut x64 = vec![0.0; N];
+        for row in 0..grid.len() / row_len {
+            let mut lead = vec![0usize; N - 1];
+            let mut r = row;
+            for k in (0..N - 1).rev() {
+                let n = grid.axes()[k].n as usize;
+                lead[k] = r % n;
+                r /= n;
+            }
+            c.fill_row(&lead, &mut rows);
+            for i in 0..row_len {
+                grid.coords(row * row_len + i, &mut x64);
+                let x: [f32; N] = std::array::from_fn(|k| {
+                    grid.axes()[k].node(if k == N - 1 { i as u64 } else { lead[k] as u64 }) as f32
+                });
+                let want = Parts::of(model, &x);
+                let got = Coefficients::<S, N, M, K>::parts_at(&rows, i);
+                assert_eq!(got, want, "row {row} node {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn air3d_pieces_are_tabulated_over_their_own_axes() {
+        let m = Air3d {
+            evader_speed: 5.0f32,
+            pursuer_speed: 4.0,
+            evader_turn_rate: 1.0,
+            pursuer_turn_rate: 0.5,
+        };
+        let nodes: Vec<Vec<f32>> = grid3()
+            .axes()
+            .iter()
+            .map(|a| (0..a.n).map(|i| a.node(i) as f32).collect())
+            .collect();
+        let masks = probe(&m, &nodes);
+        // f0 = (-ve + vp cos x3, vp sin x3, 0); G = (x2, -x1, -1); E = (0, 0, 1).
+        let want = [
+            [false, false, true],
+            [false, false, true],
+            [false, false, false],
+            [false, true, false],
+            [true, false, false],
+            [false, false, false],
+            [false, false, false],
+            [false, false, false],
+            [false, false, false],
+        ];
+        assert_eq!(masks, want);
+        let c = Coefficients::new(&m, &grid3());
+        assert!(c.tabulated());
+        check_against_model(&m, &grid3());
+    }
+
+    #[test]
+    fn other_models_match_the_model_at_every_node() {
+        let d = DubinsCar {
+            speed: 1.0f32,
+            max_turn_rate: 1.5,
+            max_disturbance: 0.1,
+        };
+        check_against_model(&d, &grid3());
+        let p = PlanarPointMass {
+            max_accel: 1.0f32,
+            max_disturbance: 0.2,
+        };
+        let g4 = Grid::new(vec![Axis::bounded(-1.0, 1.0, 4); 4]);
+        check_against_model(&p, &g4);
+    }
+}

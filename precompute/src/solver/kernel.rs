@@ -1,0 +1,371 @@
+//! The row kernel: for one row of the grid (all nodes along the last axis), the one-sided
+//! derivatives along every axis, the Lax–Friedrichs numerical Hamiltonian from the runtime's
+//! model formulas, and the Runge–Kutta stage update with the mode's post-processing, fused in
+//! one pass. Rows are independent, so rows in parallel give bit-identical results on any
+//! number of threads.
+
+use super::coefficients::Coefficients;
+use super::lanes::{Lanes, W};
+use super::schemes::{Eno2, Eno3, HALO, Scheme, Upwind1, Weno5};
+use crate::spec::SchemeSpec;
+use reachtab_runtime::Role;
+use reachtab_runtime::models::{
+    Bounds, ControlAffine, Parts, Real, hamiltonian_from_parts, max_abs_partials_from_parts, partial_bounds_over_box,
+};
+
+/// What the Hamiltonian is restricted to (a tube keeps V from growing).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Clamp {
+    None,
+    /// `min(H, 0)`: backward reachable tube.
+    NonPositive,
+}
+
+/// Dissipation coefficients.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Alpha<const N: usize> {
+    Global([f32; N]),
+    Local,
+    LocalLocal,
+}
+
+/// Post-processing after a full step, per node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum TargetOp {
+    None,
+    /// `V = min(V, l)` (tube by value).
+    Min,
+    /// `V = max(V, l)` (max over time).
+    Max,
+}
+
+/// Shared, read-only inputs of the last stage of a step.
+pub(crate) struct Finish<'a> {
+    pub target: Option<(&'a [f32], TargetOp)>,
+    /// `g = -sdf(obstacle)`: V is kept at or above it.
+    pub obstacle: Option<&'a [f32]>,
+    /// Time after the step, for the time-to-reach record.
+    pub tau: f32,
+}
+
+pub(crate) struct Kernel<'a, 'm, S, const N: usize, const M: usize, const K: usize> {
+    pub coef: &'a Coefficients<'m, S, N, M, K>,
+    pub shape: [usize; N],
+    pub periodic: [bool; N],
+    pub inv_dx: [f32; N],
+    pub scheme: SchemeSpec,
+    pub alpha: Alpha<N>,
+    pub roles: (Role, Role),
+    pub clamp: Clamp,
+}
+
+/// Per-task working memory: O(row length), reused across rows. Arrays of one kind are stored
+/// back to back (`pl[k * len + i]`).
+pub(crate) struct Scratch {
+    len: usize,
+    pl: Vec<f32>,
+    pr: Vec<f32>,
+    coef: Vec<Vec<f32>>,
+    padded: Vec<f32>,
+    ghosts: Vec<Vec<f32>>,
+    rate: Vec<f32>,
+    lead: Vec<usize>,
+}
+
+impl Scratch {
+    pub(crate) fn new(n: usize, entries: usize, row: usize) -> Self {
+        Self {
+            len: row,
+            pl: vec![0.0; n * row],
+            pr: vec![0.0; n * row],
+            coef: vec![vec![0.0; row]; entries],
+            padded: vec![0.0; row + 2 * HALO],
+            ghosts: vec![vec![0.0; row]; 2 * HALO + 1],
+            rate: vec![0.0; row],
+            lead: vec![0; n],
+        }
+    }
+}
+
+/// Ghost value `d` nodes beyond boundary value `b0` whose inner neighbour is `b1`:
+/// linear extrapolation away from zero, so no spurious zero level enters from the boundary.
+#[inline(always)]
+fn ghost(b0: f32, b1: f32, d: f32) -> f32 {
+    let s = if b0 > 0.0 {
+        1.0
+    } else if b0 < 0.0 {
+        -1.0
+    } else {
+        0.0
+    };
+    b0 + d * (b0 - b1).abs() * s
+}
+
+#[inline(always)]
+fn sweep<D: Scheme>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
+    let n = pl.len();
+    let pr = &mut pr[..n];
+    let (r0, r1, r2, r3, r4, r5, r6) = (
+        &rows[0][..n],
+        &rows[1][..n],
+        &rows[2][..n],
+        &rows[3][..n],
+        &rows[4][..n],
+        &rows[5][..n],
+        &rows[6][..n],
+    );
+    for i in 0..n {
+        let (l, r) = D::derivatives(&[r0[i], r1[i], r2[i], r3[i], r4[i], r5[i], r6[i]], inv_dx);
+        pl[i] = l;
+        pr[i] = r;
+    }
+}
+
+#[inline(always)]
+fn sweep_padded<D: Scheme>(padded: &[f32], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
+    let n = pl.len();
+    let pr = &mut pr[..n];
+    let p = &padded[..n + 2 * HALO];
+    for i in 0..n {
+        let (l, r) = D::derivatives(
+            &[p[i], p[i + 1], p[i + 2], p[i + 3], p[i + 4], p[i + 5], p[i + 6]],
+            inv_dx,
+        );
+        pl[i] = l;
+        pr[i] = r;
+    }
+}
+
+impl<S, const N: usize, const M: usize, const K: usize> Kernel<'_, '_, S, N, M, K>
+where
+    S: ControlAffine<f32, N, M, K> + Sync,
+{
+    pub(crate) fn row_len(&self) -> usize {
+        self.shape[N - 1]
+    }
+
+    /// Row stride (in rows) of axis `k < N - 1`.
+    fn row_stride(&self, k: usize) -> usize {
+        self.shape[k + 1..N - 1].iter().product()
+    }
+
+    fn decompose(&self, mut row: usize, lead: &mut [usize]) {
+        for k in (0..N - 1).rev() {
+            lead[k] = row % self.shape[k];
+            row /= self.shape[k];
+        }
+    }
+
+    /// One-sided derivatives of `src` along every axis, for row `row`.
+    #[inline(always)]
+    fn derivatives<D: Scheme>(&self, src: &[f32], row: usize, s: &mut Scratch) {
+        let len = self.row_len();
+        let Scratch {
+            pl,
+            pr,
+            padded,
+            ghosts,
+            lead,
+            ..
+        } = s;
+        let at = |r: usize| &src[r * len..(r + 1) * len];
+        for k in 0..N - 1 {
+            let (idx, n, rs) = (lead[k] as isize, self.shape[k] as isize, self.row_stride(k) as isize);
+            // Fill ghost rows where the stencil leaves a non-periodic axis.
+            for (slot, m) in (-(HALO as isize)..=HALO as isize).enumerate() {
+                let t = idx + m;
+                if (0..n).contains(&t) || self.periodic[k] {
+                    continue;
+                }
+                let (b0, b1, d) = if t < 0 { (0, 1, -t) } else { (n - 1, n - 2, t - (n - 1)) };
+                let r0 = at((row as isize + (b0 - idx) * rs) as usize);
+                let r1 = at((row as isize + (b1 - idx) * rs) as usize);
+                for ((g, &a), &b) in ghosts[slot].iter_mut().zip(r0).zip(r1) {
+                    *g = ghost(a, b, d as f32);
+                }
+            }
+            let rows: [&[f32]; 7] = std::array::from_fn(|slot| {
+                let t = idx + slot as isize - HALO as isize;
+                if (0..n).contains(&t) {
+                    at((row as isize + (t - idx) * rs) as usize)
+                } else if self.periodic[k] {
+                    at((row as isize + (t.rem_euclid(n) - idx) * rs) as usize)
+                } else {
+                    &ghosts[slot][..]
+                }
+            });
+            sweep::<D>(
+                rows,
+                &mut pl[k * len..(k + 1) * len],
+                &mut pr[k * len..(k + 1) * len],
+                self.inv_dx[k],
+            );
+        }
+        // The row axis: pad the row with ghost nodes.
+        let r = at(row);
+        padded[HALO..HALO + len].copy_from_slice(r);
+        for d in 1..=HALO {
+            let (lo, hi) = if self.periodic[N - 1] {
+                (
+                    r[(len as isize - d as isize).rem_euclid(len as isize) as usize],
+                    r[(d - 1) % len],
+                )
+            } else {
+                (ghost(r[0], r[1], d as f32), ghost(r[len - 1], r[len - 2], d as f32))
+            };
+            padded[HALO - d] = lo;
+            padded[HALO + len - 1 + d] = hi;
+        }
+        let last = (N - 1) * len..N * len;
+        sweep_padded::<D>(padded, &mut pl[last.clone()], &mut pr[last], self.inv_dx[N - 1]);
+    }
+
+    /// dV/dτ at every node of `row`, into `s.rate`. The runtime's formulas run on blocks of
+    /// `W` nodes (`Lanes`), which the compiler vectorizes.
+    #[inline(always)]
+    fn rates<D: Scheme>(&self, src: &[f32], row: usize, s: &mut Scratch) {
+        let mut lead = std::mem::take(&mut s.lead);
+        self.decompose(row, &mut lead);
+        s.lead = lead;
+        self.derivatives::<D>(src, row, s);
+        self.coef.fill_row(&s.lead[..N - 1], &mut s.coef);
+        let len = s.len;
+        let splat_bounds = |b: &Bounds<f32, M>| Bounds::<Lanes, M> {
+            lo: std::array::from_fn(|j| Lanes::splat(b.lo[j])),
+            hi: std::array::from_fn(|j| Lanes::splat(b.hi[j])),
+        };
+        let ub = splat_bounds(&self.coef.control_bounds);
+        let db = Bounds::<Lanes, K> {
+            lo: std::array::from_fn(|j| Lanes::splat(self.coef.disturbance_bounds.lo[j])),
+            hi: std::array::from_fn(|j| Lanes::splat(self.coef.disturbance_bounds.hi[j])),
+        };
+        let scalar_bounds = (&self.coef.control_bounds, &self.coef.disturbance_bounds);
+        let pls: [&[f32]; N] = std::array::from_fn(|k| &s.pl[k * len..(k + 1) * len]);
+        let prs: [&[f32]; N] = std::array::from_fn(|k| &s.pr[k * len..(k + 1) * len]);
+        let coef = &s.coef;
+        let mut i0 = 0;
+        while i0 < len {
+            let mut rows = coef.iter().map(|r| Lanes::load(r, i0));
+            let mut next = || rows.next().unwrap_or(Lanes::ZERO);
+            let drift = std::array::from_fn(|_| next());
+            let control = std::array::from_fn(|_| std::array::from_fn(|_| next()));
+            let disturbance = std::array::from_fn(|_| std::array::from_fn(|_| next()));
+            let parts = Parts {
+                drift,
+                control,
+                disturbance,
+            };
+            let pl: [Lanes; N] = std::array::from_fn(|k| Lanes::load(pls[k], i0));
+            let pr: [Lanes; N] = std::array::from_fn(|k| Lanes::load(prs[k], i0));
+            let p: [Lanes; N] = std::array::from_fn(|k| (pl[k] + pr[k]) * Lanes::HALF);
+            let h = hamiltonian_from_parts(&parts, &p, (&ub, &db), self.roles);
+            let alpha: [Lanes; N] = match self.alpha {
+                Alpha::Global(a) => a.map(Lanes::splat),
+                Alpha::Local => max_abs_partials_from_parts(&parts, (&ub, &db)),
+                Alpha::LocalLocal => {
+                    // Sign tests per input: per node, with the scalar formula.
+                    let mut out = [Lanes::ZERO; N];
+                    for b in 0..W.min(len - i0) {
+                        let node = Coefficients::<S, N, M, K>::parts_at(coef, i0 + b);
+                        let lo = std::array::from_fn(|k| pl[k].0[b].min(pr[k].0[b]));
+                        let hi = std::array::from_fn(|k| pl[k].0[b].max(pr[k].0[b]));
+                        let a = partial_bounds_over_box(&node, scalar_bounds, self.roles, &lo, &hi);
+                        for k in 0..N {
+                            out[k].0[b] = a[k];
+                        }
+                    }
+                    out
+                }
+            };
+            let mut r = h;
+            for k in 0..N {
+                r = r + alpha[k] * Lanes::HALF * (pr[k] - pl[k]);
+            }
+            for (b, out) in s.rate[i0..len.min(i0 + W)].iter_mut().enumerate() {
+                let v = r.0[b];
+                // Not `f32::min`, which would turn a NaN into 0 and hide a divergence.
+                *out = match self.clamp {
+                    Clamp::NonPositive if v > 0.0 => 0.0,
+                    _ => v,
+                };
+            }
+            i0 += W;
+        }
+    }
+
+    /// One Runge–Kutta stage on the rows of `out` starting at row `first_row`:
+    /// `out = a u + b (src + dt L(src))`, where `u` is `old` or, if `None`, `out`'s own old
+    /// values. With `finish`, also the mode's post-processing and the time-to-reach record;
+    /// returns the largest |change| of V over the step in these rows.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn stage_rows(
+        &self,
+        src: &[f32],
+        old: Option<&[f32]>,
+        out: &mut [f32],
+        ttr: Option<&mut [f32]>,
+        first_row: usize,
+        abt: (f32, f32, f32),
+        finish: Option<&Finish<'_>>,
+        s: &mut Scratch,
+    ) -> f32 {
+        match self.scheme {
+            SchemeSpec::Upwind1 => self.stage_rows_with::<Upwind1>(src, old, out, ttr, first_row, abt, finish, s),
+            SchemeSpec::Eno2 => self.stage_rows_with::<Eno2>(src, old, out, ttr, first_row, abt, finish, s),
+            SchemeSpec::Eno3 => self.stage_rows_with::<Eno3>(src, old, out, ttr, first_row, abt, finish, s),
+            SchemeSpec::Weno5 => self.stage_rows_with::<Weno5>(src, old, out, ttr, first_row, abt, finish, s),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn stage_rows_with<D: Scheme>(
+        &self,
+        src: &[f32],
+        old: Option<&[f32]>,
+        out: &mut [f32],
+        mut ttr: Option<&mut [f32]>,
+        first_row: usize,
+        (a, b, dt): (f32, f32, f32),
+        finish: Option<&Finish<'_>>,
+        s: &mut Scratch,
+    ) -> f32 {
+        let len = self.row_len();
+        let mut max_change = 0.0f32;
+        for (j, out_row) in out.chunks_mut(len).enumerate() {
+            let row = first_row + j;
+            let base = row * len;
+            self.rates::<D>(src, row, s);
+            let src_row = &src[base..base + len];
+            let old_row = old.map(|o| &o[base..base + len]);
+            for i in 0..len {
+                let u_old = match old_row {
+                    Some(o) => o[i],
+                    None => out_row[i],
+                };
+                let mut v = a * u_old + b * (src_row[i] + dt * s.rate[i]);
+                if let Some(f) = finish {
+                    if let Some((l, op)) = f.target {
+                        v = match op {
+                            TargetOp::None => v,
+                            TargetOp::Min => v.min(l[base + i]),
+                            TargetOp::Max => v.max(l[base + i]),
+                        };
+                    }
+                    if let Some(g) = f.obstacle {
+                        v = v.max(g[base + i]);
+                    }
+                    max_change = max_change.max((v - u_old).abs());
+                    if let Some(t) = ttr.as_deref_mut()
+                        && v <= 0.0
+                        && t[j * len + i] == f32::INFINITY
+                    {
+                        t[j * len + i] = f.tau;
+                    }
+                }
+                out_row[i] = v;
+            }
+        }
+        max_change
+    }
+}

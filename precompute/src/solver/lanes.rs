@@ -1,0 +1,115 @@
+//! Eight nodes at once: a plain array type with element-wise arithmetic, implementing the
+//! runtime's `Real`, so the runtime's Hamiltonian formulas run over blocks of nodes and the
+//! compiler turns them into vector instructions.
+
+use reachtab_runtime::models::Real;
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Nodes per block.
+pub(crate) const W: usize = 8;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Lanes(pub [f32; W]);
+
+impl Lanes {
+    #[inline(always)]
+    pub(crate) fn splat(v: f32) -> Self {
+        Lanes([v; W])
+    }
+    /// Nodes `start .. start + W` of `v`, repeating the last node past the end.
+    #[inline(always)]
+    pub(crate) fn load(v: &[f32], start: usize) -> Self {
+        let last = v.len().saturating_sub(1);
+        Lanes(std::array::from_fn(|b| {
+            v.get((start + b).min(last)).copied().unwrap_or(0.0)
+        }))
+    }
+}
+
+macro_rules! binary {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for Lanes {
+            type Output = Lanes;
+            #[inline(always)]
+            fn $f(self, o: Lanes) -> Lanes {
+                Lanes(std::array::from_fn(|b| self.0[b] $op o.0[b]))
+            }
+        }
+    };
+}
+binary!(Add, add, +);
+binary!(Sub, sub, -);
+binary!(Mul, mul, *);
+binary!(Div, div, /);
+
+impl Neg for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn neg(self) -> Lanes {
+        Lanes(self.0.map(|v| -v))
+    }
+}
+
+impl Real for Lanes {
+    const ZERO: Self = Lanes([0.0; W]);
+    const HALF: Self = Lanes([0.5; W]);
+    #[inline(always)]
+    fn minimum(self, o: Self) -> Self {
+        Lanes(std::array::from_fn(|b| self.0[b].min(o.0[b])))
+    }
+    #[inline(always)]
+    fn maximum(self, o: Self) -> Self {
+        Lanes(std::array::from_fn(|b| self.0[b].max(o.0[b])))
+    }
+    #[inline(always)]
+    fn magnitude(self) -> Self {
+        Lanes(self.0.map(f32::abs))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use reachtab_runtime::Role;
+    use reachtab_runtime::models::{Air3d, Bounds, Parts, hamiltonian_from_parts};
+
+    /// The runtime formula on lanes equals the formula on each node alone, bit for bit.
+    #[test]
+    fn lanes_agree_with_scalars() {
+        let m = Air3d {
+            evader_speed: 5.0f32,
+            pursuer_speed: 4.0,
+            evader_turn_rate: 1.0,
+            pursuer_turn_rate: 0.5,
+        };
+        let xs: Vec<[f32; 3]> = (0..W)
+            .map(|b| [b as f32 - 3.0, 2.0 - 0.7 * b as f32, 0.4 * b as f32])
+            .collect();
+        let ps: Vec<[f32; 3]> = (0..W)
+            .map(|b| [0.3 * b as f32 - 1.0, 0.5, -0.2 * b as f32 + 0.3])
+            .collect();
+        let roles = (Role::Maximize, Role::Minimize);
+        let ub = reachtab_runtime::models::ControlAffine::control_bounds(&m);
+        let db = reachtab_runtime::models::ControlAffine::disturbance_bounds(&m);
+        let scalar: Vec<f32> = (0..W)
+            .map(|b| hamiltonian_from_parts(&Parts::of(&m, &xs[b]), &ps[b], (&ub, &db), roles))
+            .collect();
+        let parts: Vec<Parts<f32, 3, 1, 1>> = xs.iter().map(|x| Parts::of(&m, x)).collect();
+        let lp: Parts<Lanes, 3, 1, 1> = Parts {
+            drift: std::array::from_fn(|k| Lanes(std::array::from_fn(|b| parts[b].drift[k]))),
+            control: std::array::from_fn(|k| [Lanes(std::array::from_fn(|b| parts[b].control[k][0]))]),
+            disturbance: std::array::from_fn(|k| [Lanes(std::array::from_fn(|b| parts[b].disturbance[k][0]))]),
+        };
+        let p: [Lanes; 3] = std::array::from_fn(|k| Lanes(std::array::from_fn(|b| ps[b][k])));
+        let lb = Bounds {
+            lo: [Lanes::splat(ub.lo[0])],
+            hi: [Lanes::splat(ub.hi[0])],
+        };
+        let ld = Bounds {
+            lo: [Lanes::splat(db.lo[0])],
+            hi: [Lanes::splat(db.hi[0])],
+        };
+        let lanes = hamiltonian_from_parts(&lp, &p, (&lb, &ld), roles);
+        assert_eq!(lanes.0.to_vec(), scalar);
+    }
+}

@@ -1,0 +1,457 @@
+//! The level-set solver: CFL-adaptive TVD Runge–Kutta in τ = -t over the row kernel, with
+//! the modes' post-processing fused into each step's last stage. Owns only the buffers it
+//! needs: the value and the RK stages, plus the target, obstacle and time-to-reach grids when
+//! the mode uses them.
+
+mod coefficients;
+mod kernel;
+mod lanes;
+pub mod schemes;
+
+use crate::problem::Problem;
+use crate::spec::{DissipationSpec, IntegratorSpec, ModeSpec, TubeSpec};
+use coefficients::Coefficients;
+use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, TargetOp};
+use rayon::prelude::*;
+use reachtab_runtime::models::{
+    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, ModelId, Parts, PlanarPointMass, SpatialPointMass,
+    max_abs_partials_from_parts,
+};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Where a solve stands: everything needed to continue it exactly (a checkpoint holds this).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveState {
+    /// Time integrated so far, τ = -t (s).
+    pub tau: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// The value at τ.
+    pub value: Vec<f32>,
+    /// Earliest τ each node entered V <= 0 (infinite where not yet), if recorded.
+    pub time_to_reach: Option<Vec<f32>>,
+    /// Values stored at the requested times so far.
+    pub slices: Vec<(f64, Vec<f32>)>,
+    /// Convergence bookkeeping: start of the current window and the sum of per-step max |ΔV|
+    /// since then (an upper bound of max |V(τ) - V(window start)|).
+    pub window_start: f64,
+    /// See `window_start`.
+    pub window_sum: f64,
+    /// max |ΔV| of the last step.
+    pub last_change: f64,
+}
+
+/// How a run ended (a numerical outcome, not an error).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ending {
+    /// τ reached the horizon.
+    Horizon,
+    /// The convergence test passed at `state.tau`.
+    Converged,
+    /// Stopped by the interrupt flag; `state` is consistent and resumable.
+    Interrupted,
+    /// The value became non-finite.
+    Diverged,
+}
+
+/// Facts about a run, known once it starts.
+#[derive(Debug, Clone)]
+pub struct RunInfo {
+    /// Horizon (s).
+    pub horizon: f64,
+    /// CFL time step (s), constant: the dissipation bounds do not depend on V.
+    pub dt: f64,
+    /// Grid nodes.
+    pub nodes: usize,
+    /// Bytes of all full-grid buffers the solver holds.
+    pub memory_bytes: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// Whether the model's pieces were tabulated (else evaluated per node).
+    pub tabulated: bool,
+}
+
+/// Progress after a step.
+#[derive(Debug, Clone)]
+pub struct Progress {
+    /// τ reached.
+    pub tau: f64,
+    /// Horizon.
+    pub horizon: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// The step just taken.
+    pub dt: f64,
+    /// max |ΔV| over that step.
+    pub max_change: f64,
+    /// Seconds since the run (or the resumed run) started.
+    pub elapsed: f64,
+}
+
+/// Receives progress. The CLI draws a bar; tests record; the default ignores.
+pub trait Observer: Send {
+    /// Once, before the first step.
+    fn started(&mut self, _info: &RunInfo) {}
+    /// After every step.
+    fn stepped(&mut self, _progress: &Progress) {}
+}
+
+/// An observer that ignores everything.
+pub struct Silent;
+impl Observer for Silent {}
+
+/// Things the caller controls during a run.
+pub struct Control<'a> {
+    /// Progress sink.
+    pub observer: &'a mut dyn Observer,
+    /// Set to stop after the current step (Ctrl-C).
+    pub interrupt: Option<&'a AtomicBool>,
+    /// Called with the state now and then (`every` seconds of wall time) and when
+    /// interrupted; the driver writes checkpoints here.
+    pub checkpoint: Option<(f64, &'a mut (dyn FnMut(&SolveState) + Send))>,
+}
+
+/// The result of [`run`].
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// Final state.
+    pub state: SolveState,
+    /// Why it stopped.
+    pub ending: Ending,
+    /// Facts of the run.
+    pub info: RunInfo,
+    /// When the convergence test passed (τ) and the residual it saw.
+    pub converged: Option<(f64, f64)>,
+}
+
+/// The starting state of a problem: l(x), and the time-to-reach grid if asked for.
+pub fn initial_state(problem: &Problem) -> SolveState {
+    let value = problem.initial_value();
+    let time_to_reach = problem.solve.time_to_reach.then(|| {
+        value
+            .iter()
+            .map(|&v| if v <= 0.0 { 0.0 } else { f32::INFINITY })
+            .collect()
+    });
+    SolveState {
+        tau: 0.0,
+        steps: 0,
+        value,
+        time_to_reach,
+        slices: Vec::new(),
+        window_start: 0.0,
+        window_sum: 0.0,
+        last_change: 0.0,
+    }
+}
+
+/// Integrates `problem` from `state` to its horizon (or convergence, or interrupt).
+pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut Control<'_>) -> Outcome {
+    let Some(spec) = &problem.model else {
+        let info = RunInfo {
+            horizon: 0.0,
+            dt: 0.0,
+            nodes: problem.grid.len(),
+            memory_bytes: 4 * problem.grid.len(),
+            threads,
+            tabulated: false,
+        };
+        return Outcome {
+            state,
+            ending: Ending::Horizon,
+            info,
+            converged: None,
+        };
+    };
+    let p = &spec.params;
+    // Parameters were validated with the same constructors when the problem was made.
+    macro_rules! go {
+        ($t:ty, $n:literal, $m:literal, $k:literal) => {
+            match <$t>::from_params(p) {
+                Ok(model) => run_model::<$t, $n, $m, $k>(problem, &model, state, threads, control),
+                Err(_) => unreachable!("model parameters validated with the same constructor"),
+            }
+        };
+    }
+    match spec.id {
+        ModelId::DoubleIntegrator => go!(DoubleIntegrator<f32>, 2, 1, 1),
+        ModelId::Air3d => go!(Air3d<f32>, 3, 1, 1),
+        ModelId::PlanarPointMass => go!(PlanarPointMass<f32>, 4, 2, 2),
+        ModelId::SpatialPointMass => go!(SpatialPointMass<f32>, 6, 3, 3),
+        ModelId::DubinsCar => go!(DubinsCar<f32>, 3, 1, 2),
+    }
+}
+
+fn run_model<S, const N: usize, const M: usize, const K: usize>(
+    problem: &Problem,
+    model: &S,
+    mut state: SolveState,
+    threads: usize,
+    control: &mut Control<'_>,
+) -> Outcome
+where
+    S: ControlAffine<f32, N, M, K> + Sync,
+{
+    let settings = &problem.solve;
+    let grid = &problem.grid;
+    let axes = grid.axes();
+    let shape: [usize; N] = std::array::from_fn(|k| axes[k].n as usize);
+    let inv_dx: [f32; N] = std::array::from_fn(|k| (1.0 / axes[k].spacing()) as f32);
+    let periodic: [bool; N] = std::array::from_fn(|k| axes[k].periodic);
+    let row_len = shape[N - 1];
+    let rows = grid.len() / row_len;
+    let coef = Coefficients::new(model, grid);
+    let entries = Coefficients::<S, N, M, K>::ENTRIES;
+
+    // One pass for the CFL step and the global dissipation: max over nodes of
+    // Σ a_i / dx_i and of each a_i, with a = max |∂H/∂p| over all inputs.
+    let bounds = (&coef.control_bounds, &coef.disturbance_bounds);
+    let (cfl_rate, alpha_max) = (0..rows)
+        .into_par_iter()
+        .fold(
+            || {
+                (
+                    vec![vec![0.0f32; row_len]; entries],
+                    vec![0usize; N],
+                    0.0f64,
+                    [0.0f32; N],
+                )
+            },
+            |(mut rows_buf, mut lead, mut rate, mut amax), row| {
+                let mut r = row;
+                for k in (0..N - 1).rev() {
+                    lead[k] = r % shape[k];
+                    r /= shape[k];
+                }
+                coef.fill_row(&lead[..N - 1], &mut rows_buf);
+                for i in 0..row_len {
+                    let parts: Parts<f32, N, M, K> = Coefficients::<S, N, M, K>::parts_at(&rows_buf, i);
+                    let a = max_abs_partials_from_parts(&parts, bounds);
+                    let s: f64 = a.iter().zip(&inv_dx).map(|(a, d)| f64::from(*a) * f64::from(*d)).sum();
+                    rate = rate.max(s);
+                    for (m, v) in amax.iter_mut().zip(&a) {
+                        *m = m.max(*v);
+                    }
+                }
+                (rows_buf, lead, rate, amax)
+            },
+        )
+        .map(|(_, _, r, a)| (r, a))
+        .reduce(
+            || (0.0, [0.0; N]),
+            |(r1, a1), (r2, a2)| (r1.max(r2), std::array::from_fn(|k| a1[k].max(a2[k]))),
+        );
+    let dt_cfl = if cfl_rate > 0.0 {
+        settings.cfl / cfl_rate
+    } else {
+        f64::INFINITY
+    };
+
+    let alpha = match settings.dissipation {
+        DissipationSpec::Global => Alpha::Global(alpha_max),
+        DissipationSpec::Local => Alpha::Local,
+        DissipationSpec::LocalLocal => Alpha::LocalLocal,
+    };
+    let (clamp, target_op) = match (settings.mode, settings.tube) {
+        (ModeSpec::Brs, _) => (Clamp::None, TargetOp::None),
+        (ModeSpec::Brt, TubeSpec::Hamiltonian) => (Clamp::NonPositive, TargetOp::None),
+        (ModeSpec::Brt, TubeSpec::Value) | (ModeSpec::ReachAvoid, _) => (Clamp::None, TargetOp::Min),
+        (ModeSpec::MaxOverTime, _) => (Clamp::None, TargetOp::Max),
+    };
+    let kernel = Kernel {
+        coef: &coef,
+        shape,
+        periodic,
+        inv_dx,
+        scheme: settings.scheme,
+        alpha,
+        roles: (problem.control_role, problem.disturbance_role),
+        clamp,
+    };
+
+    // Buffers: the value and RK stages, and only what the mode reads.
+    let periods = grid.periods();
+    let target = (target_op != TargetOp::None).then(|| problem.initial_value());
+    let obstacle = problem
+        .obstacle
+        .as_ref()
+        .map(|o| grid.tabulate(|x| -o.signed_distance(x, &periods)));
+    let stages = match settings.integrator {
+        IntegratorSpec::Rk1 => 2,
+        IntegratorSpec::Rk2 => 2,
+        IntegratorSpec::Rk3 => 3,
+    };
+    let mut a_buf = vec![0.0f32; grid.len()];
+    let mut b_buf = if stages == 3 {
+        vec![0.0f32; grid.len()]
+    } else {
+        Vec::new()
+    };
+    let full = |v: bool| usize::from(v);
+    let grids = stages
+        + full(target.is_some())
+        + full(obstacle.is_some())
+        + full(state.time_to_reach.is_some())
+        + state.slices.len()
+        + settings.save_times.len();
+    let info = RunInfo {
+        horizon: settings.horizon,
+        dt: dt_cfl,
+        nodes: grid.len(),
+        memory_bytes: grids * 4 * grid.len(),
+        threads,
+        tabulated: coef.tabulated(),
+    };
+    control.observer.started(&info);
+
+    let rows_per_task = (4096 / row_len).max(1);
+    let chunk = rows_per_task * row_len;
+    let stage = |src: &[f32],
+                 old: Option<&[f32]>,
+                 out: &mut [f32],
+                 ttr: Option<&mut [f32]>,
+                 abt: (f32, f32, f32),
+                 finish: Option<&Finish<'_>>|
+     -> f32 {
+        let task = |(t, (out, ttr)): (usize, (&mut [f32], Option<&mut [f32]>)), scratch: &mut Scratch| {
+            kernel.stage_rows(src, old, out, ttr, t * rows_per_task, abt, finish, scratch)
+        };
+        let init = || Scratch::new(N, entries, row_len);
+        match ttr {
+            Some(ttr) => out
+                .par_chunks_mut(chunk)
+                .zip(ttr.par_chunks_mut(chunk))
+                .map(|(o, t)| (o, Some(t)))
+                .enumerate()
+                .map_init(init, |s, x| task(x, s))
+                .reduce(|| 0.0, f32::max),
+            None => out
+                .par_chunks_mut(chunk)
+                .map(|o| (o, None))
+                .enumerate()
+                .map_init(init, |s, x| task(x, s))
+                .reduce(|| 0.0, f32::max),
+        }
+    };
+
+    let started = Instant::now();
+    let mut last_checkpoint = Instant::now();
+    let horizon = settings.horizon;
+    let mut save_times: Vec<f64> = settings.save_times.clone();
+    save_times.sort_by(f64::total_cmp);
+    save_times.dedup();
+    let mut converged = None;
+    let mut ending = Ending::Horizon;
+    while state.tau < horizon {
+        if control.interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            ending = Ending::Interrupted;
+            break;
+        }
+        // Land exactly on the next stored time or the horizon.
+        let next = save_times
+            .iter()
+            .copied()
+            .find(|&t| t > state.tau)
+            .unwrap_or(horizon)
+            .min(horizon);
+        let remaining = next - state.tau;
+        let (dt, lands) = if dt_cfl >= remaining * (1.0 - 1e-9) {
+            (remaining, true)
+        } else {
+            (dt_cfl, false)
+        };
+        let tau_new = if lands { next } else { state.tau + dt };
+        let finish = Finish {
+            target: target.as_deref().map(|l| (l, target_op)),
+            obstacle: obstacle.as_deref(),
+            tau: tau_new as f32,
+        };
+        let dtf = dt as f32;
+        let u = &mut state.value;
+        let change = match settings.integrator {
+            IntegratorSpec::Rk1 => {
+                let c = stage(
+                    u,
+                    Some(u),
+                    &mut a_buf,
+                    state.time_to_reach.as_deref_mut(),
+                    (0.0, 1.0, dtf),
+                    Some(&finish),
+                );
+                std::mem::swap(u, &mut a_buf);
+                c
+            }
+            IntegratorSpec::Rk2 => {
+                stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
+                stage(
+                    &a_buf,
+                    None,
+                    u,
+                    state.time_to_reach.as_deref_mut(),
+                    (0.5, 0.5, dtf),
+                    Some(&finish),
+                )
+            }
+            IntegratorSpec::Rk3 => {
+                stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
+                stage(&a_buf, Some(u), &mut b_buf, None, (0.75, 0.25, dtf), None);
+                stage(
+                    &b_buf,
+                    None,
+                    u,
+                    state.time_to_reach.as_deref_mut(),
+                    (1.0 / 3.0, 2.0 / 3.0, dtf),
+                    Some(&finish),
+                )
+            }
+        };
+        state.tau = tau_new;
+        state.steps += 1;
+        state.last_change = f64::from(change);
+        if !change.is_finite() {
+            ending = Ending::Diverged;
+            break;
+        }
+        if lands && save_times.contains(&next) && !state.slices.iter().any(|(t, _)| *t == next) {
+            state.slices.push((next, state.value.clone()));
+        }
+        control.observer.stepped(&Progress {
+            tau: state.tau,
+            horizon,
+            steps: state.steps,
+            dt,
+            max_change: f64::from(change),
+            elapsed: started.elapsed().as_secs_f64(),
+        });
+        if let Some(tol) = settings.converge_tol {
+            state.window_sum += f64::from(change);
+            if state.tau - state.window_start >= settings.converge_window * (1.0 - 1e-12) {
+                if state.window_sum < tol {
+                    converged = Some((state.tau, state.window_sum));
+                    ending = Ending::Converged;
+                    break;
+                }
+                state.window_start = state.tau;
+                state.window_sum = 0.0;
+            }
+        }
+        if let Some((every, save)) = control.checkpoint.as_mut()
+            && last_checkpoint.elapsed().as_secs_f64() >= *every
+        {
+            save(&state);
+            last_checkpoint = Instant::now();
+        }
+    }
+    if ending == Ending::Interrupted
+        && let Some((_, save)) = control.checkpoint.as_mut()
+    {
+        save(&state);
+    }
+    Outcome {
+        state,
+        ending,
+        info,
+        converged,
+    }
+}
