@@ -29,9 +29,7 @@ fn states<const D: usize>(axes: &[Axis]) -> Vec<[f32; D]> {
     (0..STATES)
         .map(|_| {
             std::array::from_fn(|k| {
-                s = s
-                    .wrapping_mul(6_364_136_223_846_793_005)
-                    .wrapping_add(1_442_695_040_888_963_407);
+                s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
                 let u = (s >> 40) as f64 / (1u64 << 24) as f64;
                 (axes[k].lo + u * (axes[k].hi - axes[k].lo) * 0.999) as f32
             })
@@ -79,22 +77,14 @@ fn runtime(c: &mut Criterion) {
     bench_dim::<3>(
         c,
         "D=3 air3d 51x40x50",
-        &[
-            Axis::bounded(-6.0, 20.0, 51),
-            Axis::bounded(-10.0, 10.0, 40),
-            Axis::periodic(0.0, tau, 50),
-        ],
+        &[Axis::bounded(-6.0, 20.0, 51), Axis::bounded(-10.0, 10.0, 40), Axis::periodic(0.0, tau, 50)],
         ModelId::Air3d,
         &[5.0, 5.0, 1.0, 1.0],
     );
     bench_dim::<3>(
         c,
         "D=3 air3d 101^3",
-        &[
-            Axis::bounded(-6.0, 20.0, 101),
-            Axis::bounded(-10.0, 10.0, 101),
-            Axis::periodic(0.0, tau, 101),
-        ],
+        &[Axis::bounded(-6.0, 20.0, 101), Axis::bounded(-10.0, 10.0, 101), Axis::periodic(0.0, tau, 101)],
         ModelId::Air3d,
         &[5.0, 5.0, 1.0, 1.0],
     );

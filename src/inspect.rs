@@ -176,11 +176,7 @@ fn report(table: &Table<'_>, path: String) -> Report {
             })
             .collect(),
     });
-    let scalars = table
-        .scalars()
-        .iter()
-        .map(|s| (s.name().to_string(), s.value))
-        .collect();
+    let scalars = table.scalars().iter().map(|s| (s.name().to_string(), s.value)).collect();
     let values = table.section(SectionKind::Value).map(|s| match s.info.dtype {
         Dtype::F64 => stats(s.as_f64().unwrap_or(&[]).iter().copied()),
         _ => stats(s.as_f32().unwrap_or(&[]).iter().map(|&v| f64::from(v))),
@@ -287,20 +283,11 @@ fn utc(secs: u64) -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC",
-        rem / 3600,
-        rem / 60 % 60,
-        rem % 60
-    )
+    format!("{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC", rem / 3600, rem / 60 % 60, rem % 60)
 }
 
 fn num(v: f64) -> String {
-    if v == v.trunc() && v.abs() < 1e9 {
-        format!("{v}")
-    } else {
-        format!("{v:.6}").trim_end_matches('0').to_string()
-    }
+    if v == v.trunc() && v.abs() < 1e9 { format!("{v}") } else { format!("{v:.6}").trim_end_matches('0').to_string() }
 }
 
 fn text(r: &Report) -> String {
@@ -334,18 +321,8 @@ fn text(r: &Report) -> String {
     match &r.model {
         Some(m) => {
             let params: Vec<String> = m.params.iter().map(|(k, v)| format!("{k}={}", num(*v))).collect();
-            let _ = writeln!(
-                s,
-                "model: {} (id {})  {}",
-                m.name.unwrap_or("unknown"),
-                m.id,
-                params.join(" ")
-            );
-            let _ = writeln!(
-                s,
-                "roles: control {}, disturbance {}",
-                r.control_role, r.disturbance_role
-            );
+            let _ = writeln!(s, "model: {} (id {})  {}", m.name.unwrap_or("unknown"), m.id, params.join(" "));
+            let _ = writeln!(s, "roles: control {}, disturbance {}", r.control_role, r.disturbance_role);
         }
         None => {
             let _ = writeln!(s, "model: none");
@@ -388,12 +365,7 @@ fn text(r: &Report) -> String {
         );
         let settings: Vec<String> = m.settings.iter().map(|(k, v)| format!("{k}={v}")).collect();
         let _ = writeln!(s, "settings: {}", settings.join(" "));
-        let _ = writeln!(
-            s,
-            "spec: {} ({})",
-            m.spec_name,
-            m.spec_path.as_deref().unwrap_or("inline")
-        );
+        let _ = writeln!(s, "spec: {} ({})", m.spec_name, m.spec_path.as_deref().unwrap_or("inline"));
         for n in &m.notes {
             let _ = writeln!(s, "note: {n}");
         }

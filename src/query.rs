@@ -13,12 +13,7 @@ pub struct Args {
     /// The table (.rtab).
     table: PathBuf,
     /// One state, comma-separated (e.g. `--state 2,-1.5,0.3`).
-    #[arg(
-        long,
-        allow_hyphen_values = true,
-        conflicts_with = "states",
-        required_unless_present = "states"
-    )]
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "states", required_unless_present = "states")]
     state: Option<String>,
     /// A file of states, one comma-separated state per line (`-` for stdin); blank lines and
     /// lines starting with `#` are skipped.
@@ -89,21 +84,14 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         d => bail!("table has {d} axes; query supports 1 to 8"),
     };
     out.flush()?;
-    Ok(if any_failed {
-        Outcome::BadInput
-    } else {
-        Outcome::Success
-    })
+    Ok(if any_failed { Outcome::BadInput } else { Outcome::Success })
 }
 
 fn parse_state(line: &str) -> Result<Vec<f32>, String> {
     line.split(',')
         .map(|t| t.trim())
         .enumerate()
-        .map(|(i, t)| {
-            t.parse::<f32>()
-                .map_err(|_| format!("coordinate {i} `{t}` is not a number"))
-        })
+        .map(|(i, t)| t.parse::<f32>().map_err(|_| format!("coordinate {i} `{t}` is not a number")))
         .collect()
 }
 
@@ -114,9 +102,7 @@ fn answer<const D: usize>(
     out: &mut impl Write,
     format: Format,
 ) -> anyhow::Result<bool> {
-    let view = ValueTable::<D>::new(table)
-        .context("cannot query this table")?
-        .with_policy(policy);
+    let view = ValueTable::<D>::new(table).context("cannot query this table")?.with_policy(policy);
     let mut any_failed = false;
     for (i, line) in lines.enumerate() {
         let line = line.context("reading states")?;
@@ -127,10 +113,8 @@ fn answer<const D: usize>(
         let lineno = i + 1;
         let parsed = parse_state(trimmed);
         let result = parsed.as_ref().map_err(Clone::clone).and_then(|v| {
-            let x: [f32; D] = v
-                .as_slice()
-                .try_into()
-                .map_err(|_| format!("{} coordinates, the table has {D} axes", v.len()))?;
+            let x: [f32; D] =
+                v.as_slice().try_into().map_err(|_| format!("{} coordinates, the table has {D} axes", v.len()))?;
             query(&view, &x).map_err(|e| e.to_string()).map(|r| (x, r))
         });
         match result {
@@ -151,11 +135,7 @@ fn answer<const D: usize>(
             }
             Err(error) => {
                 any_failed = true;
-                let f = Failure {
-                    line: lineno,
-                    state: parsed.as_deref().ok(),
-                    error,
-                };
+                let f = Failure { line: lineno, state: parsed.as_deref().ok(), error };
                 match format {
                     Format::Json => writeln!(out, "{}", serde_json::to_string(&f)?)?,
                     Format::Text => writeln!(out, "line {}: error: {}", f.line, f.error)?,
@@ -174,10 +154,9 @@ fn query<const D: usize>(
 ) -> Result<(reachtab_runtime::Sample<D>, Inputs, Inputs), QueryError> {
     let s = view.value_and_gradient(x)?;
     let (u, d) = match view.model() {
-        Some(_) => (
-            Some(view.optimal_control_for(x, &s.gradient)?),
-            Some(view.optimal_disturbance_for(x, &s.gradient)?),
-        ),
+        Some(_) => {
+            (Some(view.optimal_control_for(x, &s.gradient)?), Some(view.optimal_disturbance_for(x, &s.gradient)?))
+        }
         None => (None, None),
     };
     Ok((s, u, d))
@@ -193,11 +172,7 @@ fn text(a: &Answer<'_>) -> String {
         list(a.state),
         a.value,
         if a.inside { "inside" } else { "outside" },
-        if a.in_domain {
-            ""
-        } else {
-            " (outside the grid: conservative)"
-        },
+        if a.in_domain { "" } else { " (outside the grid: conservative)" },
         list(a.gradient)
     );
     if let Some(u) = a.control {

@@ -45,26 +45,18 @@ impl Observer for Bar {
     }
     fn stepped(&mut self, p: &Progress) {
         self.bar.set_position((p.tau * 1000.0).round() as u64);
-        self.bar
-            .set_prefix(format!("step {:>6}  max|dV| {:.2e}", p.steps, p.max_change));
+        self.bar.set_prefix(format!("step {:>6}  max|dV| {:.2e}", p.steps, p.max_change));
     }
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let problem = Problem::from_file(&args.spec)?;
-    let out = args
-        .output
-        .unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
+    let out = args.output.unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
     let ckpt = checkpoint::path_for(&out);
     let resume: Option<SolveState> = if args.resume {
         let s = checkpoint::read(&problem, &ckpt).with_context(|| format!("cannot resume from {}", ckpt.display()))?;
         if !args.quiet {
-            eprintln!(
-                "resuming from {} at t = -{} after {} steps",
-                ckpt.display(),
-                s.tau,
-                s.steps
-            );
+            eprintln!("resuming from {} at t = -{} after {} steps", ckpt.display(), s.tau, s.steps);
         }
         Some(s)
     } else {
@@ -81,11 +73,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let draw = !args.quiet && std::io::stderr().is_terminal();
     let bar = ProgressBar::with_draw_target(
         Some(0),
-        if draw {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        },
+        if draw { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() },
     );
     bar.set_style(
         ProgressStyle::with_template("{prefix}  [{bar:30}] t = -{pos}/{len} ms  {elapsed} < {eta}  {msg}")
@@ -95,11 +83,8 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let mut observer = Bar { bar: bar.clone() };
     let every = problem.solve.checkpoint_every;
     let mut save = |s: &SolveState| save_checkpoint(&problem, s, &ckpt);
-    let mut control = Control {
-        observer: &mut observer,
-        interrupt: Some(&interrupt),
-        checkpoint: Some((every, &mut save)),
-    };
+    let mut control =
+        Control { observer: &mut observer, interrupt: Some(&interrupt), checkpoint: Some((every, &mut save)) };
     let solution =
         reachtab_precompute::solve_with(&problem, &SolveOptions { threads: args.threads }, resume, &mut control)?;
     bar.finish_and_clear();
@@ -137,11 +122,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         eprintln!("{line}");
     }
-    Ok(if solution.status.is_success() {
-        Outcome::Success
-    } else {
-        Outcome::Shortfall
-    })
+    Ok(if solution.status.is_success() { Outcome::Success } else { Outcome::Shortfall })
 }
 
 fn save_checkpoint(problem: &Problem, state: &SolveState, path: &Path) {

@@ -57,10 +57,7 @@ fn stderr(o: &Output) -> String {
 }
 fn no_panic(o: &Output) {
     let e = stderr(o);
-    assert!(
-        !e.contains("panicked") && !e.contains("RUST_BACKTRACE"),
-        "panic text in stderr: {e}"
-    );
+    assert!(!e.contains("panicked") && !e.contains("RUST_BACKTRACE"), "panic text in stderr: {e}");
 }
 
 fn solved(dir: &Dir) -> PathBuf {
@@ -98,11 +95,7 @@ fn solve_then_inspect_reports_the_documented_fields() {
     assert_eq!(axes[1]["periodic"], false);
     assert_eq!(axes[0]["name"], "position");
     let sections = v["sections"].as_array().unwrap();
-    assert!(
-        sections
-            .iter()
-            .all(|s| s["offset"].as_u64().unwrap() % 64 == 0 && s["aligned"] == true)
-    );
+    assert!(sections.iter().all(|s| s["offset"].as_u64().unwrap() % 64 == 0 && s["aligned"] == true));
     assert_eq!(sections[0]["kind"], "value");
     assert_eq!(sections[0]["shape"], serde_json::json!([21, 11]));
     assert_eq!(v["scalars"]["horizon"], 0.0);
@@ -122,10 +115,7 @@ fn solve_then_inspect_reports_the_documented_fields() {
     // The text report says the same things.
     let o = run(&["inspect", table.to_str().unwrap()]);
     let t = stdout(&o);
-    assert!(
-        t.contains("value_function table") && t.contains("checksum") && t.contains("ok"),
-        "{t}"
-    );
+    assert!(t.contains("value_function table") && t.contains("checksum") && t.contains("ok"), "{t}");
     assert!(t.contains("double_integrator") && t.contains("21 nodes"), "{t}");
 }
 
@@ -133,23 +123,13 @@ fn solve_then_inspect_reports_the_documented_fields() {
 fn query_gives_value_gradient_control_and_inside() {
     let dir = Dir::new("query");
     let table = solved(&dir);
-    let o = run(&[
-        "query",
-        table.to_str().unwrap(),
-        "--state",
-        "1.5,0.1",
-        "--format",
-        "json",
-    ]);
+    let o = run(&["query", table.to_str().unwrap(), "--state", "1.5,0.1", "--format", "json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
     // Outside the box along x only: V = 1.5 - 0.5 = 1 (exact: l is linear there).
     assert!((v["value"].as_f64().unwrap() - 1.0).abs() < 1e-5, "{v}");
     let g = v["gradient"].as_array().unwrap();
-    assert!(
-        (g[0].as_f64().unwrap() - 1.0).abs() < 1e-4 && g[1].as_f64().unwrap().abs() < 1e-4,
-        "{v}"
-    );
+    assert!((g[0].as_f64().unwrap() - 1.0).abs() < 1e-4 && g[1].as_f64().unwrap().abs() < 1e-4, "{v}");
     assert_eq!(v["inside"], false);
     assert_eq!(v["in_domain"], true);
     // Reach problem: the control minimizes p2 u, and p2 = 0 here -> midpoint 0. At a state
@@ -169,48 +149,19 @@ fn bulk_query_answers_in_input_order_and_flags_bad_lines() {
     let table = solved(&dir);
     let states = dir.path("states.csv");
     std::fs::write(&states, "1.5,0.1\n# comment\n\n3.0,0.0\n0.2\n-1.5,-0.1\nnan,0\n").unwrap();
-    let o = run(&[
-        "query",
-        table.to_str().unwrap(),
-        "--states",
-        states.to_str().unwrap(),
-        "--format",
-        "json",
-    ]);
+    let o = run(&["query", table.to_str().unwrap(), "--states", states.to_str().unwrap(), "--format", "json"]);
     assert_eq!(o.status.code(), Some(2), "bad lines make the exit code 2");
     no_panic(&o);
     let lines: Vec<serde_json::Value> = stdout(&o).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     assert_eq!(lines.len(), 5);
     assert!((lines[0]["value"].as_f64().unwrap() - 1.0).abs() < 1e-5);
-    assert!(
-        lines[1]["error"]
-            .as_str()
-            .unwrap()
-            .contains("outside the grid on axis 0")
-    );
+    assert!(lines[1]["error"].as_str().unwrap().contains("outside the grid on axis 0"));
     assert_eq!(lines[1]["line"], 4);
-    assert!(
-        lines[2]["error"]
-            .as_str()
-            .unwrap()
-            .contains("1 coordinates, the table has 2 axes")
-    );
-    assert!(
-        (lines[3]["value"].as_f64().unwrap() - 1.0).abs() < 1e-5,
-        "symmetric state"
-    );
+    assert!(lines[2]["error"].as_str().unwrap().contains("1 coordinates, the table has 2 axes"));
+    assert!((lines[3]["value"].as_f64().unwrap() - 1.0).abs() < 1e-5, "symmetric state");
     assert!(lines[4]["error"].as_str().unwrap().contains("not finite"));
     // Conservative policy answers outside the grid instead (reach table: +inf, JSON null).
-    let o = run(&[
-        "query",
-        table.to_str().unwrap(),
-        "--state",
-        "3,0",
-        "--outside",
-        "conservative",
-        "--format",
-        "json",
-    ]);
+    let o = run(&["query", table.to_str().unwrap(), "--state", "3,0", "--outside", "conservative", "--format", "json"]);
     assert!(o.status.success());
     let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
     assert_eq!(
@@ -252,9 +203,7 @@ fn a_closed_pipe_is_not_an_error() {
         }
     });
     let mut first = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut first)
-        .unwrap();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
     assert!(first.contains("value"));
     // Reader gone: the next writes hit a broken pipe.
     let o = child.wait_with_output().unwrap();
@@ -300,11 +249,7 @@ fn a_truncated_file_is_exit_2_naming_the_truncation() {
 fn other_bad_input_is_exit_2_with_a_message() {
     let dir = Dir::new("bad");
     let not_table = dir.path("notes.txt");
-    std::fs::write(
-        &not_table,
-        "hello, this is not a table, but it is long enough to have a magic",
-    )
-    .unwrap();
+    std::fs::write(&not_table, "hello, this is not a table, but it is long enough to have a magic").unwrap();
     let o = run(&["inspect", not_table.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("not an .rtab table"), "{}", stderr(&o));
@@ -314,20 +259,11 @@ fn other_bad_input_is_exit_2_with_a_message() {
     // A spec error names file, line and key.
     let spec = dir.path("bad.toml");
     std::fs::write(&spec, SPEC.replace("n = [21, 11]", "n = [21, 1]")).unwrap();
-    let o = run(&[
-        "solve",
-        spec.to_str().unwrap(),
-        "-o",
-        dir.path("x.rtab").to_str().unwrap(),
-    ]);
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", dir.path("x.rtab").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     no_panic(&o);
     let line = SPEC.lines().position(|l| l.starts_with("n = ")).unwrap() + 1;
-    assert!(
-        stderr(&o).contains(&format!("bad.toml:{line}: `grid.n[1]`")),
-        "{}",
-        stderr(&o)
-    );
+    assert!(stderr(&o).contains(&format!("bad.toml:{line}: `grid.n[1]`")), "{}", stderr(&o));
     assert!(!dir.path("x.rtab").exists(), "no table is written for a bad spec");
     // A wrong-dimension state.
     let table = solved(&dir);

@@ -37,9 +37,7 @@ pub fn write(problem: &Problem, state: &SolveState, path: &Path) -> Result<(), W
     let meta = Metadata {
         version: reachtab_tables::METADATA_VERSION,
         solver: crate::SOLVER.into(),
-        created_unix_s: std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs()),
+        created_unix_s: std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
         spec_name: problem.name.clone(),
         spec_path: problem.spec_path.as_ref().map(|p| p.display().to_string()),
         spec_toml: problem.spec_text.clone(),
@@ -63,10 +61,7 @@ pub fn write(problem: &Problem, state: &SolveState, path: &Path) -> Result<(), W
 pub fn read(problem: &Problem, path: &Path) -> Result<SolveState, CheckpointError> {
     let file = TableFile::open(path)?;
     let t = file.table();
-    let incomplete = |what| CheckpointError::Incomplete {
-        path: path.to_path_buf(),
-        what,
-    };
+    let incomplete = |what| CheckpointError::Incomplete { path: path.to_path_buf(), what };
     let meta =
         Metadata::decode(t.metadata_bytes().ok_or(incomplete("metadata"))?).map_err(|_| incomplete("metadata"))?;
     if meta.spec_toml != problem.spec_text || t.axes() != problem.grid.axes() {
@@ -86,10 +81,7 @@ pub fn read(problem: &Problem, path: &Path) -> Result<SolveState, CheckpointErro
     ) {
         let n = problem.grid.len();
         for (k, time) in times.iter().enumerate() {
-            slices.push((
-                -time,
-                data.get(k * n..(k + 1) * n).ok_or(incomplete("value slices"))?.to_vec(),
-            ));
+            slices.push((-time, data.get(k * n..(k + 1) * n).ok_or(incomplete("value slices"))?.to_vec()));
         }
     }
     Ok(SolveState {

@@ -79,11 +79,7 @@ pub fn thread_count(problem: &Problem, options: &SolveOptions) -> usize {
 /// Solves a problem from the start, silently.
 pub fn solve(problem: &Problem, options: &SolveOptions) -> Result<Solution, SolveError> {
     let mut silent = solver::Silent;
-    let mut control = Control {
-        observer: &mut silent,
-        interrupt: None,
-        checkpoint: None,
-    };
+    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None };
     solve_with(problem, options, None, &mut control)
 }
 
@@ -98,10 +94,7 @@ pub fn solve_with(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| SolveError::Threads {
-            threads,
-            message: e.to_string(),
-        })?;
+        .map_err(|e| SolveError::Threads { threads, message: e.to_string() })?;
     let start = Instant::now();
     let outcome = pool.install(|| {
         let state = resume.unwrap_or_else(|| solver::initial_state(problem));
@@ -183,22 +176,18 @@ fn with_state(mut b: TableBuilder, problem: &Problem, state: &SolveState) -> Tab
         let mut slice_shape = vec![times.len() as u64];
         slice_shape.extend(&shape);
         let data: Vec<f32> = state.slices.iter().flat_map(|(_, v)| v.iter().copied()).collect();
-        b = b
-            .section_f64(SectionKind::Times, &[times.len() as u64], &times)
-            .section_f32(SectionKind::ValueSlices, &slice_shape, &data);
+        b = b.section_f64(SectionKind::Times, &[times.len() as u64], &times).section_f32(
+            SectionKind::ValueSlices,
+            &slice_shape,
+            &data,
+        );
     }
     b
 }
 
 /// Assembles the table for a solution (not yet written).
 pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuilder, WriteError> {
-    let meta = metadata(
-        problem,
-        solution.status,
-        solution.state.steps,
-        solution.wall_time_s,
-        solution.info.threads,
-    );
+    let meta = metadata(problem, solution.status, solution.state.steps, solution.wall_time_s, solution.info.threads);
     let mut b = TableBuilder::new(TableKind::ValueFunction, problem.grid.axes())
         .roles(problem.control_role, problem.disturbance_role)
         .scalar("horizon", problem.solve.horizon)
@@ -208,9 +197,7 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
         b = b.scalar("dt", solution.info.dt).scalar("cfl", problem.solve.cfl);
     }
     if let Some(tol) = problem.solve.converge_tol {
-        b = b
-            .scalar("converge_tol", tol)
-            .scalar("converge_window", problem.solve.converge_window);
+        b = b.scalar("converge_tol", tol).scalar("converge_window", problem.solve.converge_window);
     }
     if let Some((at, residual)) = solution.converged {
         b = b.scalar("converged_at", at).scalar("residual", residual);

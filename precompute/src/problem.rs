@@ -83,18 +83,12 @@ impl Problem {
         let model = model(&cx, &file, grid.ndim())?;
         let (control_role, disturbance_role) = roles(&cx, file.game.as_ref(), model.is_some())?;
         let target = shape(&cx, &file.target, "target", grid.ndim())?;
-        let obstacle = file
-            .obstacle
-            .as_ref()
-            .map(|o| shape(&cx, o, "obstacle", grid.ndim()))
-            .transpose()?;
+        let obstacle = file.obstacle.as_ref().map(|o| shape(&cx, o, "obstacle", grid.ndim())).transpose()?;
         let solve = solve(&cx, &file.solve, model.is_some(), obstacle.is_some())?;
         let name = match &file.name {
             Some(n) if n.trim().is_empty() => return Err(cx.err("name", "must not be empty")),
             Some(n) => n.clone(),
-            None => path
-                .and_then(|p| p.file_stem())
-                .map_or("table".into(), |s| s.to_string_lossy().into_owned()),
+            None => path.and_then(|p| p.file_stem()).map_or("table".into(), |s| s.to_string_lossy().into_owned()),
         };
         Ok(Problem {
             name,
@@ -113,9 +107,7 @@ impl Problem {
     /// The runtime model (the same code the controller runs).
     pub fn runtime_model(&self) -> Option<Model> {
         // Parameters were validated by this very call when the problem was made.
-        self.model
-            .as_ref()
-            .and_then(|m| Model::from_params(m.id as u32, &m.params).ok())
+        self.model.as_ref().and_then(|m| Model::from_params(m.id as u32, &m.params).ok())
     }
 
     /// l(x): the target's signed distance at every node.
@@ -157,19 +149,13 @@ fn grid(cx: &Ctx<'_>, f: &SpecFile) -> Result<Grid, SpecError> {
             return Err(cx.err(format!("grid.hi[{i}]"), "must be finite"));
         }
         if lo >= hi {
-            return Err(cx.err(
-                format!("grid.hi[{i}]"),
-                format!("{hi} is not above grid.lo[{i}] = {lo}"),
-            ));
+            return Err(cx.err(format!("grid.hi[{i}]"), format!("{hi} is not above grid.lo[{i}] = {lo}")));
         }
         if n < 2 {
             return Err(cx.err(format!("grid.n[{i}]"), format!("{n} nodes; at least 2 are needed")));
         }
         if n > MAX_AXIS_NODES {
-            return Err(cx.err(
-                format!("grid.n[{i}]"),
-                format!("{n} nodes; at most {MAX_AXIS_NODES} per axis"),
-            ));
+            return Err(cx.err(format!("grid.n[{i}]"), format!("{n} nodes; at most {MAX_AXIS_NODES} per axis")));
         }
         nodes = nodes.saturating_mul(n);
         axes.push(Axis { lo, hi, n, periodic });
@@ -217,13 +203,9 @@ fn model(cx: &Ctx<'_>, f: &SpecFile, ndim: usize) -> Result<Option<ModelSpec>, S
         return Err(cx.err(key, e.to_string()));
     }
     if id.state_dim() != ndim {
-        return Err(cx.err(
-            "model.type",
-            format!(
-                "model {name} has {} states but the grid has {ndim} axes",
-                id.state_dim()
-            ),
-        ));
+        return Err(
+            cx.err("model.type", format!("model {name} has {} states but the grid has {ndim} axes", id.state_dim()))
+        );
     }
     Ok(Some(ModelSpec { id, params }))
 }
@@ -235,10 +217,9 @@ fn roles(cx: &Ctx<'_>, game: Option<&GameSpec>, has_model: bool) -> Result<(Role
     };
     match (game, has_model) {
         (None, false) => Ok((Role::Absent, Role::Absent)),
-        (None, true) => Err(cx.err(
-            "model",
-            "a model needs a [game] table: control = \"maximize\" (avoid) or \"minimize\" (reach)",
-        )),
+        (None, true) => {
+            Err(cx.err("model", "a model needs a [game] table: control = \"maximize\" (avoid) or \"minimize\" (reach)"))
+        }
         (Some(_), false) => Err(cx.err("game", "[game] without a [model]")),
         (Some(g), true) => {
             let c = to(g.control);
@@ -259,16 +240,10 @@ fn shape(cx: &Ctx<'_>, s: &ShapeSpec, key: &str, ndim: usize) -> Result<Shape, S
         }
         for (i, &a) in axes.iter().enumerate() {
             if a >= ndim {
-                return Err(cx.err(
-                    format!("{key}.axes[{i}]"),
-                    format!("axis {a} does not exist (grid has {ndim})"),
-                ));
+                return Err(cx.err(format!("{key}.axes[{i}]"), format!("axis {a} does not exist (grid has {ndim})")));
             }
             if axes[..i].contains(&a) {
-                return Err(cx.err(
-                    format!("{key}.axes[{i}]"),
-                    format!("axis {a} listed twice in the {what}"),
-                ));
+                return Err(cx.err(format!("{key}.axes[{i}]"), format!("axis {a} listed twice in the {what}")));
             }
         }
         Ok(())
@@ -289,11 +264,7 @@ fn shape(cx: &Ctx<'_>, s: &ShapeSpec, key: &str, ndim: usize) -> Result<Shape, S
         if !(radius.is_finite() && radius > 0.0) {
             return Err(cx.err(format!("{key}.radius"), "must be positive and finite"));
         }
-        Ok(Shape::Ball {
-            axes,
-            center: center.to_vec(),
-            radius,
-        })
+        Ok(Shape::Ball { axes, center: center.to_vec(), radius })
     };
     Ok(match s {
         ShapeSpec::Ball { axes, center, radius } => ball(axes.clone().unwrap_or_else(all), center, *radius, "ball")?,
@@ -304,16 +275,9 @@ fn shape(cx: &Ctx<'_>, s: &ShapeSpec, key: &str, ndim: usize) -> Result<Shape, S
             check_len(lo, "lo", axes.len())?;
             check_len(hi, "hi", axes.len())?;
             if let Some(i) = lo.iter().zip(hi).position(|(l, h)| l >= h) {
-                return Err(cx.err(
-                    format!("{key}.hi[{i}]"),
-                    format!("{} is not above lo[{i}] = {}", hi[i], lo[i]),
-                ));
+                return Err(cx.err(format!("{key}.hi[{i}]"), format!("{} is not above lo[{i}] = {}", hi[i], lo[i])));
             }
-            Shape::Box {
-                axes,
-                lo: lo.clone(),
-                hi: hi.clone(),
-            }
+            Shape::Box { axes, lo: lo.clone(), hi: hi.clone() }
         }
         ShapeSpec::HalfSpace { normal, offset } => {
             check_len(normal, "normal", ndim)?;
@@ -324,10 +288,7 @@ fn shape(cx: &Ctx<'_>, s: &ShapeSpec, key: &str, ndim: usize) -> Result<Shape, S
             if !offset.is_finite() {
                 return Err(cx.err(format!("{key}.offset"), "must be finite"));
             }
-            Shape::HalfSpace {
-                normal: normal.iter().map(|v| v / norm).collect(),
-                offset: offset / norm,
-            }
+            Shape::HalfSpace { normal: normal.iter().map(|v| v / norm).collect(), offset: offset / norm }
         }
         ShapeSpec::Union { of } | ShapeSpec::Intersection { of } => {
             if of.is_empty() {
@@ -338,11 +299,7 @@ fn shape(cx: &Ctx<'_>, s: &ShapeSpec, key: &str, ndim: usize) -> Result<Shape, S
                 .enumerate()
                 .map(|(i, m)| shape(cx, m, &format!("{key}.of[{i}]"), ndim))
                 .collect::<Result<Vec<_>, _>>()?;
-            if matches!(s, ShapeSpec::Union { .. }) {
-                Shape::Union(members)
-            } else {
-                Shape::Intersection(members)
-            }
+            if matches!(s, ShapeSpec::Union { .. }) { Shape::Union(members) } else { Shape::Intersection(members) }
         }
         ShapeSpec::Complement { of } => Shape::Complement(Box::new(shape(cx, of, &format!("{key}.of"), ndim)?)),
     })
@@ -357,10 +314,7 @@ fn solve(cx: &Ctx<'_>, s: &SolveSpec, has_model: bool, has_obstacle: bool) -> Re
     }
     for (i, t) in s.save_times.iter().enumerate() {
         if !(t.is_finite() && *t > 0.0 && *t <= s.horizon) {
-            return Err(cx.err(
-                format!("solve.save_times[{i}]"),
-                format!("{t} is not in (0, horizon = {}]", s.horizon),
-            ));
+            return Err(cx.err(format!("solve.save_times[{i}]"), format!("{t} is not in (0, horizon = {}]", s.horizon)));
         }
     }
     if let Some(tol) = s.converge_tol
@@ -370,6 +324,30 @@ fn solve(cx: &Ctx<'_>, s: &SolveSpec, has_model: bool, has_obstacle: bool) -> Re
     }
     if s.horizon > 0.0 && !has_model {
         return Err(cx.err("solve.horizon", "a horizon above 0 needs a [model] to integrate"));
+    }
+    // High-order spatial schemes with a lower-order Runge–Kutta step are unstable for
+    // transport (forward Euler with ENO2/WENO5, RK2 with ENO3): refuse rather than diverge.
+    use crate::spec::{IntegratorSpec as I, SchemeSpec as S};
+    let needed = match s.scheme {
+        S::Upwind1 => I::Rk1,
+        S::Eno2 | S::Weno5 => I::Rk2,
+        S::Eno3 => I::Rk3,
+    };
+    let order = |i: I| match i {
+        I::Rk1 => 1,
+        I::Rk2 => 2,
+        I::Rk3 => 3,
+    };
+    if order(s.integrator) < order(needed) {
+        return Err(cx.err(
+            "solve.integrator",
+            format!(
+                "{:?} needs a Runge–Kutta step of order {} or more (it is unstable with lower)",
+                s.scheme,
+                order(needed)
+            )
+            .to_lowercase(),
+        ));
     }
     if !(s.converge_window.is_finite() && s.converge_window > 0.0) {
         return Err(cx.err("solve.converge_window", "must be positive"));

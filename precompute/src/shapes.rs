@@ -52,11 +52,7 @@ impl Shape {
     pub fn signed_distance(&self, x: &[f64], periods: &[Option<f64>]) -> f64 {
         match self {
             Shape::Ball { axes, center, radius } => {
-                let r2: f64 = axes
-                    .iter()
-                    .zip(center)
-                    .map(|(&k, &c)| delta(x[k], c, periods[k]).powi(2))
-                    .sum();
+                let r2: f64 = axes.iter().zip(center).map(|(&k, &c)| delta(x[k], c, periods[k]).powi(2)).sum();
                 r2.sqrt() - radius
             }
             Shape::Box { axes, lo, hi } => {
@@ -71,14 +67,10 @@ impl Shape {
                 if inside > 0.0 { outside.sqrt() } else { inside }
             }
             Shape::HalfSpace { normal, offset } => normal.iter().zip(x).map(|(n, v)| n * v).sum::<f64>() - offset,
-            Shape::Union(of) => of
-                .iter()
-                .map(|s| s.signed_distance(x, periods))
-                .fold(f64::INFINITY, f64::min),
-            Shape::Intersection(of) => of
-                .iter()
-                .map(|s| s.signed_distance(x, periods))
-                .fold(f64::NEG_INFINITY, f64::max),
+            Shape::Union(of) => of.iter().map(|s| s.signed_distance(x, periods)).fold(f64::INFINITY, f64::min),
+            Shape::Intersection(of) => {
+                of.iter().map(|s| s.signed_distance(x, periods)).fold(f64::NEG_INFINITY, f64::max)
+            }
             Shape::Complement(s) => -s.signed_distance(x, periods),
         }
     }

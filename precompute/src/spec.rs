@@ -322,31 +322,20 @@ fn split_key(key: &str) -> Vec<KeyPart<'_>> {
 /// Parses spec text. `path` is only used in messages.
 pub fn parse(text: &str, path: Option<&Path>) -> Result<SpecFile, SpecError> {
     toml::from_str(text).map_err(|e: toml::de::Error| {
-        let mut line = e
-            .span()
-            .and_then(|s| text.get(..s.start))
-            .map(|pre| pre.matches('\n').count() + 1);
+        let mut line = e.span().and_then(|s| text.get(..s.start)).map(|pre| pre.matches('\n').count() + 1);
         // Inside tagged tables (shapes) serde reports the table's span, not the key's: find the
         // offending key itself from there on.
-        let unknown = e
-            .message()
-            .strip_prefix("unknown field `")
-            .and_then(|r| r.split('`').next());
+        let unknown = e.message().strip_prefix("unknown field `").and_then(|r| r.split('`').next());
         if let (Some(key), Some(from)) = (unknown, line) {
-            let hit = text.lines().enumerate().skip(from - 1).find(|(_, l)| {
-                l.trim_start()
-                    .strip_prefix(key)
-                    .is_some_and(|r| r.trim_start().starts_with('='))
-            });
+            let hit = text
+                .lines()
+                .enumerate()
+                .skip(from - 1)
+                .find(|(_, l)| l.trim_start().strip_prefix(key).is_some_and(|r| r.trim_start().starts_with('=')));
             if let Some((i, _)) = hit {
                 line = Some(i + 1);
             }
         }
-        SpecError {
-            path: path.map(Path::to_path_buf),
-            key: String::new(),
-            line,
-            message: e.message().to_string(),
-        }
+        SpecError { path: path.map(Path::to_path_buf), key: String::new(), line, message: e.message().to_string() }
     })
 }

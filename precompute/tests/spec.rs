@@ -43,11 +43,7 @@ fn the_reference_spec_is_accepted_with_default_disturbance_role() {
     let p = Problem::from_str(AIR3D, None).unwrap();
     assert_eq!(p.grid.ndim(), 3);
     assert_eq!(p.control_role, Role::Maximize);
-    assert_eq!(
-        p.disturbance_role,
-        Role::Minimize,
-        "disturbance defaults to the opposite of control"
-    );
+    assert_eq!(p.disturbance_role, Role::Minimize, "disturbance defaults to the opposite of control");
     assert_eq!(p.model.as_ref().unwrap().params, vec![5.0, 5.0, 1.0, 1.0]);
 }
 
@@ -77,10 +73,7 @@ fn wrong_type_is_named_with_its_line() {
     let text = AIR3D.replace("n = [27, 21, 16]", "n = [27, \"many\", 16]");
     let e = err(&text);
     assert_eq!(e.line, Some(line(&text, "many")), "{e}");
-    assert!(
-        e.message.contains("invalid type") || e.message.contains("expected"),
-        "{e}"
-    );
+    assert!(e.message.contains("invalid type") || e.message.contains("expected"), "{e}");
     let text = AIR3D.replace("pursuer_speed = 5.0", "pursuer_speed = \"fast\"");
     let e = err(&text);
     assert_eq!(e.key, "model.pursuer_speed");
@@ -96,10 +89,7 @@ fn inconsistent_dimensions_are_named_with_their_line() {
 
     let text = AIR3D.replace("center = [0.0, 0.0]", "center = [0.0, 0.0, 1.0]");
     let e = err(&text);
-    assert_eq!(
-        (e.key.as_str(), e.line),
-        ("target.center", Some(line(&text, "center = [0.0, 0.0, 1.0]")))
-    );
+    assert_eq!((e.key.as_str(), e.line), ("target.center", Some(line(&text, "center = [0.0, 0.0, 1.0]"))));
 
     let text = AIR3D.replace("axes = [0, 1]", "axes = [0, 3]");
     let e = err(&text);
@@ -108,14 +98,8 @@ fn inconsistent_dimensions_are_named_with_their_line() {
 
     // A 2-state model on a 3-axis grid.
     let text = AIR3D
-        .replace(
-            "type = \"air3d\"",
-            "type = \"double_integrator\"\nmax_accel = 1.0\nmax_disturbance = 0.0",
-        )
-        .replace(
-            "evader_speed = 5.0\npursuer_speed = 5.0\nevader_turn_rate = 1.0\npursuer_turn_rate = 1.0\n",
-            "",
-        );
+        .replace("type = \"air3d\"", "type = \"double_integrator\"\nmax_accel = 1.0\nmax_disturbance = 0.0")
+        .replace("evader_speed = 5.0\npursuer_speed = 5.0\nevader_turn_rate = 1.0\npursuer_turn_rate = 1.0\n", "");
     let e = err(&text);
     assert_eq!(e.key, "model.type");
     assert!(e.message.contains("2 states but the grid has 3 axes"), "{e}");
@@ -146,10 +130,7 @@ fn bad_model_parameters_and_missing_pieces_are_named() {
     assert_eq!(e.key, "model.evader_turn_rate");
     let e = err(&AIR3D.replace("type = \"air3d\"", "type = \"air4d\""));
     assert_eq!(e.key, "model.type");
-    assert!(
-        e.message.contains("unknown model `air4d`") && e.message.contains("double_integrator"),
-        "{e}"
-    );
+    assert!(e.message.contains("unknown model `air4d`") && e.message.contains("double_integrator"), "{e}");
     let e = err(&AIR3D.replace("pursuer_speed = 5.0\n", ""));
     assert!(e.message.contains("missing parameter `pursuer_speed`"), "{e}");
     let e = err(&AIR3D.replace("[game]\ncontrol = \"maximize\"\n", ""));
@@ -166,6 +147,12 @@ fn solve_settings_are_checked() {
     assert_eq!(e.key, "solve.horizon");
     let e = err(&format!("{AIR3D}\n[solve]\nhorizon = 0.0\nsave_times = [0.5]\n"));
     assert_eq!(e.key, "solve.save_times[0]");
+    let e = err(&format!("{AIR3D}\n[solve]\nscheme = \"eno3\"\nintegrator = \"rk2\"\n"));
+    assert_eq!(e.key, "solve.integrator");
+    assert!(e.message.contains("order 3"), "{e}");
+    assert!(
+        Problem::from_str(&format!("{AIR3D}\n[solve]\nscheme = \"upwind1\"\nintegrator = \"rk1\"\n"), None).is_ok()
+    );
     let e = err(&format!("{AIR3D}\n[solve]\nschem = \"weno5\"\n"));
     assert!(e.message.contains("unknown field `schem`"), "{e}");
 }
@@ -179,16 +166,10 @@ fn syntax_errors_carry_the_line() {
 
 #[test]
 fn messages_read_as_path_line_key_message() {
-    let e = Problem::from_str(
-        &AIR3D.replace("n = [27, 21, 16]", "n = [27, 1, 16]"),
-        Some("specs/x.toml".as_ref()),
-    )
-    .unwrap_err();
+    let e = Problem::from_str(&AIR3D.replace("n = [27, 21, 16]", "n = [27, 1, 16]"), Some("specs/x.toml".as_ref()))
+        .unwrap_err();
     let l = line(AIR3D, "n = [27, 21, 16]");
-    assert_eq!(
-        e.to_string(),
-        format!("specs/x.toml:{l}: `grid.n[1]`: 1 nodes; at least 2 are needed")
-    );
+    assert_eq!(e.to_string(), format!("specs/x.toml:{l}: `grid.n[1]`: 1 nodes; at least 2 are needed"));
 }
 
 const TOL: f64 = 1e-12;
@@ -196,26 +177,15 @@ const TOL: f64 = 1e-12;
 #[test]
 fn shape_signed_distances_are_exact_where_claimed() {
     let none = [None, None, None];
-    let ball = Shape::Ball {
-        axes: vec![0, 1],
-        center: vec![1.0, -1.0],
-        radius: 2.0,
-    };
+    let ball = Shape::Ball { axes: vec![0, 1], center: vec![1.0, -1.0], radius: 2.0 };
     assert!((ball.signed_distance(&[4.0, 3.0, 9.0], &none) - 3.0).abs() < TOL);
     assert!((ball.signed_distance(&[1.0, -1.0, 0.0], &none) + 2.0).abs() < TOL);
-    let bx = Shape::Box {
-        axes: vec![0, 2],
-        lo: vec![-1.0, 0.0],
-        hi: vec![1.0, 2.0],
-    };
+    let bx = Shape::Box { axes: vec![0, 2], lo: vec![-1.0, 0.0], hi: vec![1.0, 2.0] };
     // Outside a corner: Euclidean distance to the corner (1, 2).
     assert!((bx.signed_distance(&[4.0, 0.0, 6.0], &none) - 5.0).abs() < TOL);
     // Inside: minus the distance to the nearest face.
     assert!((bx.signed_distance(&[0.5, 7.0, 1.0], &none) + 0.5).abs() < TOL);
-    let hs = Shape::HalfSpace {
-        normal: vec![0.6, 0.8, 0.0],
-        offset: 1.0,
-    };
+    let hs = Shape::HalfSpace { normal: vec![0.6, 0.8, 0.0], offset: 1.0 };
     assert!((hs.signed_distance(&[3.0, 4.0, 0.0], &none) - 4.0).abs() < TOL);
     let u = Shape::Union(vec![ball.clone(), bx.clone()]);
     assert!((u.signed_distance(&[4.0, 0.0, 6.0], &none) - 5.0f64.min(10f64.sqrt() - 2.0)).abs() < TOL);
@@ -225,11 +195,7 @@ fn shape_signed_distances_are_exact_where_claimed() {
     assert!((c.signed_distance(&[4.0, 3.0, 9.0], &none) + 3.0).abs() < TOL);
     // A ball across a periodic axis wraps: 0.1 and 2 pi - 0.1 are 0.2 apart.
     let tau = std::f64::consts::TAU;
-    let pb = Shape::Ball {
-        axes: vec![2],
-        center: vec![0.1],
-        radius: 0.5,
-    };
+    let pb = Shape::Ball { axes: vec![2], center: vec![0.1], radius: 0.5 };
     assert!((pb.signed_distance(&[0.0, 0.0, tau - 0.1], &[None, None, Some(tau)]) - (0.2 - 0.5)).abs() < 1e-12);
 }
 

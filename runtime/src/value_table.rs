@@ -167,11 +167,7 @@ impl GridAxis {
                 t = 0.0;
             }
             let j = if i + 1 == self.n { 0 } else { i + 1 };
-            Some(Bracket {
-                off0: i * self.stride,
-                off1: j * self.stride,
-                t: t.clamp(0.0, 1.0),
-            })
+            Some(Bracket { off0: i * self.stride, off1: j * self.stride, t: t.clamp(0.0, 1.0) })
         } else {
             if !(x >= self.lo && x <= self.hi) {
                 return None;
@@ -179,11 +175,7 @@ impl GridAxis {
             // s >= 0 here, so the cast is a floor; the last cell also holds x == hi.
             let i = (s as usize).min(self.n - 2);
             let t = (s - i as f32).clamp(0.0, 1.0);
-            Some(Bracket {
-                off0: i * self.stride,
-                off1: (i + 1) * self.stride,
-                t,
-            })
+            Some(Bracket { off0: i * self.stride, off1: (i + 1) * self.stride, t })
         }
     }
 
@@ -213,25 +205,14 @@ impl<'a, const D: usize> ValueTable<'a, D> {
         }
         let axes_in = table.axes();
         if axes_in.len() != D {
-            return Err(ViewError::Dimension {
-                table: axes_in.len(),
-                view: D,
-            });
+            return Err(ViewError::Dimension { table: axes_in.len(), view: D });
         }
         let section = table
             .section(SectionKind::Value)
             .ok_or(ViewError::Format(FormatError::MissingSection { kind: "value" }))?;
         let values = section.as_f32().ok_or(ViewError::ValueDtype)?;
 
-        let mut axes = [GridAxis {
-            lo: 0.0,
-            hi: 0.0,
-            inv_dx: 0.0,
-            n: 2,
-            n_f: 2.0,
-            stride: 1,
-            periodic: false,
-        }; D];
+        let mut axes = [GridAxis { lo: 0.0, hi: 0.0, inv_dx: 0.0, n: 2, n_f: 2.0, stride: 1, periodic: false }; D];
         // Row-major: the last axis is contiguous.
         let mut stride = 1usize;
         for (out, a) in axes.iter_mut().zip(axes_in).rev() {
@@ -255,10 +236,7 @@ impl<'a, const D: usize> ValueTable<'a, D> {
             id => {
                 let m = Model::from_params(id, table.params()).map_err(ViewError::Model)?;
                 if m.state_dim() != D {
-                    return Err(ViewError::ModelDimension {
-                        model: m.state_dim(),
-                        grid: D,
-                    });
+                    return Err(ViewError::ModelDimension { model: m.state_dim(), grid: D });
                 }
                 Some(m)
             }
@@ -308,11 +286,7 @@ impl<'a, const D: usize> ValueTable<'a, D> {
     /// Brackets every axis. The flag is false where a state was clamped into the grid.
     #[inline(always)]
     fn locate(&self, x: &[f32; D]) -> Result<([Bracket; D], bool), QueryError> {
-        let mut b = [Bracket {
-            off0: 0,
-            off1: 0,
-            t: 0.0,
-        }; D];
+        let mut b = [Bracket { off0: 0, off1: 0, t: 0.0 }; D];
         let mut in_domain = true;
         for (axis, ((out, ax), &xk)) in b.iter_mut().zip(&self.axes).zip(x).enumerate() {
             if !xk.is_finite() {
@@ -448,11 +422,7 @@ impl<'a, const D: usize> ValueTable<'a, D> {
             self.reduce_value_and_gradient::<256>(&b)?
         };
         let value = if in_domain { value } else { self.conservative_value() };
-        Ok(Sample {
-            value,
-            gradient,
-            in_domain,
-        })
+        Ok(Sample { value, gradient, in_domain })
     }
 
     /// Whether `x` is in the set the table describes (`V(x) <= 0`).

@@ -60,11 +60,7 @@ fn multilinear3_grad(c: &[f64; 8], x: &[f64]) -> [f64; 3] {
 }
 
 fn axes3() -> [Axis; 3] {
-    [
-        Axis::bounded(-2.0, 3.0, 11),
-        Axis::bounded(0.0, 1.0, 5),
-        Axis::bounded(-1.0, 1.0, 7),
-    ]
+    [Axis::bounded(-2.0, 3.0, 11), Axis::bounded(0.0, 1.0, 5), Axis::bounded(-1.0, 1.0, 7)]
 }
 
 proptest! {
@@ -124,12 +120,7 @@ fn check_product_form<const D: usize>(axes: &[Axis]) {
     let a: Vec<f64> = (0..D).map(|k| 0.5 + 0.1 * k as f64).collect();
     let b: Vec<f64> = (0..D).map(|k| if k % 2 == 0 { 0.8 } else { -0.6 }).collect();
     let c: Vec<f64> = (0..D).map(|k| 0.2 * k as f64 - 0.3).collect();
-    let bytes = build(
-        axes,
-        &tabulate(axes, &|x| product_form(&a, &b, &c, x).0),
-        None,
-        Role::Absent,
-    );
+    let bytes = build(axes, &tabulate(axes, &|x| product_form(&a, &b, &c, x).0), None, Role::Absent);
     let table = Table::from_bytes(&bytes).unwrap();
     let v = ValueTable::<D>::new(&table).unwrap();
     let mut s: u64 = 12345;
@@ -144,11 +135,7 @@ fn check_product_form<const D: usize>(axes: &[Axis]) {
         let xf: [f32; D] = std::array::from_fn(|k| x[k] as f32);
         let (want, grad) = product_form(&a, &b, &c, &x);
         let got = v.value_and_gradient(&xf).unwrap();
-        assert!(
-            (got.value - want as f32).abs() <= VALUE_TOL,
-            "D={D} value {} want {want}",
-            got.value
-        );
+        assert!((got.value - want as f32).abs() <= VALUE_TOL, "D={D} value {} want {want}", got.value);
         assert!((v.value(&xf).unwrap() - got.value).abs() <= 1e-6);
         for k in 0..D {
             assert!(
@@ -199,12 +186,7 @@ fn edges_are_in_the_domain_and_beyond_them_the_policy_decides() {
     let c = [1.0, 0.5, -0.25, 2.0, 0.1, -0.3, 0.2, 0.05];
     let values = tabulate(&axes, &|x| multilinear3(&c, x));
     for (role, conservative) in [(Role::Maximize, f32::NEG_INFINITY), (Role::Minimize, f32::INFINITY)] {
-        let bytes = build(
-            &axes,
-            &values,
-            Some((ModelId::Air3d as u32, &[5.0, 5.0, 1.0, 1.0])),
-            role,
-        );
+        let bytes = build(&axes, &values, Some((ModelId::Air3d as u32, &[5.0, 5.0, 1.0, 1.0])), role);
         let table = Table::from_bytes(&bytes).unwrap();
         let v = ValueTable::<3>::new(&table).unwrap();
         assert_eq!(v.policy(), DomainPolicy::Reject);
@@ -243,18 +225,9 @@ fn non_finite_states_are_errors_under_every_policy() {
     let table = Table::from_bytes(&bytes).unwrap();
     for policy in [DomainPolicy::Reject, DomainPolicy::Conservative] {
         let v = ValueTable::<3>::new(&table).unwrap().with_policy(policy);
-        assert_eq!(
-            v.value(&[f32::NAN, 0.5, 0.0]),
-            Err(QueryError::NonFiniteState { axis: 0 })
-        );
-        assert_eq!(
-            v.value_and_gradient(&[0.0, 0.5, f32::INFINITY]),
-            Err(QueryError::NonFiniteState { axis: 2 })
-        );
-        assert_eq!(
-            v.is_inside(&[0.0, f32::NEG_INFINITY, 0.0]),
-            Err(QueryError::NonFiniteState { axis: 1 })
-        );
+        assert_eq!(v.value(&[f32::NAN, 0.5, 0.0]), Err(QueryError::NonFiniteState { axis: 0 }));
+        assert_eq!(v.value_and_gradient(&[0.0, 0.5, f32::INFINITY]), Err(QueryError::NonFiniteState { axis: 2 }));
+        assert_eq!(v.is_inside(&[0.0, f32::NEG_INFINITY, 0.0]), Err(QueryError::NonFiniteState { axis: 1 }));
     }
 }
 
@@ -264,41 +237,22 @@ fn views_check_kind_dimension_and_model() {
     let values = vec![0.0f32; 11 * 5 * 7];
     let bytes = build(&axes, &values, None, Role::Absent);
     let table = Table::from_bytes(&bytes).unwrap();
-    assert_eq!(
-        ValueTable::<2>::new(&table).unwrap_err(),
-        ViewError::Dimension { table: 3, view: 2 }
-    );
+    assert_eq!(ValueTable::<2>::new(&table).unwrap_err(), ViewError::Dimension { table: 3, view: 2 });
     let v = ValueTable::<3>::new(&table).unwrap();
     assert!(v.model().is_none());
     assert_eq!(v.optimal_control(&[0.0, 0.5, 0.0]), Err(QueryError::NoModel));
     // A 2-state model on a 3-axis grid.
-    let bytes = build(
-        &axes,
-        &values,
-        Some((ModelId::DoubleIntegrator as u32, &[1.0, 0.0])),
-        Role::Minimize,
-    );
+    let bytes = build(&axes, &values, Some((ModelId::DoubleIntegrator as u32, &[1.0, 0.0])), Role::Minimize);
     let table = Table::from_bytes(&bytes).unwrap();
-    assert_eq!(
-        ValueTable::<3>::new(&table).unwrap_err(),
-        ViewError::ModelDimension { model: 2, grid: 3 }
-    );
+    assert_eq!(ValueTable::<3>::new(&table).unwrap_err(), ViewError::ModelDimension { model: 2, grid: 3 });
     // Bad parameters are caught when the view is made, not at the first query.
-    let bytes = build(
-        &axes,
-        &values,
-        Some((ModelId::Air3d as u32, &[5.0, 5.0, -1.0, 1.0])),
-        Role::Maximize,
-    );
+    let bytes = build(&axes, &values, Some((ModelId::Air3d as u32, &[5.0, 5.0, -1.0, 1.0])), Role::Maximize);
     let table = Table::from_bytes(&bytes).unwrap();
     assert!(matches!(ValueTable::<3>::new(&table).unwrap_err(), ViewError::Model(_)));
     // Other kinds have no value function.
     let bytes = TableBuilder::new(TableKind::CaptureSet, &axes).build().unwrap();
     let table = Table::from_bytes(&bytes).unwrap();
-    assert_eq!(
-        ValueTable::<3>::new(&table).unwrap_err(),
-        ViewError::WrongKind { found: "capture_set" }
-    );
+    assert_eq!(ValueTable::<3>::new(&table).unwrap_err(), ViewError::WrongKind { found: "capture_set" });
     // f64 values are refused by name.
     let bytes = TableBuilder::new(TableKind::ValueFunction, &axes)
         .section_f64(SectionKind::Value, &[11, 5, 7], &vec![0.0; 385])
@@ -310,19 +264,11 @@ fn views_check_kind_dimension_and_model() {
 
 #[test]
 fn optimal_control_is_the_models_answer_for_the_interpolated_gradient() {
-    let axes = [
-        Axis::bounded(-6.0, 20.0, 27),
-        Axis::bounded(-10.0, 10.0, 21),
-        Axis::periodic(0.0, std::f64::consts::TAU, 24),
-    ];
+    let axes =
+        [Axis::bounded(-6.0, 20.0, 27), Axis::bounded(-10.0, 10.0, 21), Axis::periodic(0.0, std::f64::consts::TAU, 24)];
     let f = |x: &[f64]| (x[0] * x[0] + x[1] * x[1]).sqrt() - 5.0 + 0.3 * x[2].sin() * x[1];
     let params = [5.0, 5.0, 1.0, 1.0];
-    let bytes = build(
-        &axes,
-        &tabulate(&axes, &f),
-        Some((ModelId::Air3d as u32, &params)),
-        Role::Maximize,
-    );
+    let bytes = build(&axes, &tabulate(&axes, &f), Some((ModelId::Air3d as u32, &params)), Role::Maximize);
     let table = Table::from_bytes(&bytes).unwrap();
     let v = ValueTable::<3>::new(&table).unwrap();
     let model = Model::from_params(2, &params).unwrap();

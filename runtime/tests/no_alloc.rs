@@ -31,11 +31,8 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn queries_allocate_nothing() {
-    let axes = [
-        Axis::bounded(-6.0, 20.0, 26),
-        Axis::bounded(-10.0, 10.0, 20),
-        Axis::periodic(0.0, std::f64::consts::TAU, 25),
-    ];
+    let axes =
+        [Axis::bounded(-6.0, 20.0, 26), Axis::bounded(-10.0, 10.0, 20), Axis::periodic(0.0, std::f64::consts::TAU, 25)];
     let n = 26 * 20 * 25;
     let values: Vec<f32> = (0..n).map(|i| ((i * 7919) % 1000) as f32 * 0.01 - 5.0).collect();
     let bytes = TableBuilder::new(TableKind::ValueFunction, &axes)
@@ -76,13 +73,7 @@ fn queries_allocate_nothing() {
         checksum += f64::from(u8::from(conservative.is_inside(x).unwrap()));
     }
     let after = (ALLOCATIONS.load(Ordering::SeqCst), BYTES.load(Ordering::SeqCst));
-    assert_eq!(
-        after,
-        before,
-        "query path allocated {} times, {} bytes",
-        after.0 - before.0,
-        after.1 - before.1
-    );
+    assert_eq!(after, before, "query path allocated {} times, {} bytes", after.0 - before.0, after.1 - before.1);
     // Both branches were exercised.
     assert!(answered > 10_000 && answered < 100_000, "{answered}");
     std::hint::black_box(checksum);

@@ -17,10 +17,7 @@ pub struct AlignedBytes {
 impl AlignedBytes {
     /// `len` zero bytes.
     pub fn zeroed(len: usize) -> Self {
-        Self {
-            blocks: alloc_shim::vec![Block([0; 64]); len.div_ceil(64)],
-            len,
-        }
+        Self { blocks: alloc_shim::vec![Block([0; 64]); len.div_ceil(64)], len }
     }
     /// A copy of `bytes`, aligned.
     pub fn copy_from(bytes: &[u8]) -> Self {

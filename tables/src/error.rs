@@ -249,36 +249,25 @@ impl fmt::Display for FormatError {
         use FormatError::*;
         match *self {
             BadMagic => write!(f, "not an .rtab table: bad magic bytes"),
-            TooShort { len } => write!(
-                f,
-                "truncated: {len} bytes is shorter than the {} byte header",
-                crate::HEADER_LEN
-            ),
-            UnsupportedVersion {
-                major,
-                minor,
-                supported,
-            } => write!(
-                f,
-                "unsupported format version {major}.{minor}: this reader supports major version {supported}"
-            ),
+            TooShort { len } => {
+                write!(f, "truncated: {len} bytes is shorter than the {} byte header", crate::HEADER_LEN)
+            }
+            UnsupportedVersion { major, minor, supported } => {
+                write!(f, "unsupported format version {major}.{minor}: this reader supports major version {supported}")
+            }
             HeaderLength { found } => write!(f, "header length field is {found}, expected {}", crate::HEADER_LEN),
-            FileTooLarge { declared } => write!(
-                f,
-                "declared file length {declared} exceeds the limit of {} bytes",
-                crate::MAX_FILE_LEN
-            ),
+            FileTooLarge { declared } => {
+                write!(f, "declared file length {declared} exceeds the limit of {} bytes", crate::MAX_FILE_LEN)
+            }
             Truncated { declared, actual } => {
                 write!(f, "truncated: header declares {declared} bytes, file has {actual}")
             }
             TrailingBytes { declared, actual } => {
                 write!(f, "trailing bytes: header declares {declared} bytes, file has {actual}")
             }
-            BufferMisaligned { misalignment } => write!(
-                f,
-                "buffer starts {misalignment} bytes past a multiple of {}",
-                crate::BUFFER_ALIGN
-            ),
+            BufferMisaligned { misalignment } => {
+                write!(f, "buffer starts {misalignment} bytes past a multiple of {}", crate::BUFFER_ALIGN)
+            }
             ChecksumMismatch { stored, computed } => write!(
                 f,
                 "checksum mismatch: header says {stored:#010x}, bytes give {computed:#010x} (file is corrupt)"
@@ -292,17 +281,13 @@ impl fmt::Display for FormatError {
             AxisNonFinite { axis } => write!(f, "axis {axis}: bound is not finite"),
             AxisEmpty { axis } => write!(f, "axis {axis}: lo >= hi"),
             AxisTooFewNodes { axis, n } => write!(f, "axis {axis}: {n} nodes, at least 2 needed"),
-            AxisTooManyNodes { axis, n } => write!(
-                f,
-                "axis {axis}: {n} nodes exceeds the maximum of {}",
-                crate::MAX_AXIS_NODES
-            ),
+            AxisTooManyNodes { axis, n } => {
+                write!(f, "axis {axis}: {n} nodes exceeds the maximum of {}", crate::MAX_AXIS_NODES)
+            }
             AxisPeriodicFlag { axis, value } => write!(f, "axis {axis}: periodic flag {value} is not 0 or 1"),
-            TooManyParams { nparams } => write!(
-                f,
-                "{nparams} model parameters exceeds the maximum of {}",
-                crate::MAX_PARAMS
-            ),
+            TooManyParams { nparams } => {
+                write!(f, "{nparams} model parameters exceeds the maximum of {}", crate::MAX_PARAMS)
+            }
             ParamNonFinite { index } => write!(f, "model parameter {index} is not finite"),
             TooManyScalars { nscalars } => {
                 write!(f, "{nscalars} scalars exceeds the maximum of {}", crate::MAX_SCALARS)
@@ -322,19 +307,12 @@ impl fmt::Display for FormatError {
             ZeroExtent { section } => write!(f, "section {section}: a shape entry is zero"),
             ElementCountOverflow { section: Some(s) } => write!(f, "section {s}: element count overflows"),
             ElementCountOverflow { section: None } => write!(f, "grid node count overflows"),
-            SectionLength {
-                section,
-                expected,
-                declared,
-            } => write!(
-                f,
-                "section {section}: length {declared} bytes, shape and dtype need {expected}"
-            ),
-            SectionMisaligned { section, offset } => write!(
-                f,
-                "section {section}: offset {offset} is not a multiple of {}",
-                crate::SECTION_ALIGN
-            ),
+            SectionLength { section, expected, declared } => {
+                write!(f, "section {section}: length {declared} bytes, shape and dtype need {expected}")
+            }
+            SectionMisaligned { section, offset } => {
+                write!(f, "section {section}: offset {offset} is not a multiple of {}", crate::SECTION_ALIGN)
+            }
             SectionOverlap { section } => write!(f, "section {section}: overlaps what precedes it"),
             SectionGap { section } => write!(f, "section {section}: bytes before it belong to no section"),
             SectionOutOfBounds { section } => write!(f, "section {section}: runs past the end of the file"),

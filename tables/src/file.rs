@@ -75,10 +75,7 @@ impl TableFile {
     /// Maps `path` and validates it with explicit options.
     pub fn open_with(path: impl AsRef<Path>, options: ReadOptions) -> Result<Self, OpenError> {
         let path = path.as_ref();
-        let io_err = |source| OpenError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
+        let io_err = |source| OpenError::Io { path: path.to_path_buf(), source };
         let file = File::open(path).map_err(io_err)?;
         let len = file.metadata().map_err(io_err)?.len();
         let storage = if len == 0 {
@@ -101,27 +98,17 @@ impl TableFile {
     /// Reads `path` into an aligned buffer (no map) and validates it.
     pub fn read(path: impl AsRef<Path>) -> Result<Self, OpenError> {
         let path = path.as_ref();
-        let io_err = |source| OpenError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
+        let io_err = |source| OpenError::Io { path: path.to_path_buf(), source };
         let mut file = File::open(path).map_err(io_err)?;
         let mut bytes = std::vec::Vec::new();
         file.read_to_end(&mut bytes).map_err(io_err)?;
-        Self::validate(
-            Storage::Owned(AlignedBytes::copy_from(&bytes)),
-            path,
-            ReadOptions::default(),
-        )
+        Self::validate(Storage::Owned(AlignedBytes::copy_from(&bytes)), path, ReadOptions::default())
     }
 
     /// Validates bytes already in memory.
     pub fn from_aligned(bytes: AlignedBytes, options: ReadOptions) -> Result<Self, FormatError> {
         let header = *Table::from_bytes_with(&bytes, options)?.header();
-        Ok(Self {
-            storage: Storage::Owned(bytes),
-            header,
-        })
+        Ok(Self { storage: Storage::Owned(bytes), header })
     }
 
     fn validate(storage: Storage, path: &Path, options: ReadOptions) -> Result<Self, OpenError> {
@@ -130,10 +117,7 @@ impl TableFile {
             Storage::Owned(b) => b,
         };
         let header = *Table::from_bytes_with(bytes, options)
-            .map_err(|source| OpenError::Format {
-                path: path.to_path_buf(),
-                source,
-            })?
+            .map_err(|source| OpenError::Format { path: path.to_path_buf(), source })?
             .header();
         Ok(Self { storage, header })
     }
@@ -149,9 +133,6 @@ impl TableFile {
     /// The validated table.
     pub fn table(&self) -> Table<'_> {
         // The header was produced from exactly these bytes when the file was opened.
-        Table {
-            bytes: self.bytes(),
-            header: self.header,
-        }
+        Table { bytes: self.bytes(), header: self.header }
     }
 }

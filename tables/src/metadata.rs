@@ -126,9 +126,10 @@ impl Metadata {
         let (meta, used): (Metadata, usize) =
             bincode::serde::decode_from_slice(bytes, config()).map_err(MetadataError::Decode)?;
         if used != bytes.len() {
-            return Err(MetadataError::Decode(bincode::error::DecodeError::OtherString(
-                std::format!("{} trailing bytes", bytes.len() - used),
-            )));
+            return Err(MetadataError::Decode(bincode::error::DecodeError::OtherString(std::format!(
+                "{} trailing bytes",
+                bytes.len() - used
+            ))));
         }
         Ok(meta)
     }

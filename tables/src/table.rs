@@ -21,29 +21,15 @@ pub struct Axis {
 impl Axis {
     /// A non-periodic axis.
     pub const fn bounded(lo: f64, hi: f64, n: u64) -> Self {
-        Self {
-            lo,
-            hi,
-            n,
-            periodic: false,
-        }
+        Self { lo, hi, n, periodic: false }
     }
     /// A periodic axis over `[lo, hi)`.
     pub const fn periodic(lo: f64, hi: f64, n: u64) -> Self {
-        Self {
-            lo,
-            hi,
-            n,
-            periodic: true,
-        }
+        Self { lo, hi, n, periodic: true }
     }
     /// Node spacing: `(hi - lo) / (n - 1)`, or `(hi - lo) / n` on a periodic axis.
     pub fn spacing(&self) -> f64 {
-        let cells = if self.periodic {
-            self.n
-        } else {
-            self.n.saturating_sub(1)
-        };
+        let cells = if self.periodic { self.n } else { self.n.saturating_sub(1) };
         (self.hi - self.lo) / cells as f64
     }
     /// Coordinate of node `i`.
@@ -62,11 +48,7 @@ pub struct Scalar {
 }
 
 impl Scalar {
-    const EMPTY: Scalar = Scalar {
-        name: [0; SCALAR_NAME_LEN],
-        name_len: 0,
-        value: 0.0,
-    };
+    const EMPTY: Scalar = Scalar { name: [0; SCALAR_NAME_LEN], name_len: 0, value: 0.0 };
 
     /// The name, `[a-z][a-z0-9_.]*`, at most [`SCALAR_NAME_LEN`] bytes.
     pub fn name(&self) -> &str {
@@ -83,11 +65,7 @@ impl Scalar {
         }
         let mut packed = [0u8; SCALAR_NAME_LEN];
         packed.get_mut(..bytes.len())?.copy_from_slice(bytes);
-        Some(Scalar {
-            name: packed,
-            name_len: bytes.len() as u8,
-            value,
-        })
+        Some(Scalar { name: packed, name_len: bytes.len() as u8, value })
     }
 
     #[cfg(feature = "std")]
@@ -101,9 +79,7 @@ fn valid_scalar_name(b: &[u8]) -> bool {
         Some((first, rest)) => {
             b.len() <= SCALAR_NAME_LEN
                 && first.is_ascii_lowercase()
-                && rest
-                    .iter()
-                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || *c == b'_' || *c == b'.')
+                && rest.iter().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || *c == b'_' || *c == b'.')
         }
         None => false,
     }
@@ -327,10 +303,7 @@ impl<'a> Table<'a> {
     }
     /// Model parameter vector, in the order the model documents.
     pub fn params(&self) -> &[f64] {
-        self.header
-            .params
-            .get(..usize::from(self.header.nparams))
-            .unwrap_or(&[])
+        self.header.params.get(..usize::from(self.header.nparams)).unwrap_or(&[])
     }
     /// Role of the model's control input.
     pub fn control_role(&self) -> Role {
@@ -342,10 +315,7 @@ impl<'a> Table<'a> {
     }
     /// Named scalar results.
     pub fn scalars(&self) -> &[Scalar] {
-        self.header
-            .scalars
-            .get(..usize::from(self.header.nscalars))
-            .unwrap_or(&[])
+        self.header.scalars.get(..usize::from(self.header.nscalars)).unwrap_or(&[])
     }
     /// The scalar called `name`.
     pub fn scalar(&self, name: &str) -> Option<f64> {
@@ -353,20 +323,14 @@ impl<'a> Table<'a> {
     }
     /// Section directory, in file order.
     pub fn sections(&self) -> &[SectionInfo] {
-        self.header
-            .sections
-            .get(..usize::from(self.header.nsections))
-            .unwrap_or(&[])
+        self.header.sections.get(..usize::from(self.header.nsections)).unwrap_or(&[])
     }
     /// The section of a kind, if present.
     pub fn section(&self, kind: SectionKind) -> Option<Section<'a>> {
         let info = *self.sections().iter().find(|s| s.kind == kind)?;
         let start = usize::try_from(info.offset).ok()?;
         let end = start.checked_add(usize::try_from(info.length).ok()?)?;
-        Some(Section {
-            info,
-            bytes: self.bytes.get(start..end)?,
-        })
+        Some(Section { info, bytes: self.bytes.get(start..end)? })
     }
     /// The metadata section's bytes (bincode), if present.
     pub fn metadata_bytes(&self) -> Option<&'a [u8]> {
@@ -395,11 +359,7 @@ impl Header {
         let version_major = b.u16(OFF_VERSION_MAJOR);
         let version_minor = b.u16(OFF_VERSION_MINOR);
         if version_major != VERSION_MAJOR {
-            return Err(UnsupportedVersion {
-                major: version_major,
-                minor: version_minor,
-                supported: VERSION_MAJOR,
-            });
+            return Err(UnsupportedVersion { major: version_major, minor: version_minor, supported: VERSION_MAJOR });
         }
         let header_len = b.u32(OFF_HEADER_LEN);
         if header_len as usize != HEADER_LEN {
@@ -411,16 +371,10 @@ impl Header {
         }
         let actual = bytes.len() as u64;
         if actual < file_len {
-            return Err(Truncated {
-                declared: file_len,
-                actual,
-            });
+            return Err(Truncated { declared: file_len, actual });
         }
         if actual > file_len {
-            return Err(TrailingBytes {
-                declared: file_len,
-                actual,
-            });
+            return Err(TrailingBytes { declared: file_len, actual });
         }
         let misalignment = (bytes.as_ptr() as usize) % BUFFER_ALIGN;
         if misalignment != 0 {
@@ -554,11 +508,7 @@ impl Header {
                 return Err(DuplicateScalar { index: i });
             }
             if let Some(slot) = scalars.get_mut(i) {
-                *slot = Scalar {
-                    name: raw,
-                    name_len: len as u8,
-                    value,
-                };
+                *slot = Scalar { name: raw, name_len: len as u8, value };
             }
         }
 
@@ -566,9 +516,7 @@ impl Header {
         // zero, the last ending exactly at the end of the file.
         let nsections_raw = b.u32(OFF_NSECTIONS);
         if nsections_raw as usize > MAX_SECTIONS {
-            return Err(TooManySections {
-                nsections: nsections_raw,
-            });
+            return Err(TooManySections { nsections: nsections_raw });
         }
         let nsections = nsections_raw as usize;
         let mut sections = [SectionInfo::EMPTY; MAX_SECTIONS];
@@ -583,18 +531,12 @@ impl Header {
             }
             let section = i;
             let kind_raw = b.u32(off);
-            let kind = SectionKind::from_u32(kind_raw).ok_or(UnknownSectionKind {
-                section,
-                value: kind_raw,
-            })?;
+            let kind = SectionKind::from_u32(kind_raw).ok_or(UnknownSectionKind { section, value: kind_raw })?;
             if sections.iter().take(i).any(|s| s.kind == kind) {
                 return Err(DuplicateSection { section });
             }
             let dtype_raw = b.u32(off + 4);
-            let dtype = Dtype::from_u32(dtype_raw).ok_or(UnknownDtype {
-                section,
-                value: dtype_raw,
-            })?;
+            let dtype = Dtype::from_u32(dtype_raw).ok_or(UnknownDtype { section, value: dtype_raw })?;
             let offset = b.u64(off + 8);
             let length = b.u64(off + 16);
             let rank = b.u32(off + 24);
@@ -618,19 +560,11 @@ impl Header {
                 if *s == 0 {
                     return Err(ZeroExtent { section });
                 }
-                count = count
-                    .checked_mul(*s)
-                    .ok_or(ElementCountOverflow { section: Some(section) })?;
+                count = count.checked_mul(*s).ok_or(ElementCountOverflow { section: Some(section) })?;
             }
-            let expected = count
-                .checked_mul(dtype.size())
-                .ok_or(ElementCountOverflow { section: Some(section) })?;
+            let expected = count.checked_mul(dtype.size()).ok_or(ElementCountOverflow { section: Some(section) })?;
             if expected != length {
-                return Err(SectionLength {
-                    section,
-                    expected,
-                    declared: length,
-                });
+                return Err(SectionLength { section, expected, declared: length });
             }
             if offset % SECTION_ALIGN as u64 != 0 {
                 return Err(SectionMisaligned { section, offset });
@@ -650,21 +584,11 @@ impl Header {
             check_padding(bytes, prev_end, offset)?;
             prev_end = end;
             if let Some(slot) = sections.get_mut(i) {
-                *slot = SectionInfo {
-                    kind,
-                    dtype,
-                    offset,
-                    length,
-                    rank: rank as u8,
-                    shape,
-                };
+                *slot = SectionInfo { kind, dtype, offset, length, rank: rank as u8, shape };
             }
         }
         if prev_end != file_len {
-            return Err(UncoveredTail {
-                end: prev_end,
-                file_len,
-            });
+            return Err(UncoveredTail { end: prev_end, file_len });
         }
 
         let header = Header {
@@ -718,9 +642,7 @@ impl Header {
         match self.kind {
             TableKind::ValueFunction | TableKind::TrackingErrorBound => {
                 if !sections.iter().any(|s| s.kind == SectionKind::Value) {
-                    return Err(FormatError::MissingSection {
-                        kind: SectionKind::Value.name(),
-                    });
+                    return Err(FormatError::MissingSection { kind: SectionKind::Value.name() });
                 }
             }
             TableKind::CaptureSet | TableKind::SafeDistance | TableKind::Occupancy => {}
@@ -736,9 +658,7 @@ fn check_padding(bytes: &[u8], from: u64, to: u64) -> Result<(), FormatError> {
     };
     match bytes.get(f..t) {
         Some(pad) => match pad.iter().position(|&b| b != 0) {
-            Some(p) => Err(FormatError::NonZeroPadding {
-                offset: from + p as u64,
-            }),
+            Some(p) => Err(FormatError::NonZeroPadding { offset: from + p as u64 }),
             None => Ok(()),
         },
         None => Err(FormatError::NonZeroPadding { offset: from }),

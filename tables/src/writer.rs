@@ -140,12 +140,7 @@ impl TableBuilder {
 
     /// Adds a section of already little-endian bytes.
     pub fn section_raw(mut self, kind: SectionKind, dtype: Dtype, shape: &[u64], data: Vec<u8>) -> Self {
-        self.sections.push(PendingSection {
-            kind,
-            dtype,
-            shape: shape.to_vec(),
-            data,
-        });
+        self.sections.push(PendingSection { kind, dtype, shape: shape.to_vec(), data });
         self
     }
 
@@ -153,18 +148,13 @@ impl TableBuilder {
     pub fn build(&self) -> Result<AlignedBytes, WriteError> {
         use FormatError::*;
         let count = |n: usize, max: usize| -> Option<u32> { (n <= max).then_some(n as u32) };
-        let ndims = count(self.axes.len(), MAX_DIMS).ok_or(TooManyDims {
-            ndims: self.axes.len() as u32,
-        })?;
-        let nparams = count(self.params.len(), MAX_PARAMS).ok_or(TooManyParams {
-            nparams: self.params.len() as u32,
-        })?;
-        let nscalars = count(self.scalars.len(), MAX_SCALARS).ok_or(TooManyScalars {
-            nscalars: self.scalars.len() as u32,
-        })?;
-        let nsections = count(self.sections.len(), MAX_SECTIONS).ok_or(TooManySections {
-            nsections: self.sections.len() as u32,
-        })?;
+        let ndims = count(self.axes.len(), MAX_DIMS).ok_or(TooManyDims { ndims: self.axes.len() as u32 })?;
+        let nparams =
+            count(self.params.len(), MAX_PARAMS).ok_or(TooManyParams { nparams: self.params.len() as u32 })?;
+        let nscalars =
+            count(self.scalars.len(), MAX_SCALARS).ok_or(TooManyScalars { nscalars: self.scalars.len() as u32 })?;
+        let nsections = count(self.sections.len(), MAX_SECTIONS)
+            .ok_or(TooManySections { nsections: self.sections.len() as u32 })?;
         let mut scalars = Vec::with_capacity(self.scalars.len());
         for (name, value) in &self.scalars {
             scalars.push(Scalar::new(name, *value).ok_or_else(|| WriteError::ScalarName(name.clone()))?);
@@ -237,10 +227,7 @@ impl TableBuilder {
     /// Builds and writes the table atomically to `path`.
     pub fn write(&self, path: &Path) -> Result<(), WriteError> {
         let bytes = self.build()?;
-        write_atomic(path, &bytes).map_err(|source| WriteError::Io {
-            path: path.to_path_buf(),
-            source,
-        })
+        write_atomic(path, &bytes).map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
     }
 }
 
@@ -253,9 +240,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let name = path
-        .file_name()
-        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "path has no file name"))?;
+    let name = path.file_name().ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "path has no file name"))?;
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(name);
     tmp_name.push(std::format!(".tmp-{}", std::process::id()));

@@ -29,17 +29,14 @@ fn valid() -> AlignedBytes {
 
 fn builder() -> TableBuilder {
     let values: Vec<f32> = (0..15).map(|i| i as f32 - 7.0).collect();
-    TableBuilder::new(
-        TableKind::ValueFunction,
-        &[Axis::bounded(-1.0, 1.0, 3), Axis::periodic(0.0, 6.0, 5)],
-    )
-    .model(1, &[1.0, 0.5])
-    .roles(Role::Maximize, Role::Minimize)
-    .scalar("horizon", 2.0)
-    .scalar("level", 0.25)
-    .section_f32(SectionKind::Value, &[3, 5], &values)
-    .metadata(&meta())
-    .expect("metadata encodes")
+    TableBuilder::new(TableKind::ValueFunction, &[Axis::bounded(-1.0, 1.0, 3), Axis::periodic(0.0, 6.0, 5)])
+        .model(1, &[1.0, 0.5])
+        .roles(Role::Maximize, Role::Minimize)
+        .scalar("horizon", 2.0)
+        .scalar("level", 0.25)
+        .section_f32(SectionKind::Value, &[3, 5], &values)
+        .metadata(&meta())
+        .expect("metadata encodes")
 }
 
 fn meta() -> Metadata {
@@ -91,11 +88,7 @@ fn the_valid_table_is_accepted() {
     let b = valid();
     let t = Table::from_bytes(&b).unwrap();
     assert_eq!(t.sections().len(), 2);
-    assert_eq!(
-        t.sections()[1].offset,
-        4096 + 64,
-        "metadata follows the 60-byte value section, aligned"
-    );
+    assert_eq!(t.sections()[1].offset, 4096 + 64, "metadata follows the 60-byte value section, aligned");
 }
 
 #[test]
@@ -109,41 +102,25 @@ fn bad_magic() {
 #[test]
 fn too_short() {
     let b = valid();
-    assert_eq!(
-        Table::from_bytes(&b[..100]).unwrap_err(),
-        FormatError::TooShort { len: 100 }
-    );
+    assert_eq!(Table::from_bytes(&b[..100]).unwrap_err(), FormatError::TooShort { len: 100 });
     assert_eq!(Table::from_bytes(&[]).unwrap_err(), FormatError::TooShort { len: 0 });
 }
 
 #[test]
 fn unsupported_version() {
     let e = verdict(|b| b[MAJOR..MAJOR + 2].copy_from_slice(&2u16.to_le_bytes()));
-    assert_eq!(
-        e,
-        FormatError::UnsupportedVersion {
-            major: 2,
-            minor: 0,
-            supported: 1
-        }
-    );
+    assert_eq!(e, FormatError::UnsupportedVersion { major: 2, minor: 0, supported: 1 });
     assert!(e.to_string().contains("unsupported format version 2.0"));
 }
 
 #[test]
 fn header_length() {
-    assert_eq!(
-        verdict(|b| put_u32(b, HEADER_LEN_FIELD, 2048)),
-        FormatError::HeaderLength { found: 2048 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, HEADER_LEN_FIELD, 2048)), FormatError::HeaderLength { found: 2048 });
 }
 
 #[test]
 fn file_too_large() {
-    assert_eq!(
-        verdict(|b| put_u64(b, FILE_LEN, 1 << 41)),
-        FormatError::FileTooLarge { declared: 1 << 41 }
-    );
+    assert_eq!(verdict(|b| put_u64(b, FILE_LEN, 1 << 41)), FormatError::FileTooLarge { declared: 1 << 41 });
 }
 
 #[test]
@@ -151,13 +128,7 @@ fn truncated() {
     let mut b = valid();
     let n = b.len();
     b.truncate(n - 1);
-    assert_eq!(
-        Table::from_bytes(&b).unwrap_err(),
-        FormatError::Truncated {
-            declared: n as u64,
-            actual: n as u64 - 1
-        }
-    );
+    assert_eq!(Table::from_bytes(&b).unwrap_err(), FormatError::Truncated { declared: n as u64, actual: n as u64 - 1 });
 }
 
 #[test]
@@ -167,10 +138,7 @@ fn trailing_bytes() {
     longer[..b.len()].copy_from_slice(&b);
     assert_eq!(
         Table::from_bytes(&longer).unwrap_err(),
-        FormatError::TrailingBytes {
-            declared: b.len() as u64,
-            actual: b.len() as u64 + 64
-        }
+        FormatError::TrailingBytes { declared: b.len() as u64, actual: b.len() as u64 + 64 }
     );
 }
 
@@ -179,20 +147,14 @@ fn buffer_misaligned() {
     let b = valid();
     let mut shifted = AlignedBytes::zeroed(b.len() + 1);
     shifted[1..].copy_from_slice(&b);
-    assert_eq!(
-        Table::from_bytes(&shifted[1..]).unwrap_err(),
-        FormatError::BufferMisaligned { misalignment: 1 }
-    );
+    assert_eq!(Table::from_bytes(&shifted[1..]).unwrap_err(), FormatError::BufferMisaligned { misalignment: 1 });
 }
 
 #[test]
 fn checksum_mismatch() {
     let mut b = valid();
     b[4096 + 3] ^= 0x10; // a value byte
-    assert!(matches!(
-        Table::from_bytes(&b).unwrap_err(),
-        FormatError::ChecksumMismatch { .. }
-    ));
+    assert!(matches!(Table::from_bytes(&b).unwrap_err(), FormatError::ChecksumMismatch { .. }));
     // ...and the structure is still readable when the caller asks not to verify.
     let t = Table::from_bytes_with(&b, ReadOptions { verify_checksum: false }).unwrap();
     assert!(!t.checksum_ok());
@@ -203,10 +165,7 @@ fn non_zero_reserved() {
     assert_eq!(verdict(|b| b[100] = 1), FormatError::NonZeroReserved { offset: 100 });
     assert_eq!(verdict(|b| b[4000] = 1), FormatError::NonZeroReserved { offset: 4000 });
     // An unused axis slot.
-    assert_eq!(
-        verdict(|b| b[AXES + 2 * 32 + 5] = 1),
-        FormatError::NonZeroReserved { offset: AXES + 64 + 5 }
-    );
+    assert_eq!(verdict(|b| b[AXES + 2 * 32 + 5] = 1), FormatError::NonZeroReserved { offset: AXES + 64 + 5 });
 }
 
 #[test]
@@ -221,29 +180,17 @@ fn newer_minor_version_may_use_reserved_bytes() {
 
 #[test]
 fn unknown_table_kind() {
-    assert_eq!(
-        verdict(|b| put_u32(b, KIND, 99)),
-        FormatError::UnknownTableKind { value: 99 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, KIND, 99)), FormatError::UnknownTableKind { value: 99 });
 }
 
 #[test]
 fn storage_order() {
-    assert_eq!(
-        verdict(|b| put_u32(b, STORAGE_ORDER, 2)),
-        FormatError::StorageOrder { value: 2 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, STORAGE_ORDER, 2)), FormatError::StorageOrder { value: 2 });
 }
 
 #[test]
 fn unknown_role() {
-    assert_eq!(
-        verdict(|b| put_u32(b, CONTROL_ROLE, 7)),
-        FormatError::UnknownRole {
-            input: "control",
-            value: 7
-        }
-    );
+    assert_eq!(verdict(|b| put_u32(b, CONTROL_ROLE, 7)), FormatError::UnknownRole { input: "control", value: 7 });
 }
 
 #[test]
@@ -258,14 +205,8 @@ fn too_many_dims() {
 
 #[test]
 fn axis_non_finite() {
-    assert_eq!(
-        verdict(|b| put_f64(b, AXES, f64::NAN)),
-        FormatError::AxisNonFinite { axis: 0 }
-    );
-    assert_eq!(
-        verdict(|b| put_f64(b, AXES + 32 + 8, f64::INFINITY)),
-        FormatError::AxisNonFinite { axis: 1 }
-    );
+    assert_eq!(verdict(|b| put_f64(b, AXES, f64::NAN)), FormatError::AxisNonFinite { axis: 0 });
+    assert_eq!(verdict(|b| put_f64(b, AXES + 32 + 8, f64::INFINITY)), FormatError::AxisNonFinite { axis: 1 });
 }
 
 #[test]
@@ -275,61 +216,40 @@ fn axis_empty() {
 
 #[test]
 fn axis_too_few_nodes() {
-    assert_eq!(
-        verdict(|b| put_u64(b, AXES + 16, 1)),
-        FormatError::AxisTooFewNodes { axis: 0, n: 1 }
-    );
+    assert_eq!(verdict(|b| put_u64(b, AXES + 16, 1)), FormatError::AxisTooFewNodes { axis: 0, n: 1 });
 }
 
 #[test]
 fn axis_too_many_nodes() {
     let n = MAX_AXIS_NODES + 1;
-    assert_eq!(
-        verdict(|b| put_u64(b, AXES + 16, n)),
-        FormatError::AxisTooManyNodes { axis: 0, n }
-    );
+    assert_eq!(verdict(|b| put_u64(b, AXES + 16, n)), FormatError::AxisTooManyNodes { axis: 0, n });
 }
 
 #[test]
 fn axis_periodic_flag() {
-    assert_eq!(
-        verdict(|b| put_u32(b, AXES + 24, 2)),
-        FormatError::AxisPeriodicFlag { axis: 0, value: 2 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, AXES + 24, 2)), FormatError::AxisPeriodicFlag { axis: 0, value: 2 });
 }
 
 #[test]
 fn too_many_params() {
-    assert_eq!(
-        verdict(|b| put_u32(b, NPARAMS, 33)),
-        FormatError::TooManyParams { nparams: 33 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, NPARAMS, 33)), FormatError::TooManyParams { nparams: 33 });
 }
 
 #[test]
 fn param_non_finite() {
-    assert_eq!(
-        verdict(|b| put_f64(b, PARAMS + 8, f64::NAN)),
-        FormatError::ParamNonFinite { index: 1 }
-    );
+    assert_eq!(verdict(|b| put_f64(b, PARAMS + 8, f64::NAN)), FormatError::ParamNonFinite { index: 1 });
 }
 
 #[test]
 fn too_many_scalars() {
-    assert_eq!(
-        verdict(|b| put_u32(b, NSCALARS, 33)),
-        FormatError::TooManyScalars { nscalars: 33 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, NSCALARS, 33)), FormatError::TooManyScalars { nscalars: 33 });
 }
 
 #[test]
 fn scalar_name() {
     assert_eq!(verdict(|b| b[SCALARS] = b'H'), FormatError::ScalarName { index: 0 });
     // Non-NUL byte after the terminating NUL.
-    assert_eq!(
-        verdict(|b| b[SCALARS + 20] = b'x'),
-        FormatError::ScalarName { index: 0 }
-    );
+    assert_eq!(verdict(|b| b[SCALARS + 20] = b'x'), FormatError::ScalarName { index: 0 });
 }
 
 #[test]
@@ -343,26 +263,17 @@ fn duplicate_scalar() {
 
 #[test]
 fn scalar_non_finite() {
-    assert_eq!(
-        verdict(|b| put_f64(b, SCALARS + 24, f64::NEG_INFINITY)),
-        FormatError::ScalarNonFinite { index: 0 }
-    );
+    assert_eq!(verdict(|b| put_f64(b, SCALARS + 24, f64::NEG_INFINITY)), FormatError::ScalarNonFinite { index: 0 });
 }
 
 #[test]
 fn too_many_sections() {
-    assert_eq!(
-        verdict(|b| put_u32(b, NSECTIONS, 17)),
-        FormatError::TooManySections { nsections: 17 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, NSECTIONS, 17)), FormatError::TooManySections { nsections: 17 });
 }
 
 #[test]
 fn unknown_section_kind() {
-    assert_eq!(
-        verdict(|b| put_u32(b, section(0), 99)),
-        FormatError::UnknownSectionKind { section: 0, value: 99 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, section(0), 99)), FormatError::UnknownSectionKind { section: 0, value: 99 });
 }
 
 #[test]
@@ -375,30 +286,18 @@ fn duplicate_section() {
 
 #[test]
 fn unknown_dtype() {
-    assert_eq!(
-        verdict(|b| put_u32(b, section(0) + 4, 99)),
-        FormatError::UnknownDtype { section: 0, value: 99 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, section(0) + 4, 99)), FormatError::UnknownDtype { section: 0, value: 99 });
 }
 
 #[test]
 fn section_rank() {
-    assert_eq!(
-        verdict(|b| put_u32(b, section(0) + 24, 0)),
-        FormatError::SectionRank { section: 0, rank: 0 }
-    );
-    assert_eq!(
-        verdict(|b| put_u32(b, section(0) + 24, 10)),
-        FormatError::SectionRank { section: 0, rank: 10 }
-    );
+    assert_eq!(verdict(|b| put_u32(b, section(0) + 24, 0)), FormatError::SectionRank { section: 0, rank: 0 });
+    assert_eq!(verdict(|b| put_u32(b, section(0) + 24, 10)), FormatError::SectionRank { section: 0, rank: 10 });
 }
 
 #[test]
 fn zero_extent() {
-    assert_eq!(
-        verdict(|b| put_u64(b, section(0) + 32, 0)),
-        FormatError::ZeroExtent { section: 0 }
-    );
+    assert_eq!(verdict(|b| put_u64(b, section(0) + 32, 0)), FormatError::ZeroExtent { section: 0 });
 }
 
 #[test]
@@ -428,42 +327,23 @@ fn element_count_overflow() {
 #[test]
 fn section_length() {
     let e = verdict(|b| put_u64(b, section(0) + 16, 64));
-    assert_eq!(
-        e,
-        FormatError::SectionLength {
-            section: 0,
-            expected: 60,
-            declared: 64
-        }
-    );
+    assert_eq!(e, FormatError::SectionLength { section: 0, expected: 60, declared: 64 });
 }
 
 #[test]
 fn section_misaligned() {
     let e = verdict(|b| put_u64(b, section(1) + 8, 4096 + 60));
-    assert_eq!(
-        e,
-        FormatError::SectionMisaligned {
-            section: 1,
-            offset: 4096 + 60
-        }
-    );
+    assert_eq!(e, FormatError::SectionMisaligned { section: 1, offset: 4096 + 60 });
 }
 
 #[test]
 fn section_overlap() {
-    assert_eq!(
-        verdict(|b| put_u64(b, section(0) + 8, 4096 - 64)),
-        FormatError::SectionOverlap { section: 0 }
-    );
+    assert_eq!(verdict(|b| put_u64(b, section(0) + 8, 4096 - 64)), FormatError::SectionOverlap { section: 0 });
 }
 
 #[test]
 fn section_gap() {
-    assert_eq!(
-        verdict(|b| put_u64(b, section(1) + 8, 4096 + 128)),
-        FormatError::SectionGap { section: 1 }
-    );
+    assert_eq!(verdict(|b| put_u64(b, section(1) + 8, 4096 + 128)), FormatError::SectionGap { section: 1 });
 }
 
 #[test]
@@ -478,10 +358,7 @@ fn section_out_of_bounds() {
 
 #[test]
 fn non_zero_padding() {
-    assert_eq!(
-        verdict(|b| b[4096 + 61] = 1),
-        FormatError::NonZeroPadding { offset: 4096 + 61 }
-    );
+    assert_eq!(verdict(|b| b[4096 + 61] = 1), FormatError::NonZeroPadding { offset: 4096 + 61 });
 }
 
 #[test]
@@ -494,10 +371,7 @@ fn uncovered_tail() {
     reseal(&mut longer);
     assert_eq!(
         Table::from_bytes(&longer).unwrap_err(),
-        FormatError::UncoveredTail {
-            end: n as u64,
-            file_len: n as u64 + 64
-        }
+        FormatError::UncoveredTail { end: n as u64, file_len: n as u64 + 64 }
     );
 }
 
@@ -529,18 +403,12 @@ fn builder_refuses_what_the_reader_would() {
         .section_f32(SectionKind::Value, &[3], &[0.0; 3])
         .build()
         .unwrap_err();
-    assert!(
-        matches!(err, WriteError::Invalid(FormatError::SectionShape { section: 0 })),
-        "{err}"
-    );
+    assert!(matches!(err, WriteError::Invalid(FormatError::SectionShape { section: 0 })), "{err}");
     let err = builder().scalar("Bad Name", 1.0).build().unwrap_err();
     assert!(matches!(err, WriteError::ScalarName(_)));
     let err = TableBuilder::new(TableKind::ValueFunction, &[Axis::bounded(0.0, f64::NAN, 2)])
         .section_f32(SectionKind::Value, &[2], &[0.0; 2])
         .build()
         .unwrap_err();
-    assert!(matches!(
-        err,
-        WriteError::Invalid(FormatError::AxisNonFinite { axis: 0 })
-    ));
+    assert!(matches!(err, WriteError::Invalid(FormatError::AxisNonFinite { axis: 0 })));
 }

@@ -110,10 +110,7 @@ fn metadata_decoder_refuses_garbage_and_newer_versions() {
     let mut m = meta(String::new(), 0);
     m.version = 9;
     let bytes = m.encode().unwrap();
-    assert!(matches!(
-        Metadata::decode(&bytes),
-        Err(MetadataError::UnknownVersion(9))
-    ));
+    assert!(matches!(Metadata::decode(&bytes), Err(MetadataError::UnknownVersion(9))));
 }
 
 #[test]
@@ -132,25 +129,13 @@ fn atomic_write_replaces_the_file_and_leaves_an_open_map_intact() {
     let old = TableFile::open(&path).unwrap();
     make(2.0).write(&path).unwrap();
     // The old map still sees the complete old table, the new open sees the new one.
-    let old_values = old
-        .table()
-        .section(SectionKind::Value)
-        .unwrap()
-        .as_f32()
-        .unwrap()
-        .to_vec();
+    let old_values = old.table().section(SectionKind::Value).unwrap().as_f32().unwrap().to_vec();
     assert_eq!(old_values, vec![1.0; 4]);
     assert!(Table::from_bytes(old.bytes()).is_ok());
     let new = TableFile::open(&path).unwrap();
-    assert_eq!(
-        new.table().section(SectionKind::Value).unwrap().as_f32().unwrap(),
-        &[2.0; 4]
-    );
+    assert_eq!(new.table().section(SectionKind::Value).unwrap().as_f32().unwrap(), &[2.0; 4]);
     // No temporary file is left behind.
-    let leftovers: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name())
-        .collect();
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(leftovers.len(), 1, "{leftovers:?}");
     // The owned reader agrees with the map.
     assert_eq!(TableFile::read(&path).unwrap().bytes(), new.bytes());

@@ -35,12 +35,7 @@ pub(crate) const fn entry_count(n: usize, m: usize, k: usize) -> usize {
 
 fn flatten<const N: usize, const M: usize, const K: usize>(p: &Parts<f32, N, M, K>, out: &mut [f32]) {
     let mut it = out.iter_mut();
-    for v in p
-        .drift
-        .iter()
-        .chain(p.control.iter().flatten())
-        .chain(p.disturbance.iter().flatten())
-    {
+    for v in p.drift.iter().chain(p.control.iter().flatten()).chain(p.disturbance.iter().flatten()) {
         if let Some(o) = it.next() {
             *o = *v;
         }
@@ -55,29 +50,13 @@ where
 
     /// Probes and tabulates the model's pieces on `grid`.
     pub(crate) fn new(model: &'m S, grid: &Grid) -> Self {
-        let nodes: Vec<Vec<f32>> = grid
-            .axes()
-            .iter()
-            .map(|a| (0..a.n).map(|i| a.node(i) as f32).collect())
-            .collect();
+        let nodes: Vec<Vec<f32>> = grid.axes().iter().map(|a| (0..a.n).map(|i| a.node(i) as f32).collect()).collect();
         let masks = probe(model, &nodes);
         let shape: Vec<usize> = grid.axes().iter().map(|a| a.n as usize).collect();
-        let total: usize = masks
-            .iter()
-            .map(|m| {
-                m.iter()
-                    .zip(&shape)
-                    .filter(|(d, _)| **d)
-                    .map(|(_, n)| n)
-                    .product::<usize>()
-            })
-            .sum();
+        let total: usize =
+            masks.iter().map(|m| m.iter().zip(&shape).filter(|(d, _)| **d).map(|(_, n)| n).product::<usize>()).sum();
         let entries = (total <= grid.len()).then(|| {
-            masks
-                .iter()
-                .enumerate()
-                .map(|(e, mask)| tabulate_entry(model, &nodes, &shape, mask, e))
-                .collect()
+            masks.iter().enumerate().map(|(e, mask)| tabulate_entry(model, &nodes, &shape, mask, e)).collect()
         });
         Self {
             model,
@@ -93,22 +72,25 @@ where
         self.entries.is_some()
     }
 
-    /// Fills `out[e][i]` with entry `e` at node `i` of the row whose leading indices are
-    /// `lead` (the first N-1 axes). `out` holds `ENTRIES` slices of the row's length.
-    pub(crate) fn fill_row(&self, lead: &[usize], out: &mut [Vec<f32>]) {
+    /// Fills, for the row whose leading indices are `lead` (the first N-1 axes), each entry
+    /// `e`: `konst[e] = Some(v)` where it is constant along the row, else `out[e][i]` with
+    /// its value at node `i`. `out` holds `ENTRIES` slices of the row's length.
+    pub(crate) fn fill_row(&self, lead: &[usize], out: &mut [Vec<f32>], konst: &mut [Option<f32>]) {
         match &self.entries {
             Some(entries) => {
-                for (entry, row) in entries.iter().zip(out.iter_mut()) {
+                for ((entry, row), k) in entries.iter().zip(out.iter_mut()).zip(konst.iter_mut()) {
                     let base: usize = lead.iter().zip(&entry.strides).map(|(i, s)| i * s).sum();
                     if entry.along_row {
-                        let src = &entry.table[base..base + row.len()];
-                        row.copy_from_slice(src);
+                        let n = row.len();
+                        row.copy_from_slice(&entry.table[base..base + n]);
+                        *k = None;
                     } else {
-                        row.fill(entry.table[base]);
+                        *k = Some(entry.table[base]);
                     }
                 }
             }
             None => {
+                konst.fill(None);
                 let mut x = [0.0f32; N];
                 for (k, &i) in lead.iter().enumerate() {
                     x[k] = self.nodes[k][i];
@@ -117,11 +99,7 @@ where
                 for i in 0..len {
                     x[N - 1] = self.nodes[N - 1][i];
                     let p = Parts::of(self.model, &x);
-                    let values = p
-                        .drift
-                        .iter()
-                        .chain(p.control.iter().flatten())
-                        .chain(p.disturbance.iter().flatten());
+                    let values = p.drift.iter().chain(p.control.iter().flatten()).chain(p.disturbance.iter().flatten());
                     for (row, v) in out.iter_mut().zip(values) {
                         row[i] = *v;
                     }
@@ -130,18 +108,23 @@ where
         }
     }
 
+    /// Entry `e` at node `i` of a row filled by `fill_row`.
+    #[inline(always)]
+    pub(crate) fn entry_at(rows: &[Vec<f32>], konst: &[Option<f32>], e: usize, i: usize) -> f32 {
+        match konst[e] {
+            Some(c) => c,
+            None => rows[e][i],
+        }
+    }
+
     /// The pieces at one node, from row arrays filled by `fill_row`.
     #[inline(always)]
-    pub(crate) fn parts_at(rows: &[Vec<f32>], i: usize) -> Parts<f32, N, M, K> {
-        let mut it = rows.iter().map(|r| r[i]);
-        let mut next = || it.next().unwrap_or(0.0);
-        let drift = std::array::from_fn(|_| next());
-        let control = std::array::from_fn(|_| std::array::from_fn(|_| next()));
-        let disturbance = std::array::from_fn(|_| std::array::from_fn(|_| next()));
+    pub(crate) fn parts_at(rows: &[Vec<f32>], konst: &[Option<f32>], i: usize) -> Parts<f32, N, M, K> {
+        let at = |e| Self::entry_at(rows, konst, e, i);
         Parts {
-            drift,
-            control,
-            disturbance,
+            drift: std::array::from_fn(at),
+            control: std::array::from_fn(|k| std::array::from_fn(|j| at(N + k * M + j))),
+            disturbance: std::array::from_fn(|k| std::array::from_fn(|q| at(N + N * M + k * K + q))),
         }
     }
 }
@@ -218,11 +201,7 @@ where
             idx[k] = 0;
         }
     }
-    Entry {
-        strides,
-        along_row: mask[N - 1],
-        table,
-    }
+    Entry { strides, along_row: mask[N - 1], table }
 }
 
 #[cfg(test)]
@@ -247,6 +226,7 @@ mod tests {
         let c = Coefficients::new(model, grid);
         let row_len = grid.axes()[N - 1].n as usize;
         let mut rows = vec![vec![0.0f32; row_len]; Coefficients::<S, N, M, K>::ENTRIES];
+        let mut konst = vec![None; Coefficients::<S, N, M, K>::ENTRIES];
         let mut x64 = vec![0.0; N];
         for row in 0..grid.len() / row_len {
             let mut lead = vec![0usize; N - 1];
@@ -256,14 +236,14 @@ mod tests {
                 lead[k] = r % n;
                 r /= n;
             }
-            c.fill_row(&lead, &mut rows);
+            c.fill_row(&lead, &mut rows, &mut konst);
             for i in 0..row_len {
                 grid.coords(row * row_len + i, &mut x64);
                 let x: [f32; N] = std::array::from_fn(|k| {
                     grid.axes()[k].node(if k == N - 1 { i as u64 } else { lead[k] as u64 }) as f32
                 });
                 let want = Parts::of(model, &x);
-                let got = Coefficients::<S, N, M, K>::parts_at(&rows, i);
+                let got = Coefficients::<S, N, M, K>::parts_at(&rows, &konst, i);
                 assert_eq!(got, want, "row {row} node {i}");
             }
         }
@@ -271,17 +251,9 @@ mod tests {
 
     #[test]
     fn air3d_pieces_are_tabulated_over_their_own_axes() {
-        let m = Air3d {
-            evader_speed: 5.0f32,
-            pursuer_speed: 4.0,
-            evader_turn_rate: 1.0,
-            pursuer_turn_rate: 0.5,
-        };
-        let nodes: Vec<Vec<f32>> = grid3()
-            .axes()
-            .iter()
-            .map(|a| (0..a.n).map(|i| a.node(i) as f32).collect())
-            .collect();
+        let m = Air3d { evader_speed: 5.0f32, pursuer_speed: 4.0, evader_turn_rate: 1.0, pursuer_turn_rate: 0.5 };
+        let nodes: Vec<Vec<f32>> =
+            grid3().axes().iter().map(|a| (0..a.n).map(|i| a.node(i) as f32).collect()).collect();
         let masks = probe(&m, &nodes);
         // f0 = (-ve + vp cos x3, vp sin x3, 0); G = (x2, -x1, -1); E = (0, 0, 1).
         let want = [
@@ -303,16 +275,9 @@ mod tests {
 
     #[test]
     fn other_models_match_the_model_at_every_node() {
-        let d = DubinsCar {
-            speed: 1.0f32,
-            max_turn_rate: 1.5,
-            max_disturbance: 0.1,
-        };
+        let d = DubinsCar { speed: 1.0f32, max_turn_rate: 1.5, max_disturbance: 0.1 };
         check_against_model(&d, &grid3());
-        let p = PlanarPointMass {
-            max_accel: 1.0f32,
-            max_disturbance: 0.2,
-        };
+        let p = PlanarPointMass { max_accel: 1.0f32, max_disturbance: 0.2 };
         let g4 = Grid::new(vec![Axis::bounded(-1.0, 1.0, 4); 4]);
         check_against_model(&p, &g4);
     }

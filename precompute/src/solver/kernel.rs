@@ -57,6 +57,8 @@ pub(crate) struct Kernel<'a, 'm, S, const N: usize, const M: usize, const K: usi
     pub alpha: Alpha<N>,
     pub roles: (Role, Role),
     pub clamp: Clamp,
+    /// Use the AVX2 + FMA build of the row loop (detected at run time).
+    pub avx2: bool,
 }
 
 /// Per-task working memory: O(row length), reused across rows. Arrays of one kind are stored
@@ -66,6 +68,7 @@ pub(crate) struct Scratch {
     pl: Vec<f32>,
     pr: Vec<f32>,
     coef: Vec<Vec<f32>>,
+    konst: Vec<Option<f32>>,
     padded: Vec<f32>,
     ghosts: Vec<Vec<f32>>,
     rate: Vec<f32>,
@@ -79,6 +82,7 @@ impl Scratch {
             pl: vec![0.0; n * row],
             pr: vec![0.0; n * row],
             coef: vec![vec![0.0; row]; entries],
+            konst: vec![None; entries],
             padded: vec![0.0; row + 2 * HALO],
             ghosts: vec![vec![0.0; row]; 2 * HALO + 1],
             rate: vec![0.0; row],
@@ -105,15 +109,8 @@ fn ghost(b0: f32, b1: f32, d: f32) -> f32 {
 fn sweep<D: Scheme>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
     let n = pl.len();
     let pr = &mut pr[..n];
-    let (r0, r1, r2, r3, r4, r5, r6) = (
-        &rows[0][..n],
-        &rows[1][..n],
-        &rows[2][..n],
-        &rows[3][..n],
-        &rows[4][..n],
-        &rows[5][..n],
-        &rows[6][..n],
-    );
+    let (r0, r1, r2, r3, r4, r5, r6) =
+        (&rows[0][..n], &rows[1][..n], &rows[2][..n], &rows[3][..n], &rows[4][..n], &rows[5][..n], &rows[6][..n]);
     for i in 0..n {
         let (l, r) = D::derivatives(&[r0[i], r1[i], r2[i], r3[i], r4[i], r5[i], r6[i]], inv_dx);
         pl[i] = l;
@@ -127,10 +124,7 @@ fn sweep_padded<D: Scheme>(padded: &[f32], pl: &mut [f32], pr: &mut [f32], inv_d
     let pr = &mut pr[..n];
     let p = &padded[..n + 2 * HALO];
     for i in 0..n {
-        let (l, r) = D::derivatives(
-            &[p[i], p[i + 1], p[i + 2], p[i + 3], p[i + 4], p[i + 5], p[i + 6]],
-            inv_dx,
-        );
+        let (l, r) = D::derivatives(&[p[i], p[i + 1], p[i + 2], p[i + 3], p[i + 4], p[i + 5], p[i + 6]], inv_dx);
         pl[i] = l;
         pr[i] = r;
     }
@@ -160,14 +154,7 @@ where
     #[inline(always)]
     fn derivatives<D: Scheme>(&self, src: &[f32], row: usize, s: &mut Scratch) {
         let len = self.row_len();
-        let Scratch {
-            pl,
-            pr,
-            padded,
-            ghosts,
-            lead,
-            ..
-        } = s;
+        let Scratch { pl, pr, padded, ghosts, lead, .. } = s;
         let at = |r: usize| &src[r * len..(r + 1) * len];
         for k in 0..N - 1 {
             let (idx, n, rs) = (lead[k] as isize, self.shape[k] as isize, self.row_stride(k) as isize);
@@ -194,22 +181,14 @@ where
                     &ghosts[slot][..]
                 }
             });
-            sweep::<D>(
-                rows,
-                &mut pl[k * len..(k + 1) * len],
-                &mut pr[k * len..(k + 1) * len],
-                self.inv_dx[k],
-            );
+            sweep::<D>(rows, &mut pl[k * len..(k + 1) * len], &mut pr[k * len..(k + 1) * len], self.inv_dx[k]);
         }
         // The row axis: pad the row with ghost nodes.
         let r = at(row);
         padded[HALO..HALO + len].copy_from_slice(r);
         for d in 1..=HALO {
             let (lo, hi) = if self.periodic[N - 1] {
-                (
-                    r[(len as isize - d as isize).rem_euclid(len as isize) as usize],
-                    r[(d - 1) % len],
-                )
+                (r[(len as isize - d as isize).rem_euclid(len as isize) as usize], r[(d - 1) % len])
             } else {
                 (ghost(r[0], r[1], d as f32), ghost(r[len - 1], r[len - 2], d as f32))
             };
@@ -228,7 +207,7 @@ where
         self.decompose(row, &mut lead);
         s.lead = lead;
         self.derivatives::<D>(src, row, s);
-        self.coef.fill_row(&s.lead[..N - 1], &mut s.coef);
+        self.coef.fill_row(&s.lead[..N - 1], &mut s.coef, &mut s.konst);
         let len = s.len;
         let splat_bounds = |b: &Bounds<f32, M>| Bounds::<Lanes, M> {
             lo: std::array::from_fn(|j| Lanes::splat(b.lo[j])),
@@ -242,22 +221,30 @@ where
         let scalar_bounds = (&self.coef.control_bounds, &self.coef.disturbance_bounds);
         let pls: [&[f32]; N] = std::array::from_fn(|k| &s.pl[k * len..(k + 1) * len]);
         let prs: [&[f32]; N] = std::array::from_fn(|k| &s.pr[k * len..(k + 1) * len]);
-        let coef = &s.coef;
+        let (coef, konst) = (&s.coef, &s.konst);
         let mut i0 = 0;
         while i0 < len {
-            let mut rows = coef.iter().map(|r| Lanes::load(r, i0));
-            let mut next = || rows.next().unwrap_or(Lanes::ZERO);
-            let drift = std::array::from_fn(|_| next());
-            let control = std::array::from_fn(|_| std::array::from_fn(|_| next()));
-            let disturbance = std::array::from_fn(|_| std::array::from_fn(|_| next()));
-            let parts = Parts {
-                drift,
-                control,
-                disturbance,
+            // Entry order as in `Coefficients`: drift, control row by row, disturbance.
+            // Loops, not `array::from_fn`, which does not always inline here.
+            let at = |e: usize| match konst[e] {
+                Some(c) => Lanes::splat(c),
+                None => Lanes::load(&coef[e], i0),
             };
-            let pl: [Lanes; N] = std::array::from_fn(|k| Lanes::load(pls[k], i0));
-            let pr: [Lanes; N] = std::array::from_fn(|k| Lanes::load(prs[k], i0));
-            let p: [Lanes; N] = std::array::from_fn(|k| (pl[k] + pr[k]) * Lanes::HALF);
+            let mut parts =
+                Parts { drift: [Lanes::ZERO; N], control: [[Lanes::ZERO; M]; N], disturbance: [[Lanes::ZERO; K]; N] };
+            let (mut pl, mut pr, mut p) = ([Lanes::ZERO; N], [Lanes::ZERO; N], [Lanes::ZERO; N]);
+            for k in 0..N {
+                parts.drift[k] = at(k);
+                for j in 0..M {
+                    parts.control[k][j] = at(N + k * M + j);
+                }
+                for q in 0..K {
+                    parts.disturbance[k][q] = at(N + N * M + k * K + q);
+                }
+                pl[k] = Lanes::load(pls[k], i0);
+                pr[k] = Lanes::load(prs[k], i0);
+                p[k] = (pl[k] + pr[k]) * Lanes::HALF;
+            }
             let h = hamiltonian_from_parts(&parts, &p, (&ub, &db), self.roles);
             let alpha: [Lanes; N] = match self.alpha {
                 Alpha::Global(a) => a.map(Lanes::splat),
@@ -266,7 +253,7 @@ where
                     // Sign tests per input: per node, with the scalar formula.
                     let mut out = [Lanes::ZERO; N];
                     for b in 0..W.min(len - i0) {
-                        let node = Coefficients::<S, N, M, K>::parts_at(coef, i0 + b);
+                        let node = Coefficients::<S, N, M, K>::parts_at(coef, konst, i0 + b);
                         let lo = std::array::from_fn(|k| pl[k].0[b].min(pr[k].0[b]));
                         let hi = std::array::from_fn(|k| pl[k].0[b].max(pr[k].0[b]));
                         let a = partial_bounds_over_box(&node, scalar_bounds, self.roles, &lo, &hi);
@@ -281,14 +268,16 @@ where
             for k in 0..N {
                 r = r + alpha[k] * Lanes::HALF * (pr[k] - pl[k]);
             }
-            for (b, out) in s.rate[i0..len.min(i0 + W)].iter_mut().enumerate() {
-                let v = r.0[b];
+            if self.clamp == Clamp::NonPositive {
                 // Not `f32::min`, which would turn a NaN into 0 and hide a divergence.
-                *out = match self.clamp {
-                    Clamp::NonPositive if v > 0.0 => 0.0,
-                    _ => v,
-                };
+                for v in r.0.iter_mut() {
+                    if *v > 0.0 {
+                        *v = 0.0;
+                    }
+                }
             }
+            let n = W.min(len - i0);
+            s.rate[i0..i0 + n].copy_from_slice(&r.0[..n]);
             i0 += W;
         }
     }
@@ -299,6 +288,48 @@ where
     /// returns the largest |change| of V over the step in these rows.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn stage_rows(
+        &self,
+        src: &[f32],
+        old: Option<&[f32]>,
+        out: &mut [f32],
+        ttr: Option<&mut [f32]>,
+        first_row: usize,
+        abt: (f32, f32, f32),
+        finish: Option<&Finish<'_>>,
+        s: &mut Scratch,
+    ) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is true only when the running CPU reported AVX2 and FMA
+            // (`is_x86_feature_detected!`, checked when the kernel was made).
+            #[allow(unsafe_code)]
+            return unsafe { self.stage_rows_avx2(src, old, out, ttr, first_row, abt, finish, s) };
+        }
+        self.stage_rows_any(src, old, out, ttr, first_row, abt, finish, s)
+    }
+
+    /// The same code compiled for AVX2 + FMA. Results are bit-identical to the baseline
+    /// build: Rust never fuses `a * b + c` on its own, and lanes do not reorder arithmetic.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    fn stage_rows_avx2(
+        &self,
+        src: &[f32],
+        old: Option<&[f32]>,
+        out: &mut [f32],
+        ttr: Option<&mut [f32]>,
+        first_row: usize,
+        abt: (f32, f32, f32),
+        finish: Option<&Finish<'_>>,
+        s: &mut Scratch,
+    ) -> f32 {
+        self.stage_rows_any(src, old, out, ttr, first_row, abt, finish, s)
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn stage_rows_any(
         &self,
         src: &[f32],
         old: Option<&[f32]>,
@@ -337,33 +368,54 @@ where
             let base = row * len;
             self.rates::<D>(src, row, s);
             let src_row = &src[base..base + len];
-            let old_row = old.map(|o| &o[base..base + len]);
-            for i in 0..len {
-                let u_old = match old_row {
-                    Some(o) => o[i],
-                    None => out_row[i],
-                };
-                let mut v = a * u_old + b * (src_row[i] + dt * s.rate[i]);
-                if let Some(f) = finish {
-                    if let Some((l, op)) = f.target {
-                        v = match op {
-                            TargetOp::None => v,
-                            TargetOp::Min => v.min(l[base + i]),
-                            TargetOp::Max => v.max(l[base + i]),
-                        };
-                    }
-                    if let Some(g) = f.obstacle {
-                        v = v.max(g[base + i]);
-                    }
-                    max_change = max_change.max((v - u_old).abs());
-                    if let Some(t) = ttr.as_deref_mut()
-                        && v <= 0.0
-                        && t[j * len + i] == f32::INFINITY
-                    {
-                        t[j * len + i] = f.tau;
+            let rate = &s.rate[..len];
+            // The step's starting value, kept for the change measure when updating in place.
+            let keep = finish.is_some();
+            let old_row: &[f32] = match old {
+                Some(o) => &o[base..base + len],
+                None if keep => {
+                    s.padded[..len].copy_from_slice(out_row);
+                    &s.padded[..len]
+                }
+                None => &[],
+            };
+            // Plain element-wise loops (each vectorizes); the branches are hoisted out.
+            if a == 0.0 {
+                for ((o, &x), &r) in out_row.iter_mut().zip(src_row).zip(rate) {
+                    *o = b * (x + dt * r);
+                }
+            } else if old.is_some() || keep {
+                for (((o, &u), &x), &r) in out_row.iter_mut().zip(old_row).zip(src_row).zip(rate) {
+                    *o = a * u + b * (x + dt * r);
+                }
+            } else {
+                for ((o, &x), &r) in out_row.iter_mut().zip(src_row).zip(rate) {
+                    *o = a * *o + b * (x + dt * r);
+                }
+            }
+            let Some(f) = finish else { continue };
+            if let Some((l, op)) = f.target {
+                let l = &l[base..base + len];
+                match op {
+                    TargetOp::None => {}
+                    TargetOp::Min => out_row.iter_mut().zip(l).for_each(|(v, &t)| *v = v.min(t)),
+                    TargetOp::Max => out_row.iter_mut().zip(l).for_each(|(v, &t)| *v = v.max(t)),
+                }
+            }
+            if let Some(g) = f.obstacle {
+                out_row.iter_mut().zip(&g[base..base + len]).for_each(|(v, &g)| *v = v.max(g));
+            }
+            // NaN-propagating max: a NaN change must reach the divergence check.
+            for (&v, &u) in out_row.iter().zip(old_row) {
+                let c = (v - u).abs();
+                max_change = if c > max_change || c.is_nan() { c } else { max_change };
+            }
+            if let Some(t) = ttr.as_deref_mut() {
+                for (t, &v) in t[j * len..(j + 1) * len].iter_mut().zip(out_row.iter()) {
+                    if v <= 0.0 && *t == f32::INFINITY {
+                        *t = f.tau;
                     }
                 }
-                out_row[i] = v;
             }
         }
         max_change

@@ -20,9 +20,7 @@ impl Lanes {
     #[inline(always)]
     pub(crate) fn load(v: &[f32], start: usize) -> Self {
         let last = v.len().saturating_sub(1);
-        Lanes(std::array::from_fn(|b| {
-            v.get((start + b).min(last)).copied().unwrap_or(0.0)
-        }))
+        Lanes(std::array::from_fn(|b| v.get((start + b).min(last)).copied().unwrap_or(0.0)))
     }
 }
 
@@ -32,15 +30,19 @@ macro_rules! binary {
             type Output = Lanes;
             #[inline(always)]
             fn $f(self, o: Lanes) -> Lanes {
-                Lanes(std::array::from_fn(|b| self.0[b] $op o.0[b]))
+                let mut r = self.0;
+                for (a, b) in r.iter_mut().zip(o.0) {
+                    *a $op b;
+                }
+                Lanes(r)
             }
         }
     };
 }
-binary!(Add, add, +);
-binary!(Sub, sub, -);
-binary!(Mul, mul, *);
-binary!(Div, div, /);
+binary!(Add, add, +=);
+binary!(Sub, sub, -=);
+binary!(Mul, mul, *=);
+binary!(Div, div, /=);
 
 impl Neg for Lanes {
     type Output = Lanes;
@@ -55,11 +57,19 @@ impl Real for Lanes {
     const HALF: Self = Lanes([0.5; W]);
     #[inline(always)]
     fn minimum(self, o: Self) -> Self {
-        Lanes(std::array::from_fn(|b| self.0[b].min(o.0[b])))
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = a.min(b);
+        }
+        Lanes(r)
     }
     #[inline(always)]
     fn maximum(self, o: Self) -> Self {
-        Lanes(std::array::from_fn(|b| self.0[b].max(o.0[b])))
+        let mut r = self.0;
+        for (a, b) in r.iter_mut().zip(o.0) {
+            *a = a.max(b);
+        }
+        Lanes(r)
     }
     #[inline(always)]
     fn magnitude(self) -> Self {
@@ -76,24 +86,14 @@ mod tests {
     /// The runtime formula on lanes equals the formula on each node alone, bit for bit.
     #[test]
     fn lanes_agree_with_scalars() {
-        let m = Air3d {
-            evader_speed: 5.0f32,
-            pursuer_speed: 4.0,
-            evader_turn_rate: 1.0,
-            pursuer_turn_rate: 0.5,
-        };
-        let xs: Vec<[f32; 3]> = (0..W)
-            .map(|b| [b as f32 - 3.0, 2.0 - 0.7 * b as f32, 0.4 * b as f32])
-            .collect();
-        let ps: Vec<[f32; 3]> = (0..W)
-            .map(|b| [0.3 * b as f32 - 1.0, 0.5, -0.2 * b as f32 + 0.3])
-            .collect();
+        let m = Air3d { evader_speed: 5.0f32, pursuer_speed: 4.0, evader_turn_rate: 1.0, pursuer_turn_rate: 0.5 };
+        let xs: Vec<[f32; 3]> = (0..W).map(|b| [b as f32 - 3.0, 2.0 - 0.7 * b as f32, 0.4 * b as f32]).collect();
+        let ps: Vec<[f32; 3]> = (0..W).map(|b| [0.3 * b as f32 - 1.0, 0.5, -0.2 * b as f32 + 0.3]).collect();
         let roles = (Role::Maximize, Role::Minimize);
         let ub = reachtab_runtime::models::ControlAffine::control_bounds(&m);
         let db = reachtab_runtime::models::ControlAffine::disturbance_bounds(&m);
-        let scalar: Vec<f32> = (0..W)
-            .map(|b| hamiltonian_from_parts(&Parts::of(&m, &xs[b]), &ps[b], (&ub, &db), roles))
-            .collect();
+        let scalar: Vec<f32> =
+            (0..W).map(|b| hamiltonian_from_parts(&Parts::of(&m, &xs[b]), &ps[b], (&ub, &db), roles)).collect();
         let parts: Vec<Parts<f32, 3, 1, 1>> = xs.iter().map(|x| Parts::of(&m, x)).collect();
         let lp: Parts<Lanes, 3, 1, 1> = Parts {
             drift: std::array::from_fn(|k| Lanes(std::array::from_fn(|b| parts[b].drift[k]))),
@@ -101,14 +101,8 @@ mod tests {
             disturbance: std::array::from_fn(|k| [Lanes(std::array::from_fn(|b| parts[b].disturbance[k][0]))]),
         };
         let p: [Lanes; 3] = std::array::from_fn(|k| Lanes(std::array::from_fn(|b| ps[b][k])));
-        let lb = Bounds {
-            lo: [Lanes::splat(ub.lo[0])],
-            hi: [Lanes::splat(ub.hi[0])],
-        };
-        let ld = Bounds {
-            lo: [Lanes::splat(db.lo[0])],
-            hi: [Lanes::splat(db.hi[0])],
-        };
+        let lb = Bounds { lo: [Lanes::splat(ub.lo[0])], hi: [Lanes::splat(ub.hi[0])] };
+        let ld = Bounds { lo: [Lanes::splat(db.lo[0])], hi: [Lanes::splat(db.hi[0])] };
         let lanes = hamiltonian_from_parts(&lp, &p, (&lb, &ld), roles);
         assert_eq!(lanes.0.to_vec(), scalar);
     }

@@ -101,6 +101,9 @@ pub trait Observer: Send {
 pub struct Silent;
 impl Observer for Silent {}
 
+/// Writes a checkpoint of the state it is given.
+pub type CheckpointFn<'a> = dyn FnMut(&SolveState) + Send + 'a;
+
 /// Things the caller controls during a run.
 pub struct Control<'a> {
     /// Progress sink.
@@ -109,7 +112,7 @@ pub struct Control<'a> {
     pub interrupt: Option<&'a AtomicBool>,
     /// Called with the state now and then (`every` seconds of wall time) and when
     /// interrupted; the driver writes checkpoints here.
-    pub checkpoint: Option<(f64, &'a mut (dyn FnMut(&SolveState) + Send))>,
+    pub checkpoint: Option<(f64, &'a mut CheckpointFn<'a>)>,
 }
 
 /// The result of [`run`].
@@ -125,15 +128,29 @@ pub struct Outcome {
     pub converged: Option<(f64, f64)>,
 }
 
+/// Whether the AVX2 + FMA build of the row kernel can run here (`REACHTAB_NO_SIMD=1` turns
+/// it off, for comparisons).
+pub fn simd_available() -> bool {
+    if std::env::var_os("REACHTAB_NO_SIMD").is_some_and(|v| v == "1") {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// The starting state of a problem: l(x), and the time-to-reach grid if asked for.
 pub fn initial_state(problem: &Problem) -> SolveState {
     let value = problem.initial_value();
-    let time_to_reach = problem.solve.time_to_reach.then(|| {
-        value
-            .iter()
-            .map(|&v| if v <= 0.0 { 0.0 } else { f32::INFINITY })
-            .collect()
-    });
+    let time_to_reach = problem
+        .solve
+        .time_to_reach
+        .then(|| value.iter().map(|&v| if v <= 0.0 { 0.0 } else { f32::INFINITY }).collect());
     SolveState {
         tau: 0.0,
         steps: 0,
@@ -157,19 +174,14 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
             threads,
             tabulated: false,
         };
-        return Outcome {
-            state,
-            ending: Ending::Horizon,
-            info,
-            converged: None,
-        };
+        return Outcome { state, ending: Ending::Horizon, info, converged: None };
     };
     let p = &spec.params;
     // Parameters were validated with the same constructors when the problem was made.
     macro_rules! go {
         ($t:ty, $n:literal, $m:literal, $k:literal) => {
             match <$t>::from_params(p) {
-                Ok(model) => run_model::<$t, $n, $m, $k>(problem, &model, state, threads, control),
+                Ok(model) => run_with_model::<$t, $n, $m, $k>(problem, &model, state, threads, control),
                 Err(_) => unreachable!("model parameters validated with the same constructor"),
             }
         };
@@ -183,7 +195,9 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
     }
 }
 
-fn run_model<S, const N: usize, const M: usize, const K: usize>(
+/// Integrates `problem` with an explicit model (any `ControlAffine` type, registered or not;
+/// the problem's own `[model]` is ignored). `N` must equal the grid's dimension.
+pub fn run_with_model<S, const N: usize, const M: usize, const K: usize>(
     problem: &Problem,
     model: &S,
     mut state: SolveState,
@@ -193,6 +207,7 @@ fn run_model<S, const N: usize, const M: usize, const K: usize>(
 where
     S: ControlAffine<f32, N, M, K> + Sync,
 {
+    assert_eq!(problem.grid.ndim(), N, "model state dimension must match the grid");
     let settings = &problem.solve;
     let grid = &problem.grid;
     let axes = grid.axes();
@@ -210,23 +225,16 @@ where
     let (cfl_rate, alpha_max) = (0..rows)
         .into_par_iter()
         .fold(
-            || {
-                (
-                    vec![vec![0.0f32; row_len]; entries],
-                    vec![0usize; N],
-                    0.0f64,
-                    [0.0f32; N],
-                )
-            },
-            |(mut rows_buf, mut lead, mut rate, mut amax), row| {
+            || (vec![vec![0.0f32; row_len]; entries], vec![None; entries], vec![0usize; N], 0.0f64, [0.0f32; N]),
+            |(mut rows_buf, mut konst, mut lead, mut rate, mut amax), row| {
                 let mut r = row;
                 for k in (0..N - 1).rev() {
                     lead[k] = r % shape[k];
                     r /= shape[k];
                 }
-                coef.fill_row(&lead[..N - 1], &mut rows_buf);
+                coef.fill_row(&lead[..N - 1], &mut rows_buf, &mut konst);
                 for i in 0..row_len {
-                    let parts: Parts<f32, N, M, K> = Coefficients::<S, N, M, K>::parts_at(&rows_buf, i);
+                    let parts: Parts<f32, N, M, K> = Coefficients::<S, N, M, K>::parts_at(&rows_buf, &konst, i);
                     let a = max_abs_partials_from_parts(&parts, bounds);
                     let s: f64 = a.iter().zip(&inv_dx).map(|(a, d)| f64::from(*a) * f64::from(*d)).sum();
                     rate = rate.max(s);
@@ -234,19 +242,12 @@ where
                         *m = m.max(*v);
                     }
                 }
-                (rows_buf, lead, rate, amax)
+                (rows_buf, konst, lead, rate, amax)
             },
         )
-        .map(|(_, _, r, a)| (r, a))
-        .reduce(
-            || (0.0, [0.0; N]),
-            |(r1, a1), (r2, a2)| (r1.max(r2), std::array::from_fn(|k| a1[k].max(a2[k]))),
-        );
-    let dt_cfl = if cfl_rate > 0.0 {
-        settings.cfl / cfl_rate
-    } else {
-        f64::INFINITY
-    };
+        .map(|(_, _, _, r, a)| (r, a))
+        .reduce(|| (0.0, [0.0; N]), |(r1, a1), (r2, a2)| (r1.max(r2), std::array::from_fn(|k| a1[k].max(a2[k]))));
+    let dt_cfl = if cfl_rate > 0.0 { settings.cfl / cfl_rate } else { f64::INFINITY };
 
     let alpha = match settings.dissipation {
         DissipationSpec::Global => Alpha::Global(alpha_max),
@@ -268,26 +269,20 @@ where
         alpha,
         roles: (problem.control_role, problem.disturbance_role),
         clamp,
+        avx2: simd_available(),
     };
 
     // Buffers: the value and RK stages, and only what the mode reads.
     let periods = grid.periods();
     let target = (target_op != TargetOp::None).then(|| problem.initial_value());
-    let obstacle = problem
-        .obstacle
-        .as_ref()
-        .map(|o| grid.tabulate(|x| -o.signed_distance(x, &periods)));
+    let obstacle = problem.obstacle.as_ref().map(|o| grid.tabulate(|x| -o.signed_distance(x, &periods)));
     let stages = match settings.integrator {
         IntegratorSpec::Rk1 => 2,
         IntegratorSpec::Rk2 => 2,
         IntegratorSpec::Rk3 => 3,
     };
     let mut a_buf = vec![0.0f32; grid.len()];
-    let mut b_buf = if stages == 3 {
-        vec![0.0f32; grid.len()]
-    } else {
-        Vec::new()
-    };
+    let mut b_buf = if stages == 3 { vec![0.0f32; grid.len()] } else { Vec::new() };
     let full = |v: bool| usize::from(v);
     let grids = stages
         + full(target.is_some())
@@ -349,18 +344,9 @@ where
             break;
         }
         // Land exactly on the next stored time or the horizon.
-        let next = save_times
-            .iter()
-            .copied()
-            .find(|&t| t > state.tau)
-            .unwrap_or(horizon)
-            .min(horizon);
+        let next = save_times.iter().copied().find(|&t| t > state.tau).unwrap_or(horizon).min(horizon);
         let remaining = next - state.tau;
-        let (dt, lands) = if dt_cfl >= remaining * (1.0 - 1e-9) {
-            (remaining, true)
-        } else {
-            (dt_cfl, false)
-        };
+        let (dt, lands) = if dt_cfl >= remaining * (1.0 - 1e-9) { (remaining, true) } else { (dt_cfl, false) };
         let tau_new = if lands { next } else { state.tau + dt };
         let finish = Finish {
             target: target.as_deref().map(|l| (l, target_op)),
@@ -371,39 +357,19 @@ where
         let u = &mut state.value;
         let change = match settings.integrator {
             IntegratorSpec::Rk1 => {
-                let c = stage(
-                    u,
-                    Some(u),
-                    &mut a_buf,
-                    state.time_to_reach.as_deref_mut(),
-                    (0.0, 1.0, dtf),
-                    Some(&finish),
-                );
+                let c =
+                    stage(u, Some(u), &mut a_buf, state.time_to_reach.as_deref_mut(), (0.0, 1.0, dtf), Some(&finish));
                 std::mem::swap(u, &mut a_buf);
                 c
             }
             IntegratorSpec::Rk2 => {
                 stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
-                stage(
-                    &a_buf,
-                    None,
-                    u,
-                    state.time_to_reach.as_deref_mut(),
-                    (0.5, 0.5, dtf),
-                    Some(&finish),
-                )
+                stage(&a_buf, None, u, state.time_to_reach.as_deref_mut(), (0.5, 0.5, dtf), Some(&finish))
             }
             IntegratorSpec::Rk3 => {
                 stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
                 stage(&a_buf, Some(u), &mut b_buf, None, (0.75, 0.25, dtf), None);
-                stage(
-                    &b_buf,
-                    None,
-                    u,
-                    state.time_to_reach.as_deref_mut(),
-                    (1.0 / 3.0, 2.0 / 3.0, dtf),
-                    Some(&finish),
-                )
+                stage(&b_buf, None, u, state.time_to_reach.as_deref_mut(), (1.0 / 3.0, 2.0 / 3.0, dtf), Some(&finish))
             }
         };
         state.tau = tau_new;
@@ -448,10 +414,5 @@ where
     {
         save(&state);
     }
-    Outcome {
-        state,
-        ending,
-        info,
-        converged,
-    }
+    Outcome { state, ending, info, converged }
 }

@@ -60,13 +60,7 @@ pub fn eno3(w: &Window, inv_dx: f32) -> (f32, f32) {
     // d1[m] = D1 at m+1/2, d2[m] = 2dx D2 at node m+1, d3[m] = 6dx^2 D3 at m+3/2 (window
     // nodes 0..=6, i = 3).
     let d1 = diffs(w, inv_dx);
-    let d2 = [
-        d1[1] - d1[0],
-        d1[2] - d1[1],
-        d1[3] - d1[2],
-        d1[4] - d1[3],
-        d1[5] - d1[4],
-    ];
+    let d2 = [d1[1] - d1[0], d1[2] - d1[1], d1[3] - d1[2], d1[4] - d1[3], d1[5] - d1[4]];
     let d3 = [d2[1] - d2[0], d2[2] - d2[1], d2[3] - d2[2], d2[4] - d2[3]];
     // One side: first difference d1[k], level-2 candidates d2[k-1] (k* = k-1) or d2[k]
     // (k* = k), level-3 candidates d3[k*-1] or d3[k*]; Q2' = c (2(i-k) - 1)/2,
@@ -156,6 +150,8 @@ pub fn derivative(scheme: SchemeSpec, w: &Window, inv_dx: f32) -> (f32, f32) {
 mod tests {
     use super::*;
 
+    type SchemeFn = fn(&Window, f32) -> (f32, f32);
+
     /// Samples f at x = (i - 3 + offset) h.
     fn window(f: impl Fn(f64) -> f64, x0: f64, h: f64) -> Window {
         std::array::from_fn(|k| f(x0 + (k as f64 - 3.0) * h) as f32)
@@ -165,21 +161,13 @@ mod tests {
     #[test]
     fn exact_on_polynomials_of_their_order() {
         let h = 0.1f64;
-        let cases: [(&str, fn(&Window, f32) -> (f32, f32), usize); 4] = [
-            ("upwind1", upwind1, 1),
-            ("eno2", eno2, 2),
-            ("eno3", eno3, 3),
-            ("weno5", weno5, 3),
-        ];
+        let cases: [(&str, SchemeFn, usize); 4] =
+            [("upwind1", upwind1, 1), ("eno2", eno2, 2), ("eno3", eno3, 3), ("weno5", weno5, 3)];
         for (name, scheme, order) in cases {
             for p in 0..=order {
                 let f = |x: f64| (1.0 + x).powi(p as i32);
                 let df = |x: f64| {
-                    if p == 0 {
-                        0.0
-                    } else {
-                        p as f64 * (1.0 + x).powi(p as i32 - 1)
-                    }
+                    if p == 0 { 0.0 } else { p as f64 * (1.0 + x).powi(p as i32 - 1) }
                 };
                 let x0 = 0.37;
                 let (l, r) = scheme(&window(f, x0, h), (1.0 / h) as f32);
@@ -196,12 +184,8 @@ mod tests {
         let f = |x: f64| (2.0 * x).sin() + 0.3 * x * x;
         let df = |x: f64| 2.0 * (2.0 * x).cos() + 0.6 * x;
         let x0 = 0.4;
-        let cases: [(&str, fn(&Window, f32) -> (f32, f32), f64); 4] = [
-            ("upwind1", upwind1, 0.9),
-            ("eno2", eno2, 1.8),
-            ("eno3", eno3, 2.7),
-            ("weno5", weno5, 4.0),
-        ];
+        let cases: [(&str, SchemeFn, f64); 4] =
+            [("upwind1", upwind1, 0.9), ("eno2", eno2, 1.8), ("eno3", eno3, 2.7), ("weno5", weno5, 4.0)];
         for (name, scheme, min_order) in cases {
             // f64 evaluation through f32 windows limits the finest h; stay coarse enough.
             let err = |h: f64| {
@@ -210,10 +194,7 @@ mod tests {
             };
             let (e1, e2) = (err(0.2), err(0.1));
             let order = (e1 / e2).log2();
-            assert!(
-                order >= min_order,
-                "{name}: observed order {order:.2} (errors {e1:.2e}, {e2:.2e})"
-            );
+            assert!(order >= min_order, "{name}: observed order {order:.2} (errors {e1:.2e}, {e2:.2e})");
         }
     }
 
@@ -231,16 +212,9 @@ mod tests {
     fn non_oscillatory_near_a_kink() {
         let h = 0.1;
         let w = window(|x| x.abs(), h, h);
-        for (name, scheme) in [
-            ("eno2", eno2 as fn(&Window, f32) -> (f32, f32)),
-            ("eno3", eno3),
-            ("weno5", weno5),
-        ] {
+        for (name, scheme) in [("eno2", eno2 as fn(&Window, f32) -> (f32, f32)), ("eno3", eno3), ("weno5", weno5)] {
             let (_, r) = scheme(&w, 10.0);
-            assert!(
-                (r - 1.0).abs() < 1e-3,
-                "{name}: right derivative {r} should be 1 (smooth side)"
-            );
+            assert!((r - 1.0).abs() < 1e-3, "{name}: right derivative {r} should be 1 (smooth side)");
         }
     }
 }

@@ -39,23 +39,13 @@ impl<T: Float> Air3d<T> {
     pub fn from_params(p: &[f64]) -> Result<Self, ModelError> {
         let v = super::registry::params::<T, 4>(p, &Self::PARAMS, &[0.0; 4])?;
         let [evader_speed, pursuer_speed, evader_turn_rate, pursuer_turn_rate] = v;
-        Ok(Self {
-            evader_speed,
-            pursuer_speed,
-            evader_turn_rate,
-            pursuer_turn_rate,
-        })
+        Ok(Self { evader_speed, pursuer_speed, evader_turn_rate, pursuer_turn_rate })
     }
 
     /// The parameter vector.
     pub fn to_params(&self) -> [f64; 4] {
         let f = |v: T| v.to_f64().unwrap_or(f64::NAN);
-        [
-            f(self.evader_speed),
-            f(self.pursuer_speed),
-            f(self.evader_turn_rate),
-            f(self.pursuer_turn_rate),
-        ]
+        [f(self.evader_speed), f(self.pursuer_speed), f(self.evader_turn_rate), f(self.pursuer_turn_rate)]
     }
 }
 
@@ -63,11 +53,7 @@ impl<T: Float> ControlAffine<T, 3, 1, 1> for Air3d<T> {
     #[inline]
     fn drift(&self, x: &[T; 3]) -> [T; 3] {
         let [_, _, th] = *x;
-        [
-            -self.evader_speed + self.pursuer_speed * th.cos(),
-            self.pursuer_speed * th.sin(),
-            T::zero(),
-        ]
+        [-self.evader_speed + self.pursuer_speed * th.cos(), self.pursuer_speed * th.sin(), T::zero()]
     }
     #[inline]
     fn control_matrix(&self, x: &[T; 3]) -> [[T; 1]; 3] {

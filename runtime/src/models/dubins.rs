@@ -29,11 +29,7 @@ impl<T: Float> DubinsCar<T> {
     pub fn from_params(p: &[f64]) -> Result<Self, ModelError> {
         let [speed, max_turn_rate, max_disturbance] =
             super::registry::params::<T, 3>(p, &Self::PARAMS, &[0.0, f64::MIN_POSITIVE, 0.0])?;
-        Ok(Self {
-            speed,
-            max_turn_rate,
-            max_disturbance,
-        })
+        Ok(Self { speed, max_turn_rate, max_disturbance })
     }
 
     /// The parameter vector.

@@ -73,17 +73,11 @@ pub struct Bounds<T, const M: usize> {
 impl<T: Float, const M: usize> Bounds<T, M> {
     /// `-r <= v <= r` in every coordinate.
     pub fn symmetric(r: T) -> Self {
-        Self {
-            lo: [-r; M],
-            hi: [r; M],
-        }
+        Self { lo: [-r; M], hi: [r; M] }
     }
     /// Whether `v` lies in the box.
     pub fn contains(&self, v: &[T; M]) -> bool {
-        v.iter()
-            .zip(&self.lo)
-            .zip(&self.hi)
-            .all(|((v, lo), hi)| *lo <= *v && *v <= *hi)
+        v.iter().zip(&self.lo).zip(&self.hi).all(|((v, lo), hi)| *lo <= *v && *v <= *hi)
     }
 }
 
@@ -160,11 +154,7 @@ where
     T: Float + Real,
     S: ControlAffine<T, N, M, K>,
 {
-    bang_bang(
-        &coefficients(&model.control_matrix(x), p),
-        &model.control_bounds(),
-        role,
-    )
+    bang_bang(&coefficients(&model.control_matrix(x), p), &model.control_bounds(), role)
 }
 
 /// The disturbance that optimizes `p · f(x, u, d)` as `role` says.
@@ -178,11 +168,7 @@ where
     T: Float + Real,
     S: ControlAffine<T, N, M, K>,
 {
-    bang_bang(
-        &coefficients(&model.disturbance_matrix(x), p),
-        &model.disturbance_bounds(),
-        role,
-    )
+    bang_bang(&coefficients(&model.disturbance_matrix(x), p), &model.disturbance_bounds(), role)
 }
 
 /// The pieces of a control-affine model evaluated at one state: `f0(x)`, `G(x)`, `E(x)`.
@@ -202,11 +188,7 @@ impl<T: Float, const N: usize, const M: usize, const K: usize> Parts<T, N, M, K>
     /// Evaluates the model's pieces at `x`.
     #[inline(always)]
     pub fn of<S: ControlAffine<T, N, M, K>>(model: &S, x: &[T; N]) -> Self {
-        Self {
-            drift: model.drift(x),
-            control: model.control_matrix(x),
-            disturbance: model.disturbance_matrix(x),
-        }
+        Self { drift: model.drift(x), control: model.control_matrix(x), disturbance: model.disturbance_matrix(x) }
     }
 }
 
@@ -283,10 +265,7 @@ pub fn partial_bounds_over_box<T: Float + Real, const N: usize, const M: usize, 
         out
     }
     fn single<T: Float, const J: usize>(b: &Bounds<T, J>, j: usize) -> Bounds<T, 1> {
-        Bounds {
-            lo: [b.lo.get(j).copied().unwrap_or(T::zero())],
-            hi: [b.hi.get(j).copied().unwrap_or(T::zero())],
-        }
+        Bounds { lo: [b.lo.get(j).copied().unwrap_or(T::zero())], hi: [b.hi.get(j).copied().unwrap_or(T::zero())] }
     }
     let u = fixed_inputs(&parts.control, lo, hi, bounds.0, roles.0);
     let d = fixed_inputs(&parts.disturbance, lo, hi, bounds.1, roles.1);

@@ -29,12 +29,8 @@ pub enum ModelId {
 
 impl ModelId {
     /// Every registered model.
-    pub const ALL: [ModelId; 4] = [
-        Self::DoubleIntegrator,
-        Self::Air3d,
-        Self::PlanarPointMass,
-        Self::SpatialPointMass,
-    ];
+    pub const ALL: [ModelId; 5] =
+        [Self::DoubleIntegrator, Self::Air3d, Self::PlanarPointMass, Self::SpatialPointMass, Self::DubinsCar];
 
     /// Decodes a stored id.
     pub const fn from_u32(v: u32) -> Option<Self> {
@@ -157,11 +153,7 @@ pub(crate) fn params<T: Float, const P: usize>(
 ) -> Result<[T; P], ModelError> {
     let model = "";
     if p.len() != P {
-        return Err(ModelError::ParamCount {
-            model,
-            expected: P,
-            found: p.len(),
-        });
+        return Err(ModelError::ParamCount { model, expected: P, found: p.len() });
     }
     let mut out = [T::zero(); P];
     for (((o, v), name), lo) in out.iter_mut().zip(p).zip(names).zip(min) {
@@ -212,10 +204,7 @@ pub enum Model {
 }
 
 fn arr<const N: usize>(v: &[f32]) -> Result<&[f32; N], ModelError> {
-    v.try_into().map_err(|_| ModelError::StateDim {
-        expected: N,
-        found: v.len(),
-    })
+    v.try_into().map_err(|_| ModelError::StateDim { expected: N, found: v.len() })
 }
 
 fn control_of<S, const N: usize, const M: usize, const K: usize>(
@@ -264,19 +253,11 @@ fn dynamics_of<S, const N: usize, const M: usize, const K: usize>(
 where
     S: ControlAffine<f32, N, M, K>,
 {
-    let u: &[f32; M] = u.try_into().map_err(|_| ModelError::StateDim {
-        expected: M,
-        found: u.len(),
-    })?;
-    let d: &[f32; K] = d.try_into().map_err(|_| ModelError::StateDim {
-        expected: K,
-        found: d.len(),
-    })?;
+    let u: &[f32; M] = u.try_into().map_err(|_| ModelError::StateDim { expected: M, found: u.len() })?;
+    let d: &[f32; K] = d.try_into().map_err(|_| ModelError::StateDim { expected: K, found: d.len() })?;
     let f = dynamics(m, arr::<N>(x)?, u, d);
     let found = out.len();
-    let out: &mut [f32; N] = out
-        .try_into()
-        .map_err(|_| ModelError::StateDim { expected: N, found })?;
+    let out: &mut [f32; N] = out.try_into().map_err(|_| ModelError::StateDim { expected: N, found })?;
     *out = f;
     Ok(())
 }
@@ -298,11 +279,9 @@ impl Model {
     pub fn from_params(id: u32, params: &[f64]) -> Result<Self, ModelError> {
         let model_id = ModelId::from_u32(id).ok_or(ModelError::UnknownModel { id })?;
         let named = |e: ModelError| match e {
-            ModelError::ParamCount { expected, found, .. } => ModelError::ParamCount {
-                model: model_id.name(),
-                expected,
-                found,
-            },
+            ModelError::ParamCount { expected, found, .. } => {
+                ModelError::ParamCount { model: model_id.name(), expected, found }
+            }
             other => other,
         };
         Ok(match model_id {

@@ -6,12 +6,7 @@ use reachtab_tables::Role;
 const TOL: f64 = 1e-12;
 
 fn air() -> Air3d<f64> {
-    Air3d {
-        evader_speed: 5.0,
-        pursuer_speed: 4.0,
-        evader_turn_rate: 1.0,
-        pursuer_turn_rate: 0.5,
-    }
+    Air3d { evader_speed: 5.0, pursuer_speed: 4.0, evader_turn_rate: 1.0, pursuer_turn_rate: 0.5 }
 }
 
 /// Brute force over a fine lattice of each box: the Hamiltonian is the optimum of p · f.
@@ -42,10 +37,7 @@ fn air3d_hamiltonian_matches_brute_force_over_the_input_boxes() {
             for (c, d) in [(Role::Maximize, Role::Minimize), (Role::Minimize, Role::Maximize)] {
                 let h = hamiltonian(&air(), x, p, c, d);
                 let b = brute_force_h(x, p, c, d);
-                assert!(
-                    (h - b).abs() < 1e-9,
-                    "x={x:?} p={p:?}: closed form {h}, brute force {b}"
-                );
+                assert!((h - b).abs() < 1e-9, "x={x:?} p={p:?}: closed form {h}, brute force {b}");
             }
         }
     }
@@ -59,11 +51,7 @@ fn air3d_evader_control_is_the_documented_sign_rule() {
     for p in [[0.5, -1.0, 0.25], [-2.0, 0.1, 1.0], [0.1, 0.3, 5.0]] {
         let s: f64 = p[0] * x[1] - p[1] * x[0] - p[2];
         let u = optimal_control(&m, &x, &p, Role::Maximize)[0];
-        assert!(
-            (u - 1.0 * s.signum()).abs() < TOL,
-            "p={p:?}: u={u}, sign rule {}",
-            s.signum()
-        );
+        assert!((u - 1.0 * s.signum()).abs() < TOL, "p={p:?}: u={u}, sign rule {}", s.signum());
         // The pursuer minimizes: up = -wp sign(p3).
         let d = optimal_disturbance(&m, &x, &p, Role::Minimize)[0];
         assert!((d + 0.5 * p[2].signum()).abs() < TOL);
@@ -72,10 +60,7 @@ fn air3d_evader_control_is_the_documented_sign_rule() {
 
 #[test]
 fn zero_coefficient_gives_the_midpoint() {
-    let b = Bounds {
-        lo: [-1.0f64, 0.0],
-        hi: [3.0, 2.0],
-    };
+    let b = Bounds { lo: [-1.0f64, 0.0], hi: [3.0, 2.0] };
     assert_eq!(bang_bang(&[0.0, 1.0], &b, Role::Maximize), [1.0, 2.0]);
     assert_eq!(bang_bang(&[-1.0, 0.0], &b, Role::Minimize), [3.0, 1.0]);
 }
@@ -94,10 +79,7 @@ fn air3d_dynamics_are_the_relative_kinematics() {
 
 #[test]
 fn double_integrator_partials_bound_the_hamiltonian_slope() {
-    let m = PlanarPointMass {
-        max_accel: 2.0f64,
-        max_disturbance: 0.5,
-    };
+    let m = PlanarPointMass { max_accel: 2.0f64, max_disturbance: 0.5 };
     let x = [0.3, -1.5, 2.0, 0.7];
     let a = max_abs_partials(&m, &x);
     assert_eq!(a, [1.5, 2.5, 0.7, 2.5]);
@@ -120,20 +102,10 @@ fn registry_rebuilds_models_and_rejects_bad_parameters() {
     assert_eq!(Model::from_params(99, &[]), Err(ModelError::UnknownModel { id: 99 }));
     assert_eq!(
         Model::from_params(2, &[5.0, 5.0, 1.0]),
-        Err(ModelError::ParamCount {
-            model: "air3d",
-            expected: 4,
-            found: 3
-        })
+        Err(ModelError::ParamCount { model: "air3d", expected: 4, found: 3 })
     );
-    assert_eq!(
-        Model::from_params(2, &[5.0, -5.0, 1.0, 1.0]),
-        Err(ModelError::BadParam { name: "pursuer_speed" })
-    );
-    assert_eq!(
-        Model::from_params(1, &[0.0, 0.0]),
-        Err(ModelError::BadParam { name: "max_accel" })
-    );
+    assert_eq!(Model::from_params(2, &[5.0, -5.0, 1.0, 1.0]), Err(ModelError::BadParam { name: "pursuer_speed" }));
+    assert_eq!(Model::from_params(1, &[0.0, 0.0]), Err(ModelError::BadParam { name: "max_accel" }));
     for id in ModelId::ALL {
         assert_eq!(ModelId::from_u32(id as u32), Some(id));
         assert_eq!(ModelId::from_name(id.name()), Some(id));
@@ -148,25 +120,8 @@ fn registry_rebuilds_models_and_rejects_bad_parameters() {
 #[test]
 fn f32_and_f64_models_agree() {
     let m64 = air();
-    let m32 = Air3d {
-        evader_speed: 5.0f32,
-        pursuer_speed: 4.0,
-        evader_turn_rate: 1.0,
-        pursuer_turn_rate: 0.5,
-    };
-    let h64 = hamiltonian(
-        &m64,
-        &[1.0, 2.0, 0.3],
-        &[0.5, -1.0, 0.25],
-        Role::Maximize,
-        Role::Minimize,
-    );
-    let h32 = hamiltonian(
-        &m32,
-        &[1.0, 2.0, 0.3],
-        &[0.5, -1.0, 0.25],
-        Role::Maximize,
-        Role::Minimize,
-    );
+    let m32 = Air3d { evader_speed: 5.0f32, pursuer_speed: 4.0, evader_turn_rate: 1.0, pursuer_turn_rate: 0.5 };
+    let h64 = hamiltonian(&m64, &[1.0, 2.0, 0.3], &[0.5, -1.0, 0.25], Role::Maximize, Role::Minimize);
+    let h32 = hamiltonian(&m32, &[1.0, 2.0, 0.3], &[0.5, -1.0, 0.25], Role::Maximize, Role::Minimize);
     assert!((h64 - f64::from(h32)).abs() < 1e-5);
 }
