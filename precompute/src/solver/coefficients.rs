@@ -75,14 +75,14 @@ where
     /// Fills, for the row whose leading indices are `lead` (the first N-1 axes), each entry
     /// `e`: `konst[e] = Some(v)` where it is constant along the row, else `out[e][i]` with
     /// its value at node `i`. `out` holds `ENTRIES` slices of the row's length.
-    pub(crate) fn fill_row(&self, lead: &[usize], out: &mut [Vec<f32>], konst: &mut [Option<f32>]) {
+    /// Only the first `len` values of each row are written (rows may be longer).
+    pub(crate) fn fill_row(&self, lead: &[usize], len: usize, out: &mut [Vec<f32>], konst: &mut [Option<f32>]) {
         match &self.entries {
             Some(entries) => {
                 for ((entry, row), k) in entries.iter().zip(out.iter_mut()).zip(konst.iter_mut()) {
                     let base: usize = lead.iter().zip(&entry.strides).map(|(i, s)| i * s).sum();
                     if entry.along_row {
-                        let n = row.len();
-                        row.copy_from_slice(&entry.table[base..base + n]);
+                        row[..len].copy_from_slice(&entry.table[base..base + len]);
                         *k = None;
                     } else {
                         *k = Some(entry.table[base]);
@@ -95,7 +95,6 @@ where
                 for (k, &i) in lead.iter().enumerate() {
                     x[k] = self.nodes[k][i];
                 }
-                let len = out.first().map_or(0, Vec::len);
                 for i in 0..len {
                     x[N - 1] = self.nodes[N - 1][i];
                     let p = Parts::of(self.model, &x);
@@ -236,7 +235,7 @@ mod tests {
                 lead[k] = r % n;
                 r /= n;
             }
-            c.fill_row(&lead, &mut rows, &mut konst);
+            c.fill_row(&lead, row_len, &mut rows, &mut konst);
             for i in 0..row_len {
                 grid.coords(row * row_len + i, &mut x64);
                 let x: [f32; N] = std::array::from_fn(|k| {

@@ -5,7 +5,7 @@
 //! number of threads.
 
 use super::coefficients::Coefficients;
-use super::lanes::{Lanes, W};
+use super::lanes::{Lanes, MAX_W};
 use super::schemes::{Eno2, Eno3, HALO, Scheme, Upwind1, Weno5};
 use crate::spec::SchemeSpec;
 use reachtab_runtime::Role;
@@ -27,6 +27,16 @@ pub(crate) enum Alpha<const N: usize> {
     Global([f32; N]),
     Local,
     LocalLocal,
+}
+
+/// Instruction sets the row loop is compiled for; the best the CPU has is used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// Whatever the target's baseline is (SSE2 on x86-64).
+    Baseline,
+    /// AVX2 + FMA, 8-node blocks. (An AVX-512 build with 16-node blocks measured slower on
+    /// rows of ~50 nodes: wasted lanes and lower clocks.)
+    Avx2,
 }
 
 /// Post-processing after a full step, per node.
@@ -57,14 +67,16 @@ pub(crate) struct Kernel<'a, 'm, S, const N: usize, const M: usize, const K: usi
     pub alpha: Alpha<N>,
     pub roles: (Role, Role),
     pub clamp: Clamp,
-    /// Use the AVX2 + FMA build of the row loop (detected at run time).
-    pub avx2: bool,
+    /// Which build of the row loop to run (detected at run time).
+    pub simd: Simd,
 }
 
 /// Per-task working memory: O(row length), reused across rows. Arrays of one kind are stored
-/// back to back (`pl[k * len + i]`).
+/// back to back with stride `lp`, the row length rounded up to whole blocks of `W`
+/// (`pl[k * lp + i]`), so every block load is a full one; lanes past the row are ignored.
 pub(crate) struct Scratch {
     len: usize,
+    lp: usize,
     pl: Vec<f32>,
     pr: Vec<f32>,
     coef: Vec<Vec<f32>>,
@@ -79,13 +91,14 @@ impl Scratch {
     pub(crate) fn new(n: usize, entries: usize, row: usize) -> Self {
         Self {
             len: row,
-            pl: vec![0.0; n * row],
-            pr: vec![0.0; n * row],
-            coef: vec![vec![0.0; row]; entries],
+            lp: row.div_ceil(MAX_W) * MAX_W,
+            pl: vec![0.0; n * row.div_ceil(MAX_W) * MAX_W],
+            pr: vec![0.0; n * row.div_ceil(MAX_W) * MAX_W],
+            coef: vec![vec![0.0; row.div_ceil(MAX_W) * MAX_W]; entries],
             konst: vec![None; entries],
             padded: vec![0.0; row + 2 * HALO],
             ghosts: vec![vec![0.0; row]; 2 * HALO + 1],
-            rate: vec![0.0; row],
+            rate: vec![0.0; row.div_ceil(MAX_W) * MAX_W],
             lead: vec![0; n],
         }
     }
@@ -105,6 +118,8 @@ fn ghost(b0: f32, b1: f32, d: f32) -> f32 {
     b0 + d * (b0 - b1).abs() * s
 }
 
+/// Derivatives along a non-row axis: node `i` reads `rows[m][i]`, m = 0..7 (the seven rows
+/// i-3..=i+3 along the axis). A plain loop over nodes, which the compiler vectorizes.
 #[inline(always)]
 fn sweep<D: Scheme>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
     let n = pl.len();
@@ -118,6 +133,7 @@ fn sweep<D: Scheme>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut [f32], inv_dx: f
     }
 }
 
+/// Derivatives along the row axis from the row padded with `HALO` ghost nodes each side.
 #[inline(always)]
 fn sweep_padded<D: Scheme>(padded: &[f32], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
     let n = pl.len();
@@ -154,6 +170,7 @@ where
     #[inline(always)]
     fn derivatives<D: Scheme>(&self, src: &[f32], row: usize, s: &mut Scratch) {
         let len = self.row_len();
+        let lp = s.lp;
         let Scratch { pl, pr, padded, ghosts, lead, .. } = s;
         let at = |r: usize| &src[r * len..(r + 1) * len];
         for k in 0..N - 1 {
@@ -181,7 +198,7 @@ where
                     &ghosts[slot][..]
                 }
             });
-            sweep::<D>(rows, &mut pl[k * len..(k + 1) * len], &mut pr[k * len..(k + 1) * len], self.inv_dx[k]);
+            sweep::<D>(rows, &mut pl[k * lp..k * lp + len], &mut pr[k * lp..k * lp + len], self.inv_dx[k]);
         }
         // The row axis: pad the row with ghost nodes.
         let r = at(row);
@@ -195,39 +212,39 @@ where
             padded[HALO - d] = lo;
             padded[HALO + len - 1 + d] = hi;
         }
-        let last = (N - 1) * len..N * len;
+        let last = (N - 1) * lp..(N - 1) * lp + len;
         sweep_padded::<D>(padded, &mut pl[last.clone()], &mut pr[last], self.inv_dx[N - 1]);
     }
 
     /// dV/dτ at every node of `row`, into `s.rate`. The runtime's formulas run on blocks of
     /// `W` nodes (`Lanes`), which the compiler vectorizes.
     #[inline(always)]
-    fn rates<D: Scheme>(&self, src: &[f32], row: usize, s: &mut Scratch) {
+    fn rates<D: Scheme, const W: usize>(&self, src: &[f32], row: usize, s: &mut Scratch) {
         let mut lead = std::mem::take(&mut s.lead);
         self.decompose(row, &mut lead);
         s.lead = lead;
         self.derivatives::<D>(src, row, s);
-        self.coef.fill_row(&s.lead[..N - 1], &mut s.coef, &mut s.konst);
-        let len = s.len;
-        let splat_bounds = |b: &Bounds<f32, M>| Bounds::<Lanes, M> {
+        self.coef.fill_row(&s.lead[..N - 1], s.len, &mut s.coef, &mut s.konst);
+        let (len, lp) = (s.len, s.lp);
+        let splat_bounds = |b: &Bounds<f32, M>| Bounds::<Lanes<W>, M> {
             lo: std::array::from_fn(|j| Lanes::splat(b.lo[j])),
             hi: std::array::from_fn(|j| Lanes::splat(b.hi[j])),
         };
         let ub = splat_bounds(&self.coef.control_bounds);
-        let db = Bounds::<Lanes, K> {
+        let db = Bounds::<Lanes<W>, K> {
             lo: std::array::from_fn(|j| Lanes::splat(self.coef.disturbance_bounds.lo[j])),
             hi: std::array::from_fn(|j| Lanes::splat(self.coef.disturbance_bounds.hi[j])),
         };
         let scalar_bounds = (&self.coef.control_bounds, &self.coef.disturbance_bounds);
-        let pls: [&[f32]; N] = std::array::from_fn(|k| &s.pl[k * len..(k + 1) * len]);
-        let prs: [&[f32]; N] = std::array::from_fn(|k| &s.pr[k * len..(k + 1) * len]);
+        let pls: [&[f32]; N] = std::array::from_fn(|k| &s.pl[k * lp..(k + 1) * lp]);
+        let prs: [&[f32]; N] = std::array::from_fn(|k| &s.pr[k * lp..(k + 1) * lp]);
         let (coef, konst) = (&s.coef, &s.konst);
         let mut i0 = 0;
         while i0 < len {
             // Entry order as in `Coefficients`: drift, control row by row, disturbance.
             // Loops, not `array::from_fn`, which does not always inline here.
             let at = |e: usize| match konst[e] {
-                Some(c) => Lanes::splat(c),
+                Some(c) => Lanes::<W>::splat(c),
                 None => Lanes::load(&coef[e], i0),
             };
             let mut parts =
@@ -246,8 +263,8 @@ where
                 p[k] = (pl[k] + pr[k]) * Lanes::HALF;
             }
             let h = hamiltonian_from_parts(&parts, &p, (&ub, &db), self.roles);
-            let alpha: [Lanes; N] = match self.alpha {
-                Alpha::Global(a) => a.map(Lanes::splat),
+            let alpha: [Lanes<W>; N] = match self.alpha {
+                Alpha::Global(a) => a.map(Lanes::<W>::splat),
                 Alpha::Local => max_abs_partials_from_parts(&parts, (&ub, &db)),
                 Alpha::LocalLocal => {
                     // Sign tests per input: per node, with the scalar formula.
@@ -276,8 +293,7 @@ where
                     }
                 }
             }
-            let n = W.min(len - i0);
-            s.rate[i0..i0 + n].copy_from_slice(&r.0[..n]);
+            s.rate[i0..i0 + W].copy_from_slice(&r.0);
             i0 += W;
         }
     }
@@ -299,13 +315,14 @@ where
         s: &mut Scratch,
     ) -> f32 {
         #[cfg(target_arch = "x86_64")]
-        if self.avx2 {
-            // SAFETY: `avx2` is true only when the running CPU reported AVX2 and FMA
+        match self.simd {
+            // SAFETY: `simd` names an instruction set only when the running CPU reported it
             // (`is_x86_feature_detected!`, checked when the kernel was made).
             #[allow(unsafe_code)]
-            return unsafe { self.stage_rows_avx2(src, old, out, ttr, first_row, abt, finish, s) };
+            Simd::Avx2 => return unsafe { self.stage_rows_avx2(src, old, out, ttr, first_row, abt, finish, s) },
+            Simd::Baseline => {}
         }
-        self.stage_rows_any(src, old, out, ttr, first_row, abt, finish, s)
+        self.stage_rows_any::<8>(src, old, out, ttr, first_row, abt, finish, s)
     }
 
     /// The same code compiled for AVX2 + FMA. Results are bit-identical to the baseline
@@ -324,12 +341,12 @@ where
         finish: Option<&Finish<'_>>,
         s: &mut Scratch,
     ) -> f32 {
-        self.stage_rows_any(src, old, out, ttr, first_row, abt, finish, s)
+        self.stage_rows_any::<8>(src, old, out, ttr, first_row, abt, finish, s)
     }
 
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn stage_rows_any(
+    fn stage_rows_any<const W: usize>(
         &self,
         src: &[f32],
         old: Option<&[f32]>,
@@ -341,16 +358,16 @@ where
         s: &mut Scratch,
     ) -> f32 {
         match self.scheme {
-            SchemeSpec::Upwind1 => self.stage_rows_with::<Upwind1>(src, old, out, ttr, first_row, abt, finish, s),
-            SchemeSpec::Eno2 => self.stage_rows_with::<Eno2>(src, old, out, ttr, first_row, abt, finish, s),
-            SchemeSpec::Eno3 => self.stage_rows_with::<Eno3>(src, old, out, ttr, first_row, abt, finish, s),
-            SchemeSpec::Weno5 => self.stage_rows_with::<Weno5>(src, old, out, ttr, first_row, abt, finish, s),
+            SchemeSpec::Upwind1 => self.stage_rows_with::<Upwind1, W>(src, old, out, ttr, first_row, abt, finish, s),
+            SchemeSpec::Eno2 => self.stage_rows_with::<Eno2, W>(src, old, out, ttr, first_row, abt, finish, s),
+            SchemeSpec::Eno3 => self.stage_rows_with::<Eno3, W>(src, old, out, ttr, first_row, abt, finish, s),
+            SchemeSpec::Weno5 => self.stage_rows_with::<Weno5, W>(src, old, out, ttr, first_row, abt, finish, s),
         }
     }
 
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn stage_rows_with<D: Scheme>(
+    fn stage_rows_with<D: Scheme, const W: usize>(
         &self,
         src: &[f32],
         old: Option<&[f32]>,
@@ -366,7 +383,7 @@ where
         for (j, out_row) in out.chunks_mut(len).enumerate() {
             let row = first_row + j;
             let base = row * len;
-            self.rates::<D>(src, row, s);
+            self.rates::<D, W>(src, row, s);
             let src_row = &src[base..base + len];
             let rate = &s.rate[..len];
             // The step's starting value, kept for the change measure when updating in place.

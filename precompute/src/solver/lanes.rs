@@ -1,17 +1,17 @@
-//! Eight nodes at once: a plain array type with element-wise arithmetic, implementing the
-//! runtime's `Real`, so the runtime's Hamiltonian formulas run over blocks of nodes and the
-//! compiler turns them into vector instructions.
+//! A block of `W` nodes at once: a plain array type with element-wise arithmetic, implementing
+//! the runtime's `Real`, so the runtime's Hamiltonian formulas run over blocks of nodes and the
+//! compiler turns them into vector instructions (8 lanes: one AVX2 register).
 
 use reachtab_runtime::models::Real;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-/// Nodes per block.
-pub(crate) const W: usize = 8;
+/// The widest block; scratch rows are padded to a multiple of it.
+pub(crate) const MAX_W: usize = 8;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Lanes(pub [f32; W]);
+pub(crate) struct Lanes<const W: usize>(pub [f32; W]);
 
-impl Lanes {
+impl<const W: usize> Lanes<W> {
     #[inline(always)]
     pub(crate) fn splat(v: f32) -> Self {
         Lanes([v; W])
@@ -26,10 +26,10 @@ impl Lanes {
 
 macro_rules! binary {
     ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for Lanes {
-            type Output = Lanes;
+        impl<const W: usize> $tr for Lanes<W> {
+            type Output = Lanes<W>;
             #[inline(always)]
-            fn $f(self, o: Lanes) -> Lanes {
+            fn $f(self, o: Lanes<W>) -> Lanes<W> {
                 let mut r = self.0;
                 for (a, b) in r.iter_mut().zip(o.0) {
                     *a $op b;
@@ -44,15 +44,15 @@ binary!(Sub, sub, -=);
 binary!(Mul, mul, *=);
 binary!(Div, div, /=);
 
-impl Neg for Lanes {
-    type Output = Lanes;
+impl<const W: usize> Neg for Lanes<W> {
+    type Output = Lanes<W>;
     #[inline(always)]
-    fn neg(self) -> Lanes {
+    fn neg(self) -> Lanes<W> {
         Lanes(self.0.map(|v| -v))
     }
 }
 
-impl Real for Lanes {
+impl<const W: usize> Real for Lanes<W> {
     const ZERO: Self = Lanes([0.0; W]);
     const HALF: Self = Lanes([0.5; W]);
     #[inline(always)]
@@ -82,6 +82,7 @@ mod tests {
     use super::*;
     use reachtab_runtime::Role;
     use reachtab_runtime::models::{Air3d, Bounds, Parts, hamiltonian_from_parts};
+    const W: usize = 8;
 
     /// The runtime formula on lanes equals the formula on each node alone, bit for bit.
     #[test]
@@ -95,13 +96,13 @@ mod tests {
         let scalar: Vec<f32> =
             (0..W).map(|b| hamiltonian_from_parts(&Parts::of(&m, &xs[b]), &ps[b], (&ub, &db), roles)).collect();
         let parts: Vec<Parts<f32, 3, 1, 1>> = xs.iter().map(|x| Parts::of(&m, x)).collect();
-        let lp: Parts<Lanes, 3, 1, 1> = Parts {
+        let lp: Parts<Lanes<W>, 3, 1, 1> = Parts {
             drift: std::array::from_fn(|k| Lanes(std::array::from_fn(|b| parts[b].drift[k]))),
             control: std::array::from_fn(|k| [Lanes(std::array::from_fn(|b| parts[b].control[k][0]))]),
             disturbance: std::array::from_fn(|k| [Lanes(std::array::from_fn(|b| parts[b].disturbance[k][0]))]),
         };
-        let p: [Lanes; 3] = std::array::from_fn(|k| Lanes(std::array::from_fn(|b| ps[b][k])));
-        let lb = Bounds { lo: [Lanes::splat(ub.lo[0])], hi: [Lanes::splat(ub.hi[0])] };
+        let p: [Lanes<W>; 3] = std::array::from_fn(|k| Lanes(std::array::from_fn(|b| ps[b][k])));
+        let lb = Bounds { lo: [Lanes::<W>::splat(ub.lo[0])], hi: [Lanes::splat(ub.hi[0])] };
         let ld = Bounds { lo: [Lanes::splat(db.lo[0])], hi: [Lanes::splat(db.hi[0])] };
         let lanes = hamiltonian_from_parts(&lp, &p, (&lb, &ld), roles);
         assert_eq!(lanes.0.to_vec(), scalar);

@@ -11,6 +11,7 @@ pub mod schemes;
 use crate::problem::Problem;
 use crate::spec::{DissipationSpec, IntegratorSpec, ModeSpec, TubeSpec};
 use coefficients::Coefficients;
+pub use kernel::Simd;
 use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, TargetOp};
 use rayon::prelude::*;
 use reachtab_runtime::models::{
@@ -128,19 +129,19 @@ pub struct Outcome {
     pub converged: Option<(f64, f64)>,
 }
 
-/// Whether the AVX2 + FMA build of the row kernel can run here (`REACHTAB_NO_SIMD=1` turns
-/// it off, for comparisons).
-pub fn simd_available() -> bool {
-    if std::env::var_os("REACHTAB_NO_SIMD").is_some_and(|v| v == "1") {
-        return false;
-    }
+/// The best build of the row kernel this CPU runs. `REACHTAB_SIMD=baseline` forces the
+/// baseline build (for comparisons); all builds give bit-identical tables.
+pub fn simd_level() -> Simd {
+    let cap = std::env::var("REACHTAB_SIMD").unwrap_or_default();
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx2") && has!("fma") && cap != "baseline" { Simd::Avx2 } else { Simd::Baseline }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        false
+        let _ = cap;
+        Simd::Baseline
     }
 }
 
@@ -232,7 +233,7 @@ where
                     lead[k] = r % shape[k];
                     r /= shape[k];
                 }
-                coef.fill_row(&lead[..N - 1], &mut rows_buf, &mut konst);
+                coef.fill_row(&lead[..N - 1], row_len, &mut rows_buf, &mut konst);
                 for i in 0..row_len {
                     let parts: Parts<f32, N, M, K> = Coefficients::<S, N, M, K>::parts_at(&rows_buf, &konst, i);
                     let a = max_abs_partials_from_parts(&parts, bounds);
@@ -269,7 +270,7 @@ where
         alpha,
         roles: (problem.control_role, problem.disturbance_role),
         clamp,
-        avx2: simd_available(),
+        simd: simd_level(),
     };
 
     // Buffers: the value and RK stages, and only what the mode reads.

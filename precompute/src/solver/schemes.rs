@@ -1,24 +1,56 @@
 //! One-sided derivative approximations for Hamilton–Jacobi equations (Osher & Fedkiw, ch. 3):
 //! first-order upwind, ENO2, ENO3 and WENO5. Each takes the seven values φ(i-3..=i+3) along an
 //! axis and the inverse spacing, and returns the left (D⁻) and right (D⁺) derivative at i.
-//! Written branch-free (selects, not jumps) so row loops vectorize.
+//! Generic over [`Num`]: the same code runs on one `f32` and on a block of eight nodes
+//! (`Lanes`), with selects instead of branches.
 
 use crate::spec::SchemeSpec;
+use std::ops::{Add, Div, Mul, Neg, Sub};
 
-/// Values φ(i-3), ..., φ(i+3).
+/// Values φ(i-3), ..., φ(i+3) of one node.
 pub type Window = [f32; 7];
 
 /// Ghost cells each side a scheme needs (all schemes here read at most 3).
 pub const HALO: usize = 3;
 
-#[inline(always)]
-fn pick(cond: bool, a: f32, b: f32) -> f32 {
-    if cond { a } else { b }
+/// The arithmetic the schemes use: a field with `abs`, `max` and a magnitude select.
+pub trait Num:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// A constant in every lane.
+    fn splat(v: f32) -> Self;
+    /// Absolute value.
+    fn abs(self) -> Self;
+    /// The larger.
+    fn max(self, other: Self) -> Self;
+    /// Per lane: `x` where `|a| <= |b|`, else `y` (ENO's stencil choice).
+    fn pick_abs_le(a: Self, b: Self, x: Self, y: Self) -> Self;
+}
+
+impl Num for f32 {
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f32::abs(self)
+    }
+    /// Not `f32::max`: its NaN rule costs two extra instructions per lane, and a NaN here
+    /// reaches the result through the other terms anyway.
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        if self > other { self } else { other }
+    }
+    #[inline(always)]
+    fn pick_abs_le(a: Self, b: Self, x: Self, y: Self) -> Self {
+        if a.abs() <= b.abs() { x } else { y }
+    }
 }
 
 /// First differences d[m] = (φ(m+1) - φ(m)) / dx for m = i-3 ..= i+2.
 #[inline(always)]
-fn diffs(w: &Window, inv_dx: f32) -> [f32; 6] {
+fn diffs<T: Num>(w: &[T; 7], inv_dx: T) -> [T; 6] {
     [
         (w[1] - w[0]) * inv_dx,
         (w[2] - w[1]) * inv_dx,
@@ -31,23 +63,22 @@ fn diffs(w: &Window, inv_dx: f32) -> [f32; 6] {
 
 /// First order: D⁻ = (φ_i - φ_{i-1})/dx, D⁺ = (φ_{i+1} - φ_i)/dx.
 #[inline(always)]
-pub fn upwind1(w: &Window, inv_dx: f32) -> (f32, f32) {
+pub fn upwind1<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     ((w[3] - w[2]) * inv_dx, (w[4] - w[3]) * inv_dx)
 }
 
 /// Second-order ENO: the first difference plus the smaller-magnitude second-difference
 /// correction (O&F eq. 3.23–3.27).
 #[inline(always)]
-pub fn eno2(w: &Window, inv_dx: f32) -> (f32, f32) {
+pub fn eno2<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     let d = diffs(w, inv_dx);
-    // Second differences (per dx^2, times dx/2 below): s[m] = d[m] - d[m-1].
-    let s = |m: usize| d[m] - d[m - 1];
-    // D⁻ at i: base d[2] (φ_i - φ_{i-1}); corrections from s at i-1 (d[2]-d[1]) or i (d[3]-d[2]).
-    let (a, b) = (s(2), s(3));
-    let left = d[2] + 0.5 * pick(a.abs() <= b.abs(), a, b);
-    // D⁺ at i: base d[3] (φ_{i+1} - φ_i); corrections at i (d[3]-d[2]) or i+1 (d[4]-d[3]), minus.
-    let (a, b) = (s(3), s(4));
-    let right = d[3] - 0.5 * pick(a.abs() <= b.abs(), a, b);
+    let half = T::splat(0.5);
+    // Second differences s[m] = d[m] - d[m-1].
+    let (s2, s3, s4) = (d[2] - d[1], d[3] - d[2], d[4] - d[3]);
+    // D⁻ at i: base φ_i - φ_{i-1}; correction from the stencil ending at i or centred at i.
+    let left = d[2] + half * T::pick_abs_le(s2, s3, s2, s3);
+    // D⁺ at i: base φ_{i+1} - φ_i; correction centred at i or starting at i.
+    let right = d[3] - half * T::pick_abs_le(s3, s4, s3, s4);
     (left, right)
 }
 
@@ -55,7 +86,7 @@ pub fn eno2(w: &Window, inv_dx: f32) -> (f32, f32) {
 /// the smaller divided difference at each level. `k` is the first stencil node (i-1 for D⁻,
 /// i for D⁺); `k*` the start after the second level.
 #[inline(always)]
-pub fn eno3(w: &Window, inv_dx: f32) -> (f32, f32) {
+pub fn eno3<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     // In units that fold the 1/(2dx), 1/(6dx^2) factors into the final coefficients:
     // d1[m] = D1 at m+1/2, d2[m] = 2dx D2 at node m+1, d3[m] = 6dx^2 D3 at m+3/2 (window
     // nodes 0..=6, i = 3).
@@ -66,42 +97,53 @@ pub fn eno3(w: &Window, inv_dx: f32) -> (f32, f32) {
     // (k* = k), level-3 candidates d3[k*-1] or d3[k*]; Q2' = c (2(i-k) - 1)/2,
     // Q3' = c* (3m^2 - 6m + 2)/6 with m = i - k*.
     let side = |k: usize| {
-        let use_low = d2[k - 1].abs() <= d2[k].abs();
-        let c2 = pick(use_low, d2[k - 1], d2[k]);
-        let q2 = c2 * (2.0 * (3.0 - k as f32) - 1.0) * 0.5;
-        let kstar_low = use_low;
-        let lo3 = pick(kstar_low, d3[k - 2], d3[k - 1]);
-        let hi3 = pick(kstar_low, d3[k - 1], d3[k]);
-        let c3 = pick(lo3.abs() <= hi3.abs(), lo3, hi3);
-        let m = 3.0 - (k as f32 - pick(kstar_low, 1.0, 0.0));
-        let q3 = c3 * (3.0 * m * m - 6.0 * m + 2.0) / 6.0;
-        d1[k] + q2 + q3
+        let (a, b) = (d2[k - 1], d2[k]);
+        let c2 = T::pick_abs_le(a, b, a, b);
+        let q2 = c2 * T::splat((2.0 * (3.0 - k as f32) - 1.0) * 0.5);
+        // Level 3 candidates after each level-2 choice.
+        let lo3 = T::pick_abs_le(a, b, d3[k - 2], d3[k - 1]);
+        let hi3 = T::pick_abs_le(a, b, d3[k - 1], d3[k]);
+        let c3 = T::pick_abs_le(lo3, hi3, lo3, hi3);
+        // m = i - k* is 4 - k where the lower level-2 stencil was taken, else 3 - k.
+        let coef = |m: f32| (3.0 * m * m - 6.0 * m + 2.0) / 6.0;
+        let kc = T::pick_abs_le(a, b, T::splat(coef(4.0 - k as f32)), T::splat(coef(3.0 - k as f32)));
+        d1[k] + q2 + c3 * kc
     };
     (side(2), side(3))
 }
 
 /// The WENO5 combination of five consecutive differences v1..v5 (O&F eq. 3.28–3.39), with
-/// the scale-aware epsilon 1e-6 max(v_k^2) + 1e-12. The floor keeps 0.6 / eps^2 finite in
-/// `f32` where the data are flat (a smaller floor gives inf / inf = NaN there).
+/// the scale-aware epsilon 1e-6 max(v_k^2) + 1e-12. The smoothness indicators are divided by
+/// z = max(v_k^2) + 1e-12 first (the weights do not change: they are invariant under a
+/// common scale), so the weights need one division instead of three and the products
+/// below stay within f32 range for any data: s/z <= 33 and eps/z lies in [1e-6, 1].
 #[inline(always)]
-fn weno_combine(v1: f32, v2: f32, v3: f32, v4: f32, v5: f32) -> f32 {
-    let phi1 = v1 / 3.0 - 7.0 / 6.0 * v2 + 11.0 / 6.0 * v3;
-    let phi2 = -v2 / 6.0 + 5.0 / 6.0 * v3 + v4 / 3.0;
-    let phi3 = v3 / 3.0 + 5.0 / 6.0 * v4 - v5 / 6.0;
-    let s1 = 13.0 / 12.0 * (v1 - 2.0 * v2 + v3).powi(2) + 0.25 * (v1 - 4.0 * v2 + 3.0 * v3).powi(2);
-    let s2 = 13.0 / 12.0 * (v2 - 2.0 * v3 + v4).powi(2) + 0.25 * (v2 - v4).powi(2);
-    let s3 = 13.0 / 12.0 * (v3 - 2.0 * v4 + v5).powi(2) + 0.25 * (3.0 * v3 - 4.0 * v4 + v5).powi(2);
-    let vmax = (v1 * v1).max(v2 * v2).max(v3 * v3).max(v4 * v4).max(v5 * v5);
-    let eps = 1e-6 * vmax + 1e-12;
-    let a1 = 0.1 / (s1 + eps).powi(2);
-    let a2 = 0.6 / (s2 + eps).powi(2);
-    let a3 = 0.3 / (s3 + eps).powi(2);
+fn weno_combine<T: Num>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
+    let c = T::splat;
+    let phi1 = v1 * c(1.0 / 3.0) - v2 * c(7.0 / 6.0) + v3 * c(11.0 / 6.0);
+    let phi2 = -v2 * c(1.0 / 6.0) + v3 * c(5.0 / 6.0) + v4 * c(1.0 / 3.0);
+    let phi3 = v3 * c(1.0 / 3.0) + v4 * c(5.0 / 6.0) - v5 * c(1.0 / 6.0);
+    let sq = |x: T| x * x;
+    let s1 = c(13.0 / 12.0) * sq(v1 - c(2.0) * v2 + v3) + c(0.25) * sq(v1 - c(4.0) * v2 + c(3.0) * v3);
+    let s2 = c(13.0 / 12.0) * sq(v2 - c(2.0) * v3 + v4) + c(0.25) * sq(v2 - v4);
+    let s3 = c(13.0 / 12.0) * sq(v3 - c(2.0) * v4 + v5) + c(0.25) * sq(c(3.0) * v3 - c(4.0) * v4 + v5);
+    let vmax = sq(v1).max(sq(v2)).max(sq(v3)).max(sq(v4)).max(sq(v5));
+    let z = vmax + c(1e-12);
+    let inv_z = c(1.0) / z;
+    let eps = (c(1e-6) * vmax + c(1e-12)) * inv_z;
+    let q1 = sq(s1 * inv_z + eps);
+    let q2 = sq(s2 * inv_z + eps);
+    let q3 = sq(s3 * inv_z + eps);
+    // w_k ∝ c_k / q_k  =  c_k q_j q_l / (q1 q2 q3).
+    let a1 = c(0.1) * q2 * q3;
+    let a2 = c(0.6) * q1 * q3;
+    let a3 = c(0.3) * q1 * q2;
     (a1 * phi1 + a2 * phi2 + a3 * phi3) / (a1 + a2 + a3)
 }
 
 /// Fifth-order WENO.
 #[inline(always)]
-pub fn weno5(w: &Window, inv_dx: f32) -> (f32, f32) {
+pub fn weno5<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     let d = diffs(w, inv_dx);
     let left = weno_combine(d[0], d[1], d[2], d[3], d[4]);
     let right = weno_combine(d[5], d[4], d[3], d[2], d[1]);
@@ -111,7 +153,7 @@ pub fn weno5(w: &Window, inv_dx: f32) -> (f32, f32) {
 /// A scheme as a type, so row loops are monomorphized per scheme and fully inlined.
 pub trait Scheme {
     /// Left and right derivatives at the window's centre.
-    fn derivatives(w: &Window, inv_dx: f32) -> (f32, f32);
+    fn derivatives<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T);
 }
 
 macro_rules! scheme_type {
@@ -120,7 +162,7 @@ macro_rules! scheme_type {
         pub struct $name;
         impl Scheme for $name {
             #[inline(always)]
-            fn derivatives(w: &Window, inv_dx: f32) -> (f32, f32) {
+            fn derivatives<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
                 $f(w, inv_dx)
             }
         }
@@ -135,7 +177,7 @@ scheme_type!(/// [`eno3`].
 scheme_type!(/// [`weno5`].
     Weno5, weno5);
 
-/// Dispatches on the scheme once, outside the loops.
+/// Dispatches on the scheme (for one node; the solver dispatches once per sweep instead).
 #[inline(always)]
 pub fn derivative(scheme: SchemeSpec, w: &Window, inv_dx: f32) -> (f32, f32) {
     match scheme {
@@ -161,8 +203,12 @@ mod tests {
     #[test]
     fn exact_on_polynomials_of_their_order() {
         let h = 0.1f64;
-        let cases: [(&str, SchemeFn, usize); 4] =
-            [("upwind1", upwind1, 1), ("eno2", eno2, 2), ("eno3", eno3, 3), ("weno5", weno5, 3)];
+        let cases: [(&str, SchemeFn, usize); 4] = [
+            ("upwind1", upwind1::<f32>, 1),
+            ("eno2", eno2::<f32>, 2),
+            ("eno3", eno3::<f32>, 3),
+            ("weno5", weno5::<f32>, 3),
+        ];
         for (name, scheme, order) in cases {
             for p in 0..=order {
                 let f = |x: f64| (1.0 + x).powi(p as i32);
@@ -184,8 +230,12 @@ mod tests {
         let f = |x: f64| (2.0 * x).sin() + 0.3 * x * x;
         let df = |x: f64| 2.0 * (2.0 * x).cos() + 0.6 * x;
         let x0 = 0.4;
-        let cases: [(&str, SchemeFn, f64); 4] =
-            [("upwind1", upwind1, 0.9), ("eno2", eno2, 1.8), ("eno3", eno3, 2.7), ("weno5", weno5, 4.0)];
+        let cases: [(&str, SchemeFn, f64); 4] = [
+            ("upwind1", upwind1::<f32>, 0.9),
+            ("eno2", eno2::<f32>, 1.8),
+            ("eno3", eno3::<f32>, 2.7),
+            ("weno5", weno5::<f32>, 4.0),
+        ];
         for (name, scheme, min_order) in cases {
             // f64 evaluation through f32 windows limits the finest h; stay coarse enough.
             let err = |h: f64| {
@@ -201,7 +251,7 @@ mod tests {
     /// Flat data give zero derivatives, not NaN (the weights' epsilon floor).
     #[test]
     fn flat_data_give_zero() {
-        for scheme in [upwind1 as fn(&Window, f32) -> (f32, f32), eno2, eno3, weno5] {
+        for scheme in [upwind1::<f32> as SchemeFn, eno2::<f32>, eno3::<f32>, weno5::<f32>] {
             assert_eq!(scheme(&[2.5; 7], 1e3), (0.0, 0.0));
             assert_eq!(scheme(&[0.0; 7], 1e3), (0.0, 0.0));
         }
@@ -212,7 +262,7 @@ mod tests {
     fn non_oscillatory_near_a_kink() {
         let h = 0.1;
         let w = window(|x| x.abs(), h, h);
-        for (name, scheme) in [("eno2", eno2 as fn(&Window, f32) -> (f32, f32)), ("eno3", eno3), ("weno5", weno5)] {
+        for (name, scheme) in [("eno2", eno2::<f32> as SchemeFn), ("eno3", eno3::<f32>), ("weno5", weno5::<f32>)] {
             let (_, r) = scheme(&w, 10.0);
             assert!((r - 1.0).abs() < 1e-3, "{name}: right derivative {r} should be 1 (smooth side)");
         }
