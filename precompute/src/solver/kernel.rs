@@ -188,16 +188,17 @@ where
                     *g = ghost(a, b, d as f32);
                 }
             }
-            let rows: [&[f32]; 7] = std::array::from_fn(|slot| {
+            let mut rows: [&[f32]; 7] = [&[]; 7];
+            for (slot, r) in rows.iter_mut().enumerate() {
                 let t = idx + slot as isize - HALO as isize;
-                if (0..n).contains(&t) {
+                *r = if (0..n).contains(&t) {
                     at((row as isize + (t - idx) * rs) as usize)
                 } else if self.periodic[k] {
                     at((row as isize + (t.rem_euclid(n) - idx) * rs) as usize)
                 } else {
                     &ghosts[slot][..]
-                }
-            });
+                };
+            }
             sweep::<D>(rows, &mut pl[k * lp..k * lp + len], &mut pr[k * lp..k * lp + len], self.inv_dx[k]);
         }
         // The row axis: pad the row with ghost nodes.
@@ -226,18 +227,19 @@ where
         self.derivatives::<D>(src, row, s);
         self.coef.fill_row(&s.lead[..N - 1], s.len, &mut s.coef, &mut s.konst);
         let (len, lp) = (s.len, s.lp);
-        let splat_bounds = |b: &Bounds<f32, M>| Bounds::<Lanes<W>, M> {
-            lo: std::array::from_fn(|j| Lanes::splat(b.lo[j])),
-            hi: std::array::from_fn(|j| Lanes::splat(b.hi[j])),
-        };
-        let ub = splat_bounds(&self.coef.control_bounds);
-        let db = Bounds::<Lanes<W>, K> {
-            lo: std::array::from_fn(|j| Lanes::splat(self.coef.disturbance_bounds.lo[j])),
-            hi: std::array::from_fn(|j| Lanes::splat(self.coef.disturbance_bounds.hi[j])),
-        };
+        let (cb, dbb) = (&self.coef.control_bounds, &self.coef.disturbance_bounds);
+        let mut ub = Bounds { lo: [Lanes::<W>::ZERO; M], hi: [Lanes::ZERO; M] };
+        for j in 0..M {
+            ub.lo[j] = Lanes::splat(cb.lo[j]);
+            ub.hi[j] = Lanes::splat(cb.hi[j]);
+        }
+        let mut db = Bounds { lo: [Lanes::<W>::ZERO; K], hi: [Lanes::ZERO; K] };
+        for q in 0..K {
+            db.lo[q] = Lanes::splat(dbb.lo[q]);
+            db.hi[q] = Lanes::splat(dbb.hi[q]);
+        }
         let scalar_bounds = (&self.coef.control_bounds, &self.coef.disturbance_bounds);
-        let pls: [&[f32]; N] = std::array::from_fn(|k| &s.pl[k * lp..(k + 1) * lp]);
-        let prs: [&[f32]; N] = std::array::from_fn(|k| &s.pr[k * lp..(k + 1) * lp]);
+        let (pls, prs) = (&s.pl, &s.pr);
         let (coef, konst) = (&s.coef, &s.konst);
         let mut i0 = 0;
         while i0 < len {
@@ -258,8 +260,8 @@ where
                 for q in 0..K {
                     parts.disturbance[k][q] = at(N + N * M + k * K + q);
                 }
-                pl[k] = Lanes::load(pls[k], i0);
-                pr[k] = Lanes::load(prs[k], i0);
+                pl[k] = Lanes::load(pls, k * lp + i0);
+                pr[k] = Lanes::load(prs, k * lp + i0);
                 p[k] = (pl[k] + pr[k]) * Lanes::HALF;
             }
             let h = hamiltonian_from_parts(&parts, &p, (&ub, &db), self.roles);
@@ -287,11 +289,7 @@ where
             }
             if self.clamp == Clamp::NonPositive {
                 // Not `f32::min`, which would turn a NaN into 0 and hide a divergence.
-                for v in r.0.iter_mut() {
-                    if *v > 0.0 {
-                        *v = 0.0;
-                    }
-                }
+                r = Lanes(r.0.map(|v| if v > 0.0 { 0.0 } else { v }));
             }
             s.rate[i0..i0 + W].copy_from_slice(&r.0);
             i0 += W;
@@ -380,6 +378,7 @@ where
     ) -> f32 {
         let len = self.row_len();
         let mut max_change = 0.0f32;
+        let mut nan_seen = false;
         for (j, out_row) in out.chunks_mut(len).enumerate() {
             let row = first_row + j;
             let base = row * len;
@@ -422,10 +421,27 @@ where
             if let Some(g) = f.obstacle {
                 out_row.iter_mut().zip(&g[base..base + len]).for_each(|(v, &g)| *v = v.max(g));
             }
-            // NaN-propagating max: a NaN change must reach the divergence check.
-            for (&v, &u) in out_row.iter().zip(old_row) {
-                let c = (v - u).abs();
-                max_change = if c > max_change || c.is_nan() { c } else { max_change };
+            // Largest change, in eight independent lanes so it vectorizes; a NaN anywhere must
+            // reach the divergence check, so it is tracked on the side.
+            let mut acc = [0.0f32; 8];
+            let mut nan = false;
+            for (v, u) in out_row.chunks(8).zip(old_row.chunks(8)) {
+                for ((a, &v), &u) in acc.iter_mut().zip(v).zip(u) {
+                    let c = (v - u).abs();
+                    *a = if c > *a { c } else { *a };
+                    nan |= c.is_nan();
+                }
+            }
+            let row_max = acc.iter().fold(0.0f32, |m, &a| if a > m { a } else { m });
+            max_change = if nan {
+                f32::NAN
+            } else if row_max > max_change {
+                row_max
+            } else {
+                max_change
+            };
+            if max_change.is_nan() {
+                nan_seen = true;
             }
             if let Some(t) = ttr.as_deref_mut() {
                 for (t, &v) in t[j * len..(j + 1) * len].iter_mut().zip(out_row.iter()) {
@@ -435,6 +451,6 @@ where
                 }
             }
         }
-        max_change
+        if nan_seen { f32::NAN } else { max_change }
     }
 }

@@ -16,11 +16,13 @@ impl<const W: usize> Lanes<W> {
     pub(crate) fn splat(v: f32) -> Self {
         Lanes([v; W])
     }
-    /// Nodes `start .. start + W` of `v`, repeating the last node past the end.
+    /// Nodes `start .. start + W` of `v`. Callers pad their rows to whole blocks, so this is
+    /// always a full block (a shorter slice is a bug in the caller and panics).
     #[inline(always)]
     pub(crate) fn load(v: &[f32], start: usize) -> Self {
-        let last = v.len().saturating_sub(1);
-        Lanes(std::array::from_fn(|b| v.get((start + b).min(last)).copied().unwrap_or(0.0)))
+        let mut out = [0.0f32; W];
+        out.copy_from_slice(&v[start..start + W]);
+        Lanes(out)
     }
 }
 
@@ -31,8 +33,8 @@ macro_rules! binary {
             #[inline(always)]
             fn $f(self, o: Lanes<W>) -> Lanes<W> {
                 let mut r = self.0;
-                for (a, b) in r.iter_mut().zip(o.0) {
-                    *a $op b;
+                for (a, b) in r.iter_mut().zip(&o.0) {
+                    *a $op *b;
                 }
                 Lanes(r)
             }
@@ -48,7 +50,11 @@ impl<const W: usize> Neg for Lanes<W> {
     type Output = Lanes<W>;
     #[inline(always)]
     fn neg(self) -> Lanes<W> {
-        Lanes(self.0.map(|v| -v))
+        let mut r = self.0;
+        for v in r.iter_mut() {
+            *v = -*v;
+        }
+        Lanes(r)
     }
 }
 
@@ -58,22 +64,26 @@ impl<const W: usize> Real for Lanes<W> {
     #[inline(always)]
     fn minimum(self, o: Self) -> Self {
         let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a = a.min(b);
+        for (a, b) in r.iter_mut().zip(&o.0) {
+            *a = a.min(*b);
         }
         Lanes(r)
     }
     #[inline(always)]
     fn maximum(self, o: Self) -> Self {
         let mut r = self.0;
-        for (a, b) in r.iter_mut().zip(o.0) {
-            *a = a.max(b);
+        for (a, b) in r.iter_mut().zip(&o.0) {
+            *a = a.max(*b);
         }
         Lanes(r)
     }
     #[inline(always)]
     fn magnitude(self) -> Self {
-        Lanes(self.0.map(f32::abs))
+        let mut r = self.0;
+        for v in r.iter_mut() {
+            *v = v.abs();
+        }
+        Lanes(r)
     }
 }
 

@@ -145,6 +145,12 @@ pub fn simd_level() -> Simd {
     }
 }
 
+/// The larger of two changes, NaN if either is (`f32::max` would drop a NaN and hide a
+/// divergence).
+fn nan_max(a: f32, b: f32) -> f32 {
+    if a.is_nan() || b.is_nan() { f32::NAN } else { a.max(b) }
+}
+
 /// The starting state of a problem: l(x), and the time-to-reach grid if asked for.
 pub fn initial_state(problem: &Problem) -> SolveState {
     let value = problem.initial_value();
@@ -321,13 +327,13 @@ where
                 .map(|(o, t)| (o, Some(t)))
                 .enumerate()
                 .map_init(init, |s, x| task(x, s))
-                .reduce(|| 0.0, f32::max),
+                .reduce(|| 0.0, nan_max),
             None => out
                 .par_chunks_mut(chunk)
                 .map(|o| (o, None))
                 .enumerate()
                 .map_init(init, |s, x| task(x, s))
-                .reduce(|| 0.0, f32::max),
+                .reduce(|| 0.0, nan_max),
         }
     };
 
