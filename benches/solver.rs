@@ -5,7 +5,7 @@
 //!     cargo bench --bench solver                 # everything (the peer at 101^3 takes minutes)
 //!     cargo bench --bench solver -- --no-peer    # ours only
 //!     cargo bench --bench solver -- --quick      # 51 x 40 x 50 only
-//!     cargo bench --bench solver -- --large N    # also air3D at N^3 for 0.05 s (memory check)
+//!     cargo bench --bench solver -- --large N    # also air3D at N^3 for ~2 steps (memory check)
 //!
 //! The peer runs when `.peer-venv/bin/python` exists (set up as in
 //! `../shared/peers/hj_reachability_air3d.py`); its time excludes JIT compilation.
@@ -168,7 +168,9 @@ fn main() {
         print_row(&r, "-", "-", "-");
     }
     if let Some(n) = large {
-        let r = ours(&format!("air3D {n}^3, T = 0.05"), &air3d([n, n, n], 0.05), 2);
+        // Two steps or so at n = 1000: enough to show the memory and the rate.
+        let horizon = 0.65 / n as f64;
+        let r = ours(&format!("air3D {n}^3, T = {horizon:.1e}"), &air3d([n, n, n], horizon), 2);
         print_row(&r, "-", "-", "-");
     }
 }
