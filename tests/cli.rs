@@ -271,3 +271,109 @@ fn other_bad_input_is_exit_2_with_a_message() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stdout(&o).contains("3 coordinates, the table has 2 axes"));
 }
+
+/// air3D on a small grid, long enough to interrupt.
+fn air3d_spec(horizon: f64, extra: &str) -> String {
+    format!(
+        r#"
+name = "air3d_cli"
+[grid]
+lo = [-6.0, -10.0, 0.0]
+hi = [20.0, 10.0, 6.283185307179586]
+n = [41, 33, 30]
+periodic = [false, false, true]
+[model]
+type = "air3d"
+evader_speed = 5.0
+pursuer_speed = 5.0
+evader_turn_rate = 1.0
+pursuer_turn_rate = 1.0
+[game]
+control = "maximize"
+[target]
+type = "cylinder"
+axes = [0, 1]
+center = [0.0, 0.0]
+radius = 5.0
+[solve]
+horizon = {horizon}
+{extra}
+"#
+    )
+}
+
+fn value_section(path: &Path) -> Vec<u8> {
+    let bytes = std::fs::read(path).unwrap();
+    let off = u64::from_le_bytes(bytes[1664 + 8..1664 + 16].try_into().unwrap()) as usize;
+    let len = u64::from_le_bytes(bytes[1664 + 16..1664 + 24].try_into().unwrap()) as usize;
+    bytes[off..off + len].to_vec()
+}
+
+#[test]
+fn ctrl_c_leaves_a_checkpoint_and_resume_gives_the_same_table() {
+    let dir = Dir::new("ctrlc");
+    let spec = dir.path("a.toml");
+    std::fs::write(&spec, air3d_spec(6.0, "threads = 1")).unwrap();
+    let whole = dir.path("whole.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", whole.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let out = dir.path("cut.rtab");
+    let child = Command::new(BIN)
+        .args(["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap()])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    no_panic(&o);
+    let ckpt = dir.path("cut.rtab.ckpt");
+    if o.status.code() == Some(0) {
+        // The solve finished before the signal arrived; nothing to test on this machine.
+        eprintln!("solve finished before Ctrl-C; skipping the interrupt check");
+        return;
+    }
+    assert_eq!(o.status.code(), Some(1), "interrupted solve exits 1: {}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted") && stderr(&o).contains("--resume"), "{}", stderr(&o));
+    assert!(ckpt.exists(), "checkpoint written");
+    assert!(!out.exists(), "no table under the real name for an interrupted solve");
+    // The checkpoint is itself a valid table.
+    let (o, v) = inspect_json(&ckpt);
+    assert!(o.status.success());
+    assert!(v["scalars"]["checkpoint.tau"].as_f64().unwrap() > 0.0);
+
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap(), "--resume", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!ckpt.exists(), "checkpoint removed once the table is written");
+    assert_eq!(value_section(&out), value_section(&whole), "resumed table equals the uninterrupted one");
+}
+
+#[test]
+fn resume_without_a_checkpoint_or_with_another_spec_is_refused() {
+    let dir = Dir::new("resume");
+    let spec = dir.path("a.toml");
+    std::fs::write(&spec, air3d_spec(0.2, "")).unwrap();
+    let out = dir.path("a.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap(), "--resume"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("a.rtab.ckpt"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_solve_short_of_its_convergence_tolerance_exits_1_with_its_table() {
+    let dir = Dir::new("converge");
+    let spec = dir.path("c.toml");
+    std::fs::write(&spec, air3d_spec(0.3, "converge_tol = 1e-12\nconverge_window = 0.1")).unwrap();
+    let out = dir.path("c.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not_converged"));
+    let (_, v) = inspect_json(&out);
+    assert_eq!(v["metadata"]["status"], "not_converged");
+    assert_eq!(v["scalars"]["converge_tol"], 1e-12);
+    // The solved table records how it was made.
+    assert_eq!(v["metadata"]["settings"]["scheme"], "weno5");
+    assert!(v["scalars"]["steps"].as_f64().unwrap() > 0.0);
+}

@@ -501,3 +501,17 @@ fn an_interrupted_and_resumed_solve_equals_an_uninterrupted_one() {
     assert!(matches!(checkpoint::read(&other, &ckpt), Err(checkpoint::CheckpointError::OtherSpec(_))));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_non_finite_value_is_reported_as_divergence() {
+    let p = problem(&air3d_spec([27, 21, 20], 0.5, ""));
+    let mut state = solver::initial_state(&p);
+    state.value[5000] = f32::NAN;
+    let out = {
+        let mut silent = Silent;
+        let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None };
+        solver::run(&p, state, 2, &mut control)
+    };
+    assert_eq!(out.ending, solver::Ending::Diverged);
+    assert_eq!(out.state.steps, 1, "stops at the first step that sees it");
+}
