@@ -14,35 +14,21 @@ use reachtab_precompute::{Problem, SolveOptions, solve};
 use std::process::Command;
 use std::time::Instant;
 
+/// The shipped `specs/air3d.toml` with another grid size and horizon and extra `[solve]` keys
+/// (the `[solve]` table is the file's last, so appended lines land in it).
+fn air3d_spec(n: [usize; 3], horizon: f64, extra: &str) -> String {
+    let shipped = include_str!("../specs/air3d.toml");
+    let (grid, time) = ("n = [51, 40, 50]", "horizon = 2.8");
+    assert!(shipped.contains(grid) && shipped.contains(time), "specs/air3d.toml changed its grid or horizon line");
+    let s = shipped
+        .replace(grid, &format!("n = [{}, {}, {}]", n[0], n[1], n[2]))
+        .replace(time, &format!("horizon = {horizon}"));
+    format!("{s}\n{extra}\n")
+}
+
+/// The shipped air3D at another size (WENO5 + TVD-RK3 are the spec's defaults).
 fn air3d(n: [usize; 3], horizon: f64) -> String {
-    format!(
-        r#"
-name = "air3d_bench"
-[grid]
-lo = [-6.0, -10.0, 0.0]
-hi = [20.0, 10.0, 6.283185307179586]
-n = [{}, {}, {}]
-periodic = [false, false, true]
-[model]
-type = "air3d"
-evader_speed = 5.0
-pursuer_speed = 5.0
-evader_turn_rate = 1.0
-pursuer_turn_rate = 1.0
-[game]
-control = "maximize"
-[target]
-type = "cylinder"
-axes = [0, 1]
-center = [0.0, 0.0]
-radius = 5.0
-[solve]
-horizon = {horizon}
-scheme = "weno5"
-integrator = "rk3"
-"#,
-        n[0], n[1], n[2]
-    )
+    air3d_spec(n, horizon, "")
 }
 
 fn planar(n: usize, horizon: f64) -> String {

@@ -272,34 +272,16 @@ fn other_bad_input_is_exit_2_with_a_message() {
     assert!(stdout(&o).contains("3 coordinates, the table has 2 axes"));
 }
 
-/// air3D on a small grid, long enough to interrupt.
-fn air3d_spec(horizon: f64, extra: &str) -> String {
-    format!(
-        r#"
-name = "air3d_cli"
-[grid]
-lo = [-6.0, -10.0, 0.0]
-hi = [20.0, 10.0, 6.283185307179586]
-n = [41, 33, 30]
-periodic = [false, false, true]
-[model]
-type = "air3d"
-evader_speed = 5.0
-pursuer_speed = 5.0
-evader_turn_rate = 1.0
-pursuer_turn_rate = 1.0
-[game]
-control = "maximize"
-[target]
-type = "cylinder"
-axes = [0, 1]
-center = [0.0, 0.0]
-radius = 5.0
-[solve]
-horizon = {horizon}
-{extra}
-"#
-    )
+/// The shipped `specs/air3d.toml` with another grid size and horizon and extra `[solve]` keys
+/// (the `[solve]` table is the file's last, so appended lines land in it).
+fn air3d_spec(n: [usize; 3], horizon: f64, extra: &str) -> String {
+    let shipped = include_str!("../specs/air3d.toml");
+    let (grid, time) = ("n = [51, 40, 50]", "horizon = 2.8");
+    assert!(shipped.contains(grid) && shipped.contains(time), "specs/air3d.toml changed its grid or horizon line");
+    let s = shipped
+        .replace(grid, &format!("n = [{}, {}, {}]", n[0], n[1], n[2]))
+        .replace(time, &format!("horizon = {horizon}"));
+    format!("{s}\n{extra}\n")
 }
 
 fn value_section(path: &Path) -> Vec<u8> {
@@ -313,7 +295,7 @@ fn value_section(path: &Path) -> Vec<u8> {
 fn ctrl_c_leaves_a_checkpoint_and_resume_gives_the_same_table() {
     let dir = Dir::new("ctrlc");
     let spec = dir.path("a.toml");
-    std::fs::write(&spec, air3d_spec(6.0, "threads = 1")).unwrap();
+    std::fs::write(&spec, air3d_spec([41, 33, 30], 6.0, "threads = 1")).unwrap();
     let whole = dir.path("whole.rtab");
     let o = run(&["solve", spec.to_str().unwrap(), "-o", whole.to_str().unwrap(), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -354,7 +336,7 @@ fn ctrl_c_leaves_a_checkpoint_and_resume_gives_the_same_table() {
 fn resume_without_a_checkpoint_or_with_another_spec_is_refused() {
     let dir = Dir::new("resume");
     let spec = dir.path("a.toml");
-    std::fs::write(&spec, air3d_spec(0.2, "")).unwrap();
+    std::fs::write(&spec, air3d_spec([41, 33, 30], 0.2, "")).unwrap();
     let out = dir.path("a.rtab");
     let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap(), "--resume"]);
     assert_eq!(o.status.code(), Some(2));
@@ -365,7 +347,7 @@ fn resume_without_a_checkpoint_or_with_another_spec_is_refused() {
 fn a_solve_short_of_its_convergence_tolerance_exits_1_with_its_table() {
     let dir = Dir::new("converge");
     let spec = dir.path("c.toml");
-    std::fs::write(&spec, air3d_spec(0.3, "converge_tol = 1e-12\nconverge_window = 0.1")).unwrap();
+    std::fs::write(&spec, air3d_spec([41, 33, 30], 0.3, "converge_tol = 1e-12\nconverge_window = 0.1")).unwrap();
     let out = dir.path("c.rtab");
     let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));

@@ -264,35 +264,16 @@ fn translation_converges_at_the_schemes_orders() {
 // ---------------------------------------------------------------------------------------
 // air3D: invariants and closed-loop safety.
 
+/// The shipped `specs/air3d.toml` with another grid size and horizon and extra `[solve]` keys
+/// (the `[solve]` table is the file's last, so appended lines land in it).
 fn air3d_spec(n: [usize; 3], horizon: f64, extra: &str) -> String {
-    format!(
-        r#"
-name = "air3d_test"
-[grid]
-lo = [-6.0, -10.0, 0.0]
-hi = [20.0, 10.0, 6.283185307179586]
-n = [{}, {}, {}]
-periodic = [false, false, true]
-[model]
-type = "air3d"
-evader_speed = 5.0
-pursuer_speed = 5.0
-evader_turn_rate = 1.0
-pursuer_turn_rate = 1.0
-[game]
-control = "maximize"
-disturbance = "minimize"
-[target]
-type = "cylinder"
-axes = [0, 1]
-center = [0.0, 0.0]
-radius = 5.0
-[solve]
-horizon = {horizon}
-{extra}
-"#,
-        n[0], n[1], n[2]
-    )
+    let shipped = include_str!("../../specs/air3d.toml");
+    let (grid, time) = ("n = [51, 40, 50]", "horizon = 2.8");
+    assert!(shipped.contains(grid) && shipped.contains(time), "specs/air3d.toml changed its grid or horizon line");
+    let s = shipped
+        .replace(grid, &format!("n = [{}, {}, {}]", n[0], n[1], n[2]))
+        .replace(time, &format!("horizon = {horizon}"));
+    format!("{s}\n{extra}\n")
 }
 
 #[test]

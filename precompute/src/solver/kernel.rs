@@ -49,6 +49,23 @@ pub(crate) enum TargetOp {
     Max,
 }
 
+/// One Runge–Kutta stage over a block of rows: `out = a u + b (src + dt L(src))`, where `u`
+/// is `old` or, if `None`, `out`'s own values before the stage (in place).
+#[derive(Clone, Copy)]
+pub(crate) struct Stage<'a> {
+    /// The stage's input grid (whole).
+    pub src: &'a [f32],
+    /// The step's starting value if it is not `out` itself (whole grid).
+    pub old: Option<&'a [f32]>,
+    /// Row index of `out`'s first row.
+    pub first_row: usize,
+    pub a: f32,
+    pub b: f32,
+    pub dt: f32,
+    /// For the last stage of a step: the mode's post-processing and the time-to-reach record.
+    pub finish: Option<&'a Finish<'a>>,
+}
+
 /// Shared, read-only inputs of the last stage of a step.
 pub(crate) struct Finish<'a> {
     pub target: Option<(&'a [f32], TargetOp)>,
@@ -296,86 +313,59 @@ where
         }
     }
 
-    /// One Runge–Kutta stage on the rows of `out` starting at row `first_row`:
-    /// `out = a u + b (src + dt L(src))`, where `u` is `old` or, if `None`, `out`'s own old
-    /// values. With `finish`, also the mode's post-processing and the time-to-reach record;
-    /// returns the largest |change| of V over the step in these rows.
-    #[allow(clippy::too_many_arguments)]
+    /// One Runge–Kutta stage on the rows of `out` (see [`Stage`]). Returns the largest
+    /// |change| of V over the step in these rows when `stage.finish` is set, else 0.
     pub(crate) fn stage_rows(
         &self,
-        src: &[f32],
-        old: Option<&[f32]>,
+        stage: &Stage<'_>,
         out: &mut [f32],
         ttr: Option<&mut [f32]>,
-        first_row: usize,
-        abt: (f32, f32, f32),
-        finish: Option<&Finish<'_>>,
         s: &mut Scratch,
     ) -> f32 {
         #[cfg(target_arch = "x86_64")]
-        match self.simd {
-            // SAFETY: `simd` names an instruction set only when the running CPU reported it
+        if self.simd == Simd::Avx2 {
+            // SAFETY: `simd` is `Avx2` only when the running CPU reported AVX2 and FMA
             // (`is_x86_feature_detected!`, checked when the kernel was made).
             #[allow(unsafe_code)]
-            Simd::Avx2 => return unsafe { self.stage_rows_avx2(src, old, out, ttr, first_row, abt, finish, s) },
-            Simd::Baseline => {}
+            return unsafe { self.stage_rows_avx2(stage, out, ttr, s) };
         }
-        self.stage_rows_any::<8>(src, old, out, ttr, first_row, abt, finish, s)
+        self.stage_rows_any::<8>(stage, out, ttr, s)
     }
 
     /// The same code compiled for AVX2 + FMA. Results are bit-identical to the baseline
     /// build: Rust never fuses `a * b + c` on its own, and lanes do not reorder arithmetic.
+    /// (Explicitly fused multiply-adds measured 4-5 % slower: longer dependency chains.)
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    #[allow(clippy::too_many_arguments)]
-    fn stage_rows_avx2(
-        &self,
-        src: &[f32],
-        old: Option<&[f32]>,
-        out: &mut [f32],
-        ttr: Option<&mut [f32]>,
-        first_row: usize,
-        abt: (f32, f32, f32),
-        finish: Option<&Finish<'_>>,
-        s: &mut Scratch,
-    ) -> f32 {
-        self.stage_rows_any::<8>(src, old, out, ttr, first_row, abt, finish, s)
+    fn stage_rows_avx2(&self, stage: &Stage<'_>, out: &mut [f32], ttr: Option<&mut [f32]>, s: &mut Scratch) -> f32 {
+        self.stage_rows_any::<8>(stage, out, ttr, s)
     }
 
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn stage_rows_any<const W: usize>(
         &self,
-        src: &[f32],
-        old: Option<&[f32]>,
+        stage: &Stage<'_>,
         out: &mut [f32],
         ttr: Option<&mut [f32]>,
-        first_row: usize,
-        abt: (f32, f32, f32),
-        finish: Option<&Finish<'_>>,
         s: &mut Scratch,
     ) -> f32 {
         match self.scheme {
-            SchemeSpec::Upwind1 => self.stage_rows_with::<Upwind1, W>(src, old, out, ttr, first_row, abt, finish, s),
-            SchemeSpec::Eno2 => self.stage_rows_with::<Eno2, W>(src, old, out, ttr, first_row, abt, finish, s),
-            SchemeSpec::Eno3 => self.stage_rows_with::<Eno3, W>(src, old, out, ttr, first_row, abt, finish, s),
-            SchemeSpec::Weno5 => self.stage_rows_with::<Weno5, W>(src, old, out, ttr, first_row, abt, finish, s),
+            SchemeSpec::Upwind1 => self.stage_rows_with::<Upwind1, W>(stage, out, ttr, s),
+            SchemeSpec::Eno2 => self.stage_rows_with::<Eno2, W>(stage, out, ttr, s),
+            SchemeSpec::Eno3 => self.stage_rows_with::<Eno3, W>(stage, out, ttr, s),
+            SchemeSpec::Weno5 => self.stage_rows_with::<Weno5, W>(stage, out, ttr, s),
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn stage_rows_with<D: Scheme, const W: usize>(
         &self,
-        src: &[f32],
-        old: Option<&[f32]>,
+        stage: &Stage<'_>,
         out: &mut [f32],
         mut ttr: Option<&mut [f32]>,
-        first_row: usize,
-        (a, b, dt): (f32, f32, f32),
-        finish: Option<&Finish<'_>>,
         s: &mut Scratch,
     ) -> f32 {
+        let Stage { src, old, first_row, a, b, dt, finish } = *stage;
         let len = self.row_len();
         let mut max_change = 0.0f32;
         let mut nan_seen = false;

@@ -12,7 +12,7 @@ use crate::problem::Problem;
 use crate::spec::{DissipationSpec, IntegratorSpec, ModeSpec, TubeSpec};
 use coefficients::Coefficients;
 pub use kernel::Simd;
-use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, TargetOp};
+use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, Stage, TargetOp};
 use rayon::prelude::*;
 use reachtab_runtime::models::{
     Air3d, ControlAffine, DoubleIntegrator, DubinsCar, ModelId, Parts, PlanarPointMass, SpatialPointMass,
@@ -313,11 +313,12 @@ where
                  old: Option<&[f32]>,
                  out: &mut [f32],
                  ttr: Option<&mut [f32]>,
-                 abt: (f32, f32, f32),
+                 (a, b, dt): (f32, f32, f32),
                  finish: Option<&Finish<'_>>|
      -> f32 {
         let task = |(t, (out, ttr)): (usize, (&mut [f32], Option<&mut [f32]>)), scratch: &mut Scratch| {
-            kernel.stage_rows(src, old, out, ttr, t * rows_per_task, abt, finish, scratch)
+            let stage = Stage { src, old, first_row: t * rows_per_task, a, b, dt, finish };
+            kernel.stage_rows(&stage, out, ttr, scratch)
         };
         let init = || Scratch::new(N, entries, row_len);
         match ttr {
