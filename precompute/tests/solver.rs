@@ -332,91 +332,68 @@ fn air3d_is_symmetric_under_mirroring_y_and_heading() {
     assert!(a5 < 2e-3, "weno5 asymmetry {a5}");
 }
 
+/// Both players play the table's optimal inputs (held for 10 ms, RK4) from `x0` for `steps`
+/// steps. Returns the closest approach and whether the pursuer captured (distance <= 5).
+fn play(view: &ValueTable<'_, 3>, model: &Air3d<f64>, x0: [f64; 3], steps: usize) -> (f64, bool) {
+    let dt = 0.01;
+    let mut x = x0;
+    let mut closest = x0[0].hypot(x0[1]);
+    for _ in 0..steps {
+        let xf = [x[0] as f32, x[1] as f32, x[2] as f32];
+        let s = view.value_and_gradient(&xf).unwrap();
+        let u = f64::from(view.optimal_control_for(&xf, &s.gradient).unwrap().as_slice()[0]);
+        let d = f64::from(view.optimal_disturbance_for(&xf, &s.gradient).unwrap().as_slice()[0]);
+        let f = |y: &[f64; 3]| dynamics(model, y, &[u], &[d]);
+        let k1 = f(&x);
+        let k2 = f(&std::array::from_fn(|i| x[i] + 0.5 * dt * k1[i]));
+        let k3 = f(&std::array::from_fn(|i| x[i] + 0.5 * dt * k2[i]));
+        let k4 = f(&std::array::from_fn(|i| x[i] + dt * k3[i]));
+        x = std::array::from_fn(|i| x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        x[2] = x[2].rem_euclid(std::f64::consts::TAU);
+        closest = closest.min(x[0].hypot(x[1]));
+        if closest <= 5.0 {
+            return (closest, true);
+        }
+    }
+    (closest, false)
+}
+
 #[test]
-fn air3d_evader_from_the_table_escapes_the_pursuer_from_the_table() {
+fn air3d_closed_loop_from_the_table_escapes_outside_and_is_caught_inside() {
     let p = problem(&air3d_spec([51, 40, 50], 2.8, ""));
     let sol = solve(&p, &SolveOptions::default()).unwrap();
     let bytes = reachtab_precompute::table_builder(&p, &sol).unwrap().build().unwrap();
     let table = Table::from_bytes(&bytes).unwrap();
     let view = ValueTable::<3>::new(&table).unwrap().with_policy(DomainPolicy::Conservative);
     let model = Air3d { evader_speed: 5.0f64, pursuer_speed: 5.0, evader_turn_rate: 1.0, pursuer_turn_rate: 1.0 };
-    // Deterministic sample of states outside the tube by a margin.
-    const MARGIN: f32 = 0.25;
     let mut seed: u64 = 7;
     let mut rand = || {
         seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
-    let (mut trials, mut closest) = (0, f64::INFINITY);
-    while trials < 1000 {
+    let mut sample = |accept: &dyn Fn(f32, f64) -> bool| loop {
         let x0 = [-6.0 + 26.0 * rand(), -10.0 + 20.0 * rand(), std::f64::consts::TAU * rand()];
         let v = view.value(&[x0[0] as f32, x0[1] as f32, x0[2] as f32]).unwrap();
-        if v < MARGIN || x0[0].hypot(x0[1]) > 12.0 {
-            continue; // inside or near the tube, or too far to be interesting
+        if accept(v, x0[0].hypot(x0[1])) {
+            return (x0, v);
         }
-        trials += 1;
-        // Both players play the table's optimal inputs, held for 10 ms.
-        let mut x = x0;
-        let dt = 0.01;
-        for _ in 0..280 {
-            let xf = [x[0] as f32, x[1] as f32, x[2] as f32];
-            let s = view.value_and_gradient(&xf).unwrap();
-            let u = f64::from(view.optimal_control_for(&xf, &s.gradient).unwrap().as_slice()[0]);
-            let d = f64::from(view.optimal_disturbance_for(&xf, &s.gradient).unwrap().as_slice()[0]);
-            // RK4 with inputs held.
-            let f = |y: &[f64; 3]| dynamics(&model, y, &[u], &[d]);
-            let k1 = f(&x);
-            let k2 = f(&std::array::from_fn(|i| x[i] + 0.5 * dt * k1[i]));
-            let k3 = f(&std::array::from_fn(|i| x[i] + 0.5 * dt * k2[i]));
-            let k4 = f(&std::array::from_fn(|i| x[i] + dt * k3[i]));
-            x = std::array::from_fn(|i| x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-            x[2] = x[2].rem_euclid(std::f64::consts::TAU);
-            closest = closest.min(x[0].hypot(x[1]));
-            assert!(x[0].hypot(x[1]) > 5.0, "captured from {x0:?} (V = {v}) at {x:?}");
-        }
+    };
+    // Outside the tube by a margin (and near enough to matter): the evader escapes for the
+    // whole horizon against the table's pursuer.
+    const MARGIN: f32 = 0.25;
+    let mut closest = f64::INFINITY;
+    for _ in 0..1000 {
+        let (x0, v) = sample(&|v, r| v >= MARGIN && r <= 12.0);
+        let (c, captured) = play(&view, &model, x0, 280);
+        assert!(!captured, "captured from {x0:?} (V = {v}), closest {c}");
+        closest = closest.min(c);
     }
     eprintln!("1000 trials from V >= {MARGIN}: closest approach {closest:.3} m (capture radius 5)");
-}
-
-#[test]
-fn air3d_from_inside_the_tube_the_pursuer_captures() {
-    // The set is not vacuous: from states with V <= -0.25 the table's pursuer captures an
-    // evader that plays the table's evasion, within the horizon.
-    let p = problem(&air3d_spec([51, 40, 50], 2.8, ""));
-    let sol = solve(&p, &SolveOptions::default()).unwrap();
-    let bytes = reachtab_precompute::table_builder(&p, &sol).unwrap().build().unwrap();
-    let table = Table::from_bytes(&bytes).unwrap();
-    let view = ValueTable::<3>::new(&table).unwrap().with_policy(DomainPolicy::Conservative);
-    let model = Air3d { evader_speed: 5.0f64, pursuer_speed: 5.0, evader_turn_rate: 1.0, pursuer_turn_rate: 1.0 };
-    let mut seed: u64 = 11;
-    let mut rand = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let (mut trials, mut captured) = (0, 0);
-    while trials < 300 {
-        let x0 = [-6.0 + 26.0 * rand(), -10.0 + 20.0 * rand(), std::f64::consts::TAU * rand()];
-        let v = view.value(&[x0[0] as f32, x0[1] as f32, x0[2] as f32]).unwrap();
-        if v > -0.25 || x0[0].hypot(x0[1]) <= 5.0 {
-            continue;
-        }
-        trials += 1;
-        let mut x = x0;
-        for _ in 0..290 {
-            let xf = [x[0] as f32, x[1] as f32, x[2] as f32];
-            let s = view.value_and_gradient(&xf).unwrap();
-            let u = f64::from(view.optimal_control_for(&xf, &s.gradient).unwrap().as_slice()[0]);
-            let d = f64::from(view.optimal_disturbance_for(&xf, &s.gradient).unwrap().as_slice()[0]);
-            let f = dynamics(&model, &x, &[u], &[d]);
-            x = std::array::from_fn(|i| x[i] + 0.01 * f[i]);
-            if x[0].hypot(x[1]) <= 5.0 {
-                captured += 1;
-                break;
-            }
-        }
-    }
-    eprintln!("captured {captured} of {trials} from V <= -0.25");
-    assert!(captured as f64 >= 0.95 * trials as f64, "captured {captured} of {trials}");
+    // The set is not vacuous: from V <= -0.25 the table's pursuer captures the table's evader
+    // within the horizon.
+    let captured = (0..300).filter(|_| play(&view, &model, sample(&|v, r| v <= -0.25 && r > 5.0).0, 290).1).count();
+    eprintln!("captured {captured} of 300 from V <= -0.25");
+    assert!(captured >= 285, "captured {captured} of 300");
 }
 
 // ---------------------------------------------------------------------------------------
