@@ -17,6 +17,15 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t)]
     format: Format,
+    /// Also draw a 2D slice of the value as a PNG (blue inside, red outside, zero level black).
+    #[arg(long, value_name = "FILE")]
+    png: Option<PathBuf>,
+    /// The slice's horizontal and vertical axes [default: 0,1].
+    #[arg(long, value_name = "I,J", requires = "png")]
+    axes: Option<String>,
+    /// Where the other axes sit, e.g. `--at 2=1.57` [default: each axis's middle].
+    #[arg(long, value_name = "AXIS=VALUE", requires = "png")]
+    at: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -125,6 +134,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if let Some(e) = &report.error {
         eprintln!("error: {}: {e}", report.path);
         return Ok(Outcome::BadInput);
+    }
+    if let Some(png) = &args.png {
+        let slice = crate::picture::Slice::parse(args.axes.as_deref(), &args.at, table.axes().len())?;
+        crate::picture::render(&table, &slice, png)?;
+        eprintln!("drew {}", png.display());
     }
     Ok(Outcome::Success)
 }

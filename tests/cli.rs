@@ -359,3 +359,34 @@ fn a_solve_short_of_its_convergence_tolerance_exits_1_with_its_table() {
     assert_eq!(v["metadata"]["settings"]["scheme"], "weno5");
     assert!(v["scalars"]["steps"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn inspect_draws_a_slice_with_the_zero_level() {
+    let dir = Dir::new("png");
+    let table = solved(&dir);
+    let png_path = dir.path("slice.png");
+    let o = run(&["inspect", table.to_str().unwrap(), "--png", png_path.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png_path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    // Domain 4 x 2: a 640 x 320 picture.
+    assert_eq!((info.width, info.height), (640, 320));
+    let px = |x: u32, y: u32| {
+        let i = ((y * info.width + x) * 3) as usize;
+        (buf[i], buf[i + 1], buf[i + 2])
+    };
+    // The centre (0, 0) is inside the target box: blue. A corner is outside: red.
+    let (r, _, b) = px(320, 160);
+    assert!(b > r, "centre should be blue, got {:?}", px(320, 160));
+    let (r, _, b) = px(5, 5);
+    assert!(r > b, "corner should be red, got {:?}", px(5, 5));
+    // The zero level is drawn: the box edge x = 0.5 sits at column 320 + 0.5 * 160 = 400.
+    let black: Vec<u32> = (380..420).filter(|&x| px(x, 160) == (0, 0, 0)).collect();
+    assert!(black.iter().any(|&x| (398..=402).contains(&x)), "zero level near column 400: {black:?}");
+    // Bad slice options are clear errors.
+    let o = run(&["inspect", table.to_str().unwrap(), "--png", png_path.to_str().unwrap(), "--axes", "0,0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("two different axis indices"), "{}", stderr(&o));
+}
