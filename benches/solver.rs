@@ -10,21 +10,13 @@
 //! The peer runs when `.peer-venv/bin/python` exists (set up as in
 //! `../shared/peers/hj_reachability_air3d.py`); its time excludes JIT compilation.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::air3d_spec;
+
 use reachtab_precompute::{Problem, SolveOptions, solve};
 use std::process::Command;
 use std::time::Instant;
-
-/// The shipped `specs/air3d.toml` with another grid size and horizon and extra `[solve]` keys
-/// (the `[solve]` table is the file's last, so appended lines land in it).
-fn air3d_spec(n: [usize; 3], horizon: f64, extra: &str) -> String {
-    let shipped = include_str!("../specs/air3d.toml");
-    let (grid, time) = ("n = [51, 40, 50]", "horizon = 2.8");
-    assert!(shipped.contains(grid) && shipped.contains(time), "specs/air3d.toml changed its grid or horizon line");
-    let s = shipped
-        .replace(grid, &format!("n = [{}, {}, {}]", n[0], n[1], n[2]))
-        .replace(time, &format!("horizon = {horizon}"));
-    format!("{s}\n{extra}\n")
-}
 
 /// The shipped air3D at another size (WENO5 + TVD-RK3 are the spec's defaults).
 fn air3d(n: [usize; 3], horizon: f64) -> String {

@@ -1,5 +1,8 @@
 //! End to end through the binary: solve a tiny spec, inspect and query it, and break it.
 
+mod common;
+use common::air3d_spec;
+
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -270,18 +273,6 @@ fn other_bad_input_is_exit_2_with_a_message() {
     let o = run(&["query", table.to_str().unwrap(), "--state", "1,2,3"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stdout(&o).contains("3 coordinates, the table has 2 axes"));
-}
-
-/// The shipped `specs/air3d.toml` with another grid size and horizon and extra `[solve]` keys
-/// (the `[solve]` table is the file's last, so appended lines land in it).
-fn air3d_spec(n: [usize; 3], horizon: f64, extra: &str) -> String {
-    let shipped = include_str!("../specs/air3d.toml");
-    let (grid, time) = ("n = [51, 40, 50]", "horizon = 2.8");
-    assert!(shipped.contains(grid) && shipped.contains(time), "specs/air3d.toml changed its grid or horizon line");
-    let s = shipped
-        .replace(grid, &format!("n = [{}, {}, {}]", n[0], n[1], n[2]))
-        .replace(time, &format!("horizon = {horizon}"));
-    format!("{s}\n{extra}\n")
 }
 
 fn value_section(path: &Path) -> Vec<u8> {

@@ -3,6 +3,10 @@
 //! monotonicity, symmetry and closed-loop safety, thread-count determinism, and exact resume.
 #![allow(clippy::needless_range_loop)] // index loops read clearer in these tests
 
+#[path = "../../tests/common/mod.rs"]
+mod common;
+use common::air3d_spec;
+
 use reachtab_precompute::solver::{self, Control, Silent, SolveState};
 use reachtab_precompute::{Problem, SolveOptions, checkpoint, solve, solve_with};
 use reachtab_runtime::models::{Air3d, Bounds, ControlAffine, dynamics};
@@ -263,18 +267,6 @@ fn translation_converges_at_the_schemes_orders() {
 
 // ---------------------------------------------------------------------------------------
 // air3D: invariants and closed-loop safety.
-
-/// The shipped `specs/air3d.toml` with another grid size and horizon and extra `[solve]` keys
-/// (the `[solve]` table is the file's last, so appended lines land in it).
-fn air3d_spec(n: [usize; 3], horizon: f64, extra: &str) -> String {
-    let shipped = include_str!("../../specs/air3d.toml");
-    let (grid, time) = ("n = [51, 40, 50]", "horizon = 2.8");
-    assert!(shipped.contains(grid) && shipped.contains(time), "specs/air3d.toml changed its grid or horizon line");
-    let s = shipped
-        .replace(grid, &format!("n = [{}, {}, {}]", n[0], n[1], n[2]))
-        .replace(time, &format!("horizon = {horizon}"));
-    format!("{s}\n{extra}\n")
-}
 
 #[test]
 fn air3d_tube_never_grows() {
