@@ -301,6 +301,7 @@ fn ctrl_c_leaves_a_checkpoint_and_resume_gives_the_same_table() {
     // SIGINT through the system's `kill` (procps), as a terminal's Ctrl-C would send it.
     let Ok(killed) = Command::new("kill").args(["-INT", &child.id().to_string()]).status() else {
         eprintln!("no `kill` program on this machine; skipping the interrupt check");
+        let _ = child.wait_with_output();
         return;
     };
     assert!(killed.success());

@@ -72,7 +72,7 @@ pub(crate) const SECTION_RECORD_LEN: usize = 32 + 8 * MAX_RANK;
 pub(crate) const HEADER_USED: usize = OFF_SECTIONS + MAX_SECTIONS * SECTION_RECORD_LEN;
 
 const _: () = assert!(HEADER_USED <= HEADER_LEN);
-const _: () = assert!(HEADER_LEN % SECTION_ALIGN == 0);
+const _: () = assert!(HEADER_LEN.is_multiple_of(SECTION_ALIGN));
 
 /// The only storage order: row-major, the last axis varies fastest.
 pub const STORAGE_ROW_MAJOR: u32 = 1;
