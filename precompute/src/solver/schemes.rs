@@ -4,7 +4,6 @@
 //! Generic over [`Num`]: the same code runs on one `f32` and on a block of eight nodes
 //! (`Lanes`), with selects instead of branches.
 
-use crate::spec::SchemeSpec;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// Values φ(i-3), ..., φ(i+3) of one node.
@@ -176,17 +175,6 @@ scheme_type!(/// [`eno3`].
     Eno3, eno3);
 scheme_type!(/// [`weno5`].
     Weno5, weno5);
-
-/// Dispatches on the scheme (for one node; the solver dispatches once per sweep instead).
-#[inline(always)]
-pub fn derivative(scheme: SchemeSpec, w: &Window, inv_dx: f32) -> (f32, f32) {
-    match scheme {
-        SchemeSpec::Upwind1 => upwind1(w, inv_dx),
-        SchemeSpec::Eno2 => eno2(w, inv_dx),
-        SchemeSpec::Eno3 => eno3(w, inv_dx),
-        SchemeSpec::Weno5 => weno5(w, inv_dx),
-    }
-}
 
 #[cfg(test)]
 mod tests {
