@@ -111,41 +111,60 @@ pub fn eno3<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     (side(2), side(3))
 }
 
-/// The WENO5 combination of five consecutive differences v1..v5 (O&F eq. 3.28–3.39), with
-/// the scale-aware epsilon 1e-6 max(v_k^2) + 1e-12. The smoothness indicators are divided by
-/// z = max(v_k^2) + 1e-12 first (the weights do not change: they are invariant under a
-/// common scale), so the weights need one division instead of three and the products
-/// below stay within f32 range for any data: s/z <= 33 and eps/z lies in [1e-6, 1].
+/// The WENO5 weighting (O&F eq. 3.28–3.39) of candidates `phi` with smoothness indicators `s`
+/// and `vmax = max(v_k^2)` of the five differences, with the scale-aware epsilon
+/// 1e-6 max(v_k^2) + 1e-12. The indicators are divided by z = max(v_k^2) + 1e-12 first (the
+/// weights are invariant under a common scale), so the weights need one division instead of
+/// three and the products below stay within f32 range for any data: s/z <= 33 and eps/z lies
+/// in [1e-6, 1].
 #[inline(always)]
-fn weno_combine<T: Num>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
+fn weno_weights<T: Num>(s: [T; 3], phi: [T; 3], vmax: T) -> T {
     let c = T::splat;
-    let phi1 = v1 * c(1.0 / 3.0) - v2 * c(7.0 / 6.0) + v3 * c(11.0 / 6.0);
-    let phi2 = -v2 * c(1.0 / 6.0) + v3 * c(5.0 / 6.0) + v4 * c(1.0 / 3.0);
-    let phi3 = v3 * c(1.0 / 3.0) + v4 * c(5.0 / 6.0) - v5 * c(1.0 / 6.0);
     let sq = |x: T| x * x;
-    let s1 = c(13.0 / 12.0) * sq(v1 - c(2.0) * v2 + v3) + c(0.25) * sq(v1 - c(4.0) * v2 + c(3.0) * v3);
-    let s2 = c(13.0 / 12.0) * sq(v2 - c(2.0) * v3 + v4) + c(0.25) * sq(v2 - v4);
-    let s3 = c(13.0 / 12.0) * sq(v3 - c(2.0) * v4 + v5) + c(0.25) * sq(c(3.0) * v3 - c(4.0) * v4 + v5);
-    let vmax = sq(v1).max(sq(v2)).max(sq(v3)).max(sq(v4)).max(sq(v5));
     let z = vmax + c(1e-12);
     let inv_z = c(1.0) / z;
     let eps = (c(1e-6) * vmax + c(1e-12)) * inv_z;
-    let q1 = sq(s1 * inv_z + eps);
-    let q2 = sq(s2 * inv_z + eps);
-    let q3 = sq(s3 * inv_z + eps);
+    let q1 = sq(s[0] * inv_z + eps);
+    let q2 = sq(s[1] * inv_z + eps);
+    let q3 = sq(s[2] * inv_z + eps);
     // w_k ∝ c_k / q_k  =  c_k q_j q_l / (q1 q2 q3).
     let a1 = c(0.1) * q2 * q3;
     let a2 = c(0.6) * q1 * q3;
     let a3 = c(0.3) * q1 * q2;
-    (a1 * phi1 + a2 * phi2 + a3 * phi3) / (a1 + a2 + a3)
+    (a1 * phi[0] + a2 * phi[1] + a3 * phi[2]) / (a1 + a2 + a3)
 }
 
-/// Fifth-order WENO.
+/// Fifth-order WENO. The left derivative combines the differences d0..d4, the right one
+/// d5..d1 (mirrored); both are computed together so their shared terms are computed once:
+/// two of the three `13/12 (a - 2b + c)^2` parts, two candidate stencils and the middle of
+/// `max(v_k^2)`.
 #[inline(always)]
 pub fn weno5<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
-    let d = diffs(w, inv_dx);
-    let left = weno_combine(d[0], d[1], d[2], d[3], d[4]);
-    let right = weno_combine(d[5], d[4], d[3], d[2], d[1]);
+    let [d0, d1, d2, d3, d4, d5] = diffs(w, inv_dx);
+    let c = T::splat;
+    let sq = |x: T| x * x;
+    // 13/12 (a - 2b + c)^2 over consecutive differences, in index order.
+    let curv = |a: T, b: T, e: T| c(13.0 / 12.0) * sq(a - c(2.0) * b + e);
+    let (c012, c123, c234, c345) = (curv(d0, d1, d2), curv(d1, d2, d3), curv(d2, d3, d4), curv(d3, d4, d5));
+    // Candidate stencil values; `mid_lo` is the left's second and the right's third, `mid_hi`
+    // the left's third and the right's second.
+    let mid_lo = -d1 * c(1.0 / 6.0) + d2 * c(5.0 / 6.0) + d3 * c(1.0 / 3.0);
+    let mid_hi = d2 * c(1.0 / 3.0) + d3 * c(5.0 / 6.0) - d4 * c(1.0 / 6.0);
+    let left_phi1 = d0 * c(1.0 / 3.0) - d1 * c(7.0 / 6.0) + d2 * c(11.0 / 6.0);
+    let right_phi1 = d5 * c(1.0 / 3.0) - d4 * c(7.0 / 6.0) + d3 * c(11.0 / 6.0);
+    let left_s = [
+        c012 + c(0.25) * sq(d0 - c(4.0) * d1 + c(3.0) * d2),
+        c123 + c(0.25) * sq(d1 - d3),
+        c234 + c(0.25) * sq(c(3.0) * d2 - c(4.0) * d3 + d4),
+    ];
+    let right_s = [
+        c345 + c(0.25) * sq(d5 - c(4.0) * d4 + c(3.0) * d3),
+        c234 + c(0.25) * sq(d4 - d2),
+        c123 + c(0.25) * sq(c(3.0) * d3 - c(4.0) * d2 + d1),
+    ];
+    let middle = sq(d1).max(sq(d2)).max(sq(d3).max(sq(d4)));
+    let left = weno_weights(left_s, [left_phi1, mid_lo, mid_hi], middle.max(sq(d0)));
+    let right = weno_weights(right_s, [right_phi1, mid_hi, mid_lo], middle.max(sq(d5)));
     (left, right)
 }
 
