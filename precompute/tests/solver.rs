@@ -465,3 +465,21 @@ fn a_non_finite_value_is_reported_as_divergence() {
     assert_eq!(out.ending, solver::Ending::Diverged);
     assert_eq!(out.state.steps, 1, "stops at the first step that sees it");
 }
+
+#[test]
+fn global_dissipation_steps_obey_the_cfl_bound_of_its_own_coefficients() {
+    // air3D on [-6, 20] x [-10, 10] x [0, 2π): the largest |∂H/∂p_i| bounds over the grid are
+    // α1 = |−ve + vp cos θ| + we |x2| <= 10 + 10, α2 = vp |sin θ| + we |x1| <= 5 + 20,
+    // α3 = wp + we = 2. Global LF is stable for dt Σ α_i / dx_i <= CFL; a bound from
+    // max_x Σ a_i(x) / dx_i would be larger (the maxima of a1 and a2 sit at different nodes).
+    let p = problem(&air3d_spec([51, 40, 50], 0.5, ""));
+    let sol = solve(&p, &SolveOptions::default()).unwrap();
+    let dx = p.grid.spacing();
+    // The grid has θ nodes at multiples of 2π/50, where cos θ = -1 is hit (θ = π) and
+    // |sin θ| = 1 is not exactly: take the grid's own maximum for α2.
+    let sin_max = (0..50).map(|k| (k as f64 * std::f64::consts::TAU / 50.0).sin().abs()).fold(0.0, f64::max);
+    let alphas = [20.0, 5.0 * sin_max + 20.0, 2.0];
+    let want = 0.75 / alphas.iter().zip(&dx).map(|(a, d)| a / d).sum::<f64>();
+    let rel = (sol.info.dt - want).abs() / want;
+    assert!(rel < 1e-5, "dt {} vs {want}", sol.info.dt);
+}

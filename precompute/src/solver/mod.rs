@@ -226,8 +226,8 @@ where
     let coef = Coefficients::new(model, grid);
     let entries = Coefficients::<S, N, M, K>::ENTRIES;
 
-    // One pass for the CFL step and the global dissipation: max over nodes of
-    // Σ a_i / dx_i and of each a_i, with a = max |∂H/∂p| over all inputs.
+    // One pass for the time step and the global dissipation: max over nodes of Σ a_i / dx_i
+    // and of each a_i, with a = max |∂H/∂p| over all inputs.
     let bounds = (&coef.control_bounds, &coef.disturbance_bounds);
     let (cfl_rate, alpha_max) = (0..rows)
         .into_par_iter()
@@ -254,7 +254,14 @@ where
         )
         .map(|(_, _, _, r, a)| (r, a))
         .reduce(|| (0.0, [0.0; N]), |(r1, a1), (r2, a2)| (r1.max(r2), std::array::from_fn(|k| a1[k].max(a2[k]))));
-    let dt_cfl = if cfl_rate > 0.0 { settings.cfl / cfl_rate } else { f64::INFINITY };
+    // The CFL bound must use the dissipation coefficients the scheme actually applies: with
+    // global Lax–Friedrichs those are the per-axis maxima over the grid, whose sum of
+    // α_i / dx_i can far exceed max_x Σ a_i(x) / dx_i when the maxima sit in different places.
+    let rate = match settings.dissipation {
+        DissipationSpec::Global => alpha_max.iter().zip(&inv_dx).map(|(a, d)| f64::from(*a) * f64::from(*d)).sum(),
+        DissipationSpec::Local | DissipationSpec::LocalLocal => cfl_rate,
+    };
+    let dt_cfl = if rate > 0.0 { settings.cfl / rate } else { f64::INFINITY };
 
     let alpha = match settings.dissipation {
         DissipationSpec::Global => Alpha::Global(alpha_max),
