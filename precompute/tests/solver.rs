@@ -292,36 +292,44 @@ fn air3d_tube_never_grows() {
     assert!(inside(full) > inside(half) && inside(half) > inside(&l));
 }
 
-/// Largest |V(x, y, θ) - V(x, -y, -θ)| over the 51 x 40 x 50 grid: node (i, j, k) mirrors to
-/// (i, 39 - j, (50 - k) % 50).
-fn asymmetry(v: &[f32]) -> f32 {
+/// `(near, relative)`: the largest |V(x, y, θ) - V(x, -y, -θ)| over nodes with |V| < 2 (near
+/// the zero level), and the largest relative to max(1, |V|) over all nodes, on the
+/// 51 x 40 x 50 grid (node (i, j, k) mirrors to (i, 39 - j, (50 - k) % 50)).
+fn asymmetry(v: &[f32]) -> (f32, f32) {
     let (n1, n2) = (40, 50);
-    let mut worst = 0.0f32;
+    let (mut near, mut relative) = (0.0f32, 0.0f32);
     for i in 0..51 {
         for j in 0..n1 {
             for k in 0..n2 {
                 let a = v[(i * n1 + j) * n2 + k];
                 let b = v[(i * n1 + (n1 - 1 - j)) * n2 + (n2 - k) % n2];
-                worst = worst.max((a - b).abs());
+                let d = (a - b).abs();
+                if a.abs() < 2.0 {
+                    near = near.max(d);
+                }
+                relative = relative.max(d / a.abs().max(1.0));
             }
         }
     }
-    worst
+    (near, relative)
 }
 
 #[test]
 fn air3d_is_symmetric_under_mirroring_y_and_heading() {
     // The scheme is mirror-symmetric in exact arithmetic; in f32 the mirrored heading nodes
-    // differ by an ulp (sin(2π - θ) vs -sin θ) and WENO's nonlinear weights amplify such
-    // differences where the smoothness indicators vanish. The first-order scheme (linear in
-    // the data) shows the f32 floor; WENO5 stays within 2e-3, 0.4% of a cell in distance.
+    // differ by an ulp (sin(2π - θ) vs -sin θ) and mirrored stencils sum in another order.
+    // Near the zero level that stays at the rounding floor. Far from it (V ~ 15, next to the
+    // x = 20 boundary, heading near 0) WENO5's weights amplify such differences around the
+    // ghost extrapolation's kink to ~5e-4 of |V|; the first-order scheme shows the floor.
     let first =
         solve(&problem(&air3d_spec([51, 40, 50], 2.8, "scheme = \"upwind1\"")), &SolveOptions::default()).unwrap();
     let weno = solve(&problem(&air3d_spec([51, 40, 50], 2.8, "")), &SolveOptions::default()).unwrap();
-    let (a1, a5) = (asymmetry(first.values()), asymmetry(weno.values()));
-    eprintln!("asymmetry: upwind1 {a1:.2e}, weno5 {a5:.2e}");
-    assert!(a1 < 1e-4, "upwind1 asymmetry {a1}");
-    assert!(a5 < 2e-3, "weno5 asymmetry {a5}");
+    let (n1, r1) = asymmetry(first.values());
+    let (n5, r5) = asymmetry(weno.values());
+    eprintln!("asymmetry near the zero level / relative: upwind1 {n1:.2e} / {r1:.2e}, weno5 {n5:.2e} / {r5:.2e}");
+    assert!(n1 < 1e-4 && r1 < 1e-4, "upwind1 asymmetry {n1} / {r1}");
+    assert!(n5 < 1e-4, "weno5 asymmetry near the zero level {n5}");
+    assert!(r5 < 2e-3, "weno5 relative asymmetry {r5}");
 }
 
 /// Both players play the table's optimal inputs (held for 10 ms, RK4) from `x0` for `steps`
