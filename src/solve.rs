@@ -83,8 +83,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let mut observer = Bar { bar: bar.clone() };
     let every = problem.solve.checkpoint_every;
     let mut save = |s: &SolveState| save_checkpoint(&problem, s, &ckpt);
-    let mut control =
-        Control { observer: &mut observer, interrupt: Some(&interrupt), checkpoint: Some((every, &mut save)) };
+    let mut control = Control {
+        observer: &mut observer,
+        interrupt: Some(&interrupt),
+        checkpoint: Some((every, &mut save)),
+        simd: None,
+    };
     let solution =
         reachtab_precompute::solve_with(&problem, &SolveOptions { threads: args.threads }, resume, &mut control)?;
     bar.finish_and_clear();

@@ -79,7 +79,7 @@ pub fn thread_count(problem: &Problem, options: &SolveOptions) -> usize {
 /// Solves a problem from the start, silently.
 pub fn solve(problem: &Problem, options: &SolveOptions) -> Result<Solution, SolveError> {
     let mut silent = solver::Silent;
-    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None };
+    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
     solve_with(problem, options, None, &mut control)
 }
 

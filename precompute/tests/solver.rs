@@ -19,7 +19,7 @@ fn problem(text: &str) -> Problem {
 
 fn run(problem: &Problem, state: SolveState) -> SolveState {
     let mut silent = Silent;
-    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None };
+    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
     solver::run(problem, state, 1, &mut control).state
 }
 
@@ -185,7 +185,7 @@ fn rotation_error(n: usize, scheme: &str, integrator: &str, rms: bool) -> f64 {
         *v = bump(x[0], x[1]) as f32;
     }
     let mut silent = Silent;
-    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None };
+    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
     let out = solver::run_with_model(&p, &Rotation { omega: 1.0 }, state, 1, &mut control).state;
     let (c, s) = (angle.cos(), angle.sin());
     let (mut worst, mut sq, mut count) = (0.0f64, 0.0f64, 0usize);
@@ -412,6 +412,36 @@ fn one_and_two_threads_give_bit_identical_tables() {
     }
 }
 
+#[test]
+fn every_kernel_build_the_cpu_runs_gives_bit_identical_tables() {
+    // Rows of 37 nodes: two 16-node blocks and an 8-node tail past the row's end in the
+    // AVX-512 build, five 8-node blocks in the AVX2 one.
+    let levels = solver::simd_levels();
+    for extra in [
+        "",
+        "scheme = \"eno3\"\ndissipation = \"local\"",
+        "scheme = \"upwind1\"\nintegrator = \"rk1\"\ndissipation = \"local_local\"\ntime_to_reach = true",
+    ] {
+        let p = problem(&air3d_spec([27, 21, 37], 0.4, extra));
+        let runs: Vec<_> = levels
+            .iter()
+            .map(|&level| {
+                let mut silent = Silent;
+                let mut control =
+                    Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: Some(level) };
+                let out = solver::run(&p, solver::initial_state(&p), 2, &mut control);
+                assert_eq!(out.info.simd, level);
+                out.state
+            })
+            .collect();
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (level, run) in levels.iter().zip(&runs).skip(1) {
+            assert_eq!(bits(&run.value), bits(&runs[0].value), "{level:?} vs baseline, spec extra {extra:?}");
+            assert_eq!(run.time_to_reach, runs[0].time_to_reach, "{level:?}");
+        }
+    }
+}
+
 struct StopAfter<'a> {
     steps: u64,
     flag: &'a AtomicBool,
@@ -440,7 +470,7 @@ fn an_interrupted_and_resumed_solve_equals_an_uninterrupted_one() {
     let mut observer = StopAfter { steps: 17, flag: &flag };
     let mut save = |s: &SolveState| checkpoint::write(&p, s, &ckpt).unwrap();
     let mut control =
-        Control { observer: &mut observer, interrupt: Some(&flag), checkpoint: Some((3600.0, &mut save)) };
+        Control { observer: &mut observer, interrupt: Some(&flag), checkpoint: Some((3600.0, &mut save)), simd: None };
     let first = solve_with(&p, &SolveOptions { threads: Some(1) }, None, &mut control).unwrap();
     assert_eq!(first.status, reachtab_tables::SolveStatus::Interrupted);
     assert_eq!(first.state.steps, 17);
@@ -449,7 +479,7 @@ fn an_interrupted_and_resumed_solve_equals_an_uninterrupted_one() {
     let resumed_state = checkpoint::read(&p, &ckpt).unwrap();
     assert_eq!(resumed_state, first.state, "the checkpoint holds the state exactly");
     let mut silent = Silent;
-    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None };
+    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
     let rest = solve_with(&p, &SolveOptions { threads: Some(2) }, Some(resumed_state), &mut control).unwrap();
     assert_eq!(rest.state, whole.state);
     assert_eq!(rest.status, whole.status);
@@ -467,7 +497,7 @@ fn a_non_finite_value_is_reported_as_divergence() {
     state.value[5000] = f32::NAN;
     let out = {
         let mut silent = Silent;
-        let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None };
+        let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
         solver::run(&p, state, 2, &mut control)
     };
     assert_eq!(out.ending, solver::Ending::Diverged);

@@ -29,14 +29,28 @@ pub(crate) enum Alpha<const N: usize> {
     LocalLocal,
 }
 
-/// Instruction sets the row loop is compiled for; the best the CPU has is used.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Instruction sets the row loop is compiled for; the best the CPU has is used. Every build
+/// gives bit-identical tables (a test checks the ones the CPU runs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Simd {
     /// Whatever the target's baseline is (SSE2 on x86-64).
     Baseline,
-    /// AVX2 + FMA, 8-node blocks. (An AVX-512 build with 16-node blocks measured slower on
-    /// rows of ~50 nodes: wasted lanes and lower clocks.)
+    /// AVX2 + FMA, 8-node blocks.
     Avx2,
+    /// AVX-512 (F + VL), 16-node blocks and an 8-node tail per row: 19 % faster than AVX2 on
+    /// air3D at 101³, even at 51 × 40 × 50 (where whole 16-node blocks alone lost 15 %).
+    Avx512,
+}
+
+impl Simd {
+    /// Lower-case name (`baseline`, `avx2`, `avx512`), as `REACHTAB_SIMD` takes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Simd::Baseline => "baseline",
+            Simd::Avx2 => "avx2",
+            Simd::Avx512 => "avx512",
+        }
+    }
 }
 
 /// Post-processing after a full step, per node.
@@ -243,6 +257,18 @@ where
         s.lead = lead;
         self.derivatives::<D>(src, row, s);
         self.coef.fill_row(&s.lead[..N - 1], s.len, &mut s.coef, &mut s.konst);
+        // Whole blocks of `W` nodes, then the rest in blocks of 8: a 16-lane build would
+        // otherwise waste up to 15 lanes per row (28 % on rows of 50 nodes).
+        let len = s.len;
+        let wide = if W > 8 { len / W * W } else { 0 };
+        self.rate_blocks::<W>(s, 0, wide);
+        self.rate_blocks::<8>(s, wide, len);
+    }
+
+    /// The rates of the nodes `from..to` of the current row in blocks of `W` (the last block
+    /// may run past `to` into the padding).
+    #[inline(always)]
+    fn rate_blocks<const W: usize>(&self, s: &mut Scratch, from: usize, to: usize) {
         let (len, lp) = (s.len, s.lp);
         let (cb, dbb) = (&self.coef.control_bounds, &self.coef.disturbance_bounds);
         let mut ub = Bounds { lo: [Lanes::<W>::ZERO; M], hi: [Lanes::ZERO; M] };
@@ -258,8 +284,8 @@ where
         let scalar_bounds = (&self.coef.control_bounds, &self.coef.disturbance_bounds);
         let (pls, prs) = (&s.pl, &s.pr);
         let (coef, konst) = (&s.coef, &s.konst);
-        let mut i0 = 0;
-        while i0 < len {
+        let mut i0 = from;
+        while i0 < to {
             // Entry order as in `Coefficients`: drift, control row by row, disturbance.
             // Loops, not `array::from_fn`, which does not always inline here.
             let at = |e: usize| match konst[e] {
@@ -329,6 +355,13 @@ where
             #[allow(unsafe_code)]
             return unsafe { self.stage_rows_avx2(stage, out, ttr, s) };
         }
+        #[cfg(target_arch = "x86_64")]
+        if self.simd == Simd::Avx512 {
+            // SAFETY: `simd` is `Avx512` only when the running CPU reported AVX-512 F and VL,
+            // AVX2 and FMA (see `solver::simd_levels`).
+            #[allow(unsafe_code)]
+            return unsafe { self.stage_rows_avx512(stage, out, ttr, s) };
+        }
         self.stage_rows_any::<8>(stage, out, ttr, s)
     }
 
@@ -339,6 +372,13 @@ where
     #[target_feature(enable = "avx2,fma")]
     fn stage_rows_avx2(&self, stage: &Stage<'_>, out: &mut [f32], ttr: Option<&mut [f32]>, s: &mut Scratch) -> f32 {
         self.stage_rows_any::<8>(stage, out, ttr, s)
+    }
+
+    /// The same code for AVX-512, 16 nodes per block.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+    fn stage_rows_avx512(&self, stage: &Stage<'_>, out: &mut [f32], ttr: Option<&mut [f32]>, s: &mut Scratch) -> f32 {
+        self.stage_rows_any::<16>(stage, out, ttr, s)
     }
 
     #[inline(always)]

@@ -6,7 +6,7 @@ use reachtab_runtime::models::Real;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// The widest block; scratch rows are padded to a multiple of it.
-pub(crate) const MAX_W: usize = 8;
+pub(crate) const MAX_W: usize = 16;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Lanes<const W: usize>(pub [f32; W]);

@@ -71,6 +71,8 @@ pub struct RunInfo {
     pub threads: usize,
     /// Whether the model's pieces were tabulated (else evaluated per node).
     pub tabulated: bool,
+    /// The kernel build that ran.
+    pub simd: Simd,
 }
 
 /// Progress after a step.
@@ -114,6 +116,9 @@ pub struct Control<'a> {
     /// Called with the state now and then (`every` seconds of wall time) and when
     /// interrupted; the driver writes checkpoints here.
     pub checkpoint: Option<(f64, &'a mut CheckpointFn<'a>)>,
+    /// The kernel build to run; `None`: [`simd_level`]. One the CPU lacks is replaced by the
+    /// best it has below it.
+    pub simd: Option<Simd>,
 }
 
 /// The result of [`run`].
@@ -129,20 +134,29 @@ pub struct Outcome {
     pub converged: Option<(f64, f64)>,
 }
 
-/// The best build of the row kernel this CPU runs. `REACHTAB_SIMD=baseline` forces the
-/// baseline build (for comparisons); all builds give bit-identical tables.
-pub fn simd_level() -> Simd {
-    let cap = std::env::var("REACHTAB_SIMD").unwrap_or_default();
+/// The builds of the row kernel this CPU can run, from the baseline up.
+pub fn simd_levels() -> Vec<Simd> {
+    let mut levels = vec![Simd::Baseline];
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::is_x86_feature_detected as has;
-        if has!("avx2") && has!("fma") && cap != "baseline" { Simd::Avx2 } else { Simd::Baseline }
+        if has!("avx2") && has!("fma") {
+            levels.push(Simd::Avx2);
+            if has!("avx512f") && has!("avx512vl") {
+                levels.push(Simd::Avx512);
+            }
+        }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = cap;
-        Simd::Baseline
-    }
+    levels
+}
+
+/// The best build of the row kernel this CPU runs, capped by `REACHTAB_SIMD`
+/// (`baseline`, `avx2` or `avx512`; for comparisons). All builds give bit-identical tables.
+pub fn simd_level() -> Simd {
+    let cap = std::env::var("REACHTAB_SIMD")
+        .ok()
+        .and_then(|c| [Simd::Baseline, Simd::Avx2, Simd::Avx512].into_iter().find(|l| l.name() == c));
+    simd_levels().into_iter().filter(|l| cap.is_none_or(|c| *l <= c)).max().unwrap_or(Simd::Baseline)
 }
 
 /// The larger of two changes, NaN if either is (`f32::max` would drop a NaN and hide a
@@ -180,6 +194,7 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
             memory_bytes: 4 * problem.grid.len(),
             threads,
             tabulated: false,
+            simd: Simd::Baseline,
         };
         return Outcome { state, ending: Ending::Horizon, info, converged: None };
     };
@@ -283,7 +298,10 @@ where
         alpha,
         roles: (problem.control_role, problem.disturbance_role),
         clamp,
-        simd: simd_level(),
+        simd: match control.simd {
+            None => simd_level(),
+            Some(want) => simd_levels().into_iter().filter(|l| *l <= want).max().unwrap_or(Simd::Baseline),
+        },
     };
 
     // Buffers: the value and RK stages, and only what the mode reads.
@@ -311,6 +329,7 @@ where
         memory_bytes: grids * 4 * grid.len(),
         threads,
         tabulated: coef.tabulated(),
+        simd: kernel.simd,
     };
     control.observer.started(&info);
 
