@@ -31,6 +31,7 @@
 extern crate std;
 
 pub mod models;
+pub mod supervisor;
 mod value_table;
 
 pub use reachtab_tables::{Axis, FormatError, ReadOptions, Role, SectionKind, Table, TableKind};

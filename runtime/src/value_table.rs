@@ -283,6 +283,24 @@ impl<'a, const D: usize> ValueTable<'a, D> {
         }
     }
 
+    /// The smallest stored value on the grid's outer faces (the first and last node of every
+    /// non-periodic axis); `+inf` when every axis is periodic. A scan over the whole table
+    /// (no allocation), meant for set-up: a controller that treats states beyond the grid as
+    /// "far" checks with it that the set it guards lies well inside the grid.
+    pub fn boundary_min(&self) -> f32 {
+        let mut min = f32::INFINITY;
+        for (flat, &v) in self.values.iter().enumerate() {
+            let on_face = self.axes.iter().any(|ax| {
+                let i = (flat / ax.stride) % ax.n;
+                !ax.periodic && (i == 0 || i + 1 == ax.n)
+            });
+            if on_face && v < min {
+                min = v;
+            }
+        }
+        min
+    }
+
     /// Brackets every axis. The flag is false where a state was clamped into the grid.
     #[inline(always)]
     fn locate(&self, x: &[f32; D]) -> Result<([Bracket; D], bool), QueryError> {

@@ -7,12 +7,30 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-static BYTES: AtomicUsize = AtomicUsize::new(0);
 
 std::thread_local! {
-    // Only the test's own thread is counted: the test harness allocates on other threads.
+    // Only a test's own thread is counted, into its own counters: the harness allocates on
+    // other threads, and the tests run in parallel.
     static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    static ALLOCATIONS: Counter = const { Counter(AtomicUsize::new(0)) };
+    static BYTES: Counter = const { Counter(AtomicUsize::new(0)) };
+}
+
+/// A per-thread counter with the interface of the atomics it replaced.
+struct Counter(AtomicUsize);
+
+trait Load {
+    fn load(&'static self, o: Ordering) -> usize;
+    fn fetch_add(&'static self, v: usize, o: Ordering);
+}
+
+impl Load for std::thread::LocalKey<Counter> {
+    fn load(&'static self, o: Ordering) -> usize {
+        self.try_with(|c| c.0.load(o)).unwrap_or(0)
+    }
+    fn fetch_add(&'static self, v: usize, o: Ordering) {
+        let _ = self.try_with(|c| c.0.fetch_add(v, o));
+    }
 }
 
 fn counted() -> bool {
@@ -96,4 +114,45 @@ fn queries_allocate_nothing() {
     let probe = std::hint::black_box(vec![1u8; 16]);
     assert!(ALLOCATIONS.load(Ordering::SeqCst) > after.0);
     drop(probe);
+}
+
+#[test]
+fn the_supervisor_allocates_nothing() {
+    COUNTED.with(|c| c.set(true));
+    let n = 41;
+    let axes =
+        [Axis::bounded(-0.6, 0.6, n), Axis::bounded(-0.6, 0.6, n), Axis::periodic(0.0, std::f64::consts::TAU, 24)];
+    let h = 1.2 / (n - 1) as f64;
+    let values: Vec<f32> = (0..n * n * 24)
+        .map(|f| {
+            let (i, j, k) = (f / (24 * n), (f / 24) % n, f % 24);
+            let (x1, x2) = (-0.6 + i as f64 * h, -0.6 + j as f64 * h);
+            (x1.hypot(x2) - 0.05 + 0.01 * (k as f64 * 0.26).cos()) as f32
+        })
+        .collect();
+    let bytes = TableBuilder::new(TableKind::ValueFunction, &axes)
+        .model(2, &[0.42, 0.42, 2.6, 2.6])
+        .roles(Role::Maximize, Role::Minimize)
+        .section_f32(SectionKind::Value, &[n, n, 24], &values)
+        .build()
+        .unwrap();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let mut sup = reachtab_runtime::supervisor::Supervisor::new(&table, 0.01, 0.08).unwrap();
+    let (mut avoid, mut checksum) = (0usize, 0.0f32);
+    for i in 0..100_000u32 {
+        let t = i as f32 * 1e-3;
+        // A pursuer circling in and out, sometimes beyond the grid.
+        let r = 0.4 + 0.38 * (t * 0.7).sin();
+        let x = [r * t.cos(), r * t.sin() * 1.7, t % 6.28];
+        let d = sup.filter(&x, 0.1).unwrap();
+        avoid += usize::from(d.mode == reachtab_runtime::supervisor::Mode::Avoid);
+        checksum += d.control;
+        if sup.filter(&[f32::NAN, 0.0, 0.0], 0.0).is_ok() {
+            checksum += 1.0;
+        }
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "the supervisor allocated");
+    assert!(avoid > 1000 && avoid < 99_000, "both modes exercised: {avoid}");
+    std::hint::black_box(checksum);
 }
