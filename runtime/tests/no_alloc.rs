@@ -144,7 +144,7 @@ fn the_supervisor_allocates_nothing() {
         let t = i as f32 * 1e-3;
         // A pursuer circling in and out, sometimes beyond the grid.
         let r = 0.4 + 0.38 * (t * 0.7).sin();
-        let x = [r * t.cos(), r * t.sin() * 1.7, t % 6.28];
+        let x = [r * t.cos(), r * t.sin() * 1.7, t % std::f32::consts::TAU];
         let d = sup.filter(&x, 0.1).unwrap();
         avoid += usize::from(d.mode == reachtab_runtime::supervisor::Mode::Avoid);
         checksum += d.control;
