@@ -1,4 +1,4 @@
-//! `reachtab`: solve specs into tables, inspect tables, query them.
+//! `reachtab`: solve specs into tables, inspect tables, query them, simulate controllers on them.
 //!
 //! Exit codes: 0 ok; 1 a numerical outcome short of success (not converged, interrupted);
 //! 2 bad input or I/O. A closed stdout (`| head`) is not an error.
@@ -6,6 +6,7 @@
 mod inspect;
 mod picture;
 mod query;
+mod simulate;
 mod solve;
 
 use clap::{Parser, Subcommand};
@@ -27,6 +28,8 @@ enum Command {
     Inspect(inspect::Args),
     /// Value, gradient, optimal control and inside/outside at given states.
     Query(query::Args),
+    /// Closed-loop studies: a controller using a table, simulated many times.
+    Simulate(simulate::Args),
 }
 
 /// How a command that ran to the end came out.
@@ -45,6 +48,7 @@ fn main() -> ExitCode {
         Command::Solve(a) => solve::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Query(a) => query::run(a),
+        Command::Simulate(a) => simulate::run(a),
     };
     match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,

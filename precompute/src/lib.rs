@@ -7,6 +7,8 @@
 pub mod checkpoint;
 pub mod grid;
 pub mod problem;
+pub mod pursuit_evasion;
+pub mod rng;
 pub mod shapes;
 pub mod solver;
 pub mod spec;

@@ -23,7 +23,7 @@
 //! # Ok::<(), Box<dyn core::error::Error>>(())
 //! ```
 
-use crate::models::{Air3d, Model, optimal_control};
+use crate::models::{Air3d, Float, Model, optimal_control};
 use crate::value_table::{DomainPolicy, QueryError, ValueTable, ViewError};
 use core::fmt;
 use reachtab_tables::{Role, Table};
@@ -126,6 +126,22 @@ pub struct Supervisor<'a> {
     enter: f32,
     leave: f32,
     mode: Mode,
+    /// Sampling period for the one-period look-ahead (s); 0: none.
+    period: f32,
+}
+
+/// Arc of a unicycle at speed `v`, yaw rate `u`, from pose `(x, y, h)` for `dt`.
+#[inline(always)]
+fn arc(x: f32, y: f32, h: f32, v: f32, u: f32, dt: f32) -> (f32, f32, f32) {
+    let h1 = h + u * dt;
+    if Float::abs(u * dt) < 1e-6 {
+        let (s, c) = Float::sin_cos(h);
+        (x + v * dt * c, y + v * dt * s, h1)
+    } else {
+        let (s0, c0) = Float::sin_cos(h);
+        let (s1, c1) = Float::sin_cos(h1);
+        (x + v / u * (s1 - s0), y - v / u * (c1 - c0), h1)
+    }
 }
 
 impl<'a> Supervisor<'a> {
@@ -162,7 +178,7 @@ impl<'a> Supervisor<'a> {
         if boundary_min.is_nan() || boundary_min <= leave {
             return Err(SupervisorError::DomainTooSmall { boundary_min, leave });
         }
-        Ok(Self { table: view, game, enter, leave, mode: Mode::Track })
+        Ok(Self { table: view, game, enter, leave, mode: Mode::Track, period: 0.0 })
     }
 
     /// The current mode.
@@ -185,10 +201,86 @@ impl<'a> Supervisor<'a> {
         self.mode = Mode::Track;
     }
 
+    /// Look one sampling period ahead (see [`Supervisor::filter`]): for a controller that
+    /// holds its command for `period` seconds. The paper's rule only checks the state at the
+    /// samples; at 80 ms and a closing speed of up to 0.84 m/s, V can drop by several
+    /// centimetres between two samples, straight past `S(α1)` into the capture tube. A
+    /// non-positive or non-finite period turns the look-ahead off.
+    pub fn with_lookahead(mut self, period: f32) -> Self {
+        self.period = if period.is_finite() && period > 0.0 { period } else { 0.0 };
+        self
+    }
+
+    /// The look-ahead period (s; 0 when off).
+    pub fn lookahead(&self) -> f32 {
+        self.period
+    }
+
+    /// The evasive turn to hold for one period: of the gradient's bang-bang turn `bang`, going
+    /// straight and the opposite turn, the one whose worst predicted V is largest (ties go in
+    /// that order). Held for a whole period, the bang-bang turn alone zig-zags across the
+    /// switching surface where the continuous game's answer is to go straight (a pursuer
+    /// right behind), and loses distance at every tick.
+    fn best_held_turn(&self, x: &[f32; 3], bang: f32) -> Result<f32, QueryError> {
+        let we = self.game.evader_turn_rate;
+        let [first, rest @ ..] = if bang == 0.0 { [0.0, we, -we] } else { [bang, 0.0, -bang] };
+        let mut best = (first, self.predicted_min(x, first)?);
+        for u in rest {
+            let v = self.predicted_min(x, u)?;
+            if v > best.1 {
+                best = (u, v);
+            }
+        }
+        Ok(best.0)
+    }
+
+    /// The smallest V one period ahead if the evader holds `u` and the pursuer holds its
+    /// largest left turn, straight on, or its largest right turn (exact arcs). `+inf` where
+    /// every predicted state is beyond the grid.
+    fn predicted_min(&self, x: &[f32; 3], u: f32) -> Result<f32, QueryError> {
+        let dt = self.period;
+        let (ve, vp, wp) = (self.game.evader_speed, self.game.pursuer_speed, self.game.pursuer_turn_rate);
+        // The evader's frame at the start: it moves from the origin along an arc.
+        let (ex, ey, eh) = arc(0.0, 0.0, 0.0, ve, u, dt);
+        let (s, c) = Float::sin_cos(eh);
+        let mut min = f32::INFINITY;
+        for up in [-wp, 0.0, wp] {
+            let (px, py, ph) = arc(x[0], x[1], x[2], vp, up, dt);
+            let (dx, dy) = (px - ex, py - ey);
+            let next = [c * dx + s * dy, -s * dx + c * dy, ph - eh];
+            match self.table.value(&next) {
+                Ok(v) => min = min.min(v),
+                Err(QueryError::OutOfDomain { .. }) => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(min)
+    }
+
     /// One tick without a nominal command: updates the mode from the relative state and says
     /// what to do (see [`Verdict`]). For controllers that compute the nominal command only
-    /// when it will be used. Errors as [`Supervisor::filter`].
+    /// when it will be used; the look-ahead then assumes the evader's held command is its
+    /// largest turn either way (the worse of the two). Errors as [`Supervisor::filter`].
     pub fn update(&mut self, x: &[f32; 3]) -> Result<Verdict, QueryError> {
+        self.step(x, None)
+    }
+
+    /// One tick: from the relative state `x = (x1, x2, x3)` (the pursuer's position in the
+    /// evader's frame, m, and its heading relative to the evader's, rad) and the nominal
+    /// controller's yaw rate, the yaw rate to apply and the mode.
+    ///
+    /// Tracking turns to avoidance where `V(x) <= enter`, or, with a
+    /// [look-ahead](Supervisor::with_lookahead), where V one period ahead under the held
+    /// nominal command could be `<= enter` (three pursuer turns are tried). Avoidance turns
+    /// back to tracking where `V(x) > leave`. A pursuer beyond the grid's position range is
+    /// far (the set lies inside the grid: checked when the supervisor was built). A
+    /// non-finite state is an error and leaves the mode as it was.
+    pub fn filter(&mut self, x: &[f32; 3], nominal: f32) -> Result<Decision, QueryError> {
+        let v = self.step(x, Some(nominal))?;
+        Ok(Decision { mode: v.mode, control: v.evasive.unwrap_or(nominal), value: v.value, switched: v.switched })
+    }
+
+    fn step(&mut self, x: &[f32; 3], nominal: Option<f32>) -> Result<Verdict, QueryError> {
         let sample = match self.table.value_and_gradient(x) {
             Ok(s) => Some(s),
             Err(QueryError::OutOfDomain { .. }) => None,
@@ -198,6 +290,21 @@ impl<'a> Supervisor<'a> {
         let before = self.mode;
         self.mode = match self.mode {
             Mode::Track if value <= self.enter => Mode::Avoid,
+            // Only near the set: V cannot fall by more than the closing speed times the period
+            // per unit of |∇V| (V is a distance); twice that bound is the cut-off.
+            Mode::Track
+                if self.period > 0.0
+                    && value <= self.enter + 2.0 * (self.game.evader_speed + self.game.pursuer_speed) * self.period =>
+            {
+                let worst = match nominal {
+                    Some(u) => self.predicted_min(x, u)?,
+                    None => {
+                        let we = self.game.evader_turn_rate;
+                        self.predicted_min(x, we)?.min(self.predicted_min(x, -we)?)
+                    }
+                };
+                if worst <= self.enter { Mode::Avoid } else { Mode::Track }
+            }
             Mode::Avoid if value > self.leave => Mode::Track,
             m => m,
         };
@@ -205,21 +312,11 @@ impl<'a> Supervisor<'a> {
         let evasive = match (self.mode, sample) {
             (Mode::Avoid, Some(s)) => {
                 let [u] = optimal_control::<f32, _, 3, 1, 1>(&self.game, x, &s.gradient, Role::Maximize);
-                Some(u)
+                Some(if self.period > 0.0 { self.best_held_turn(x, u)? } else { u })
             }
             _ => None,
         };
         Ok(Verdict { mode: self.mode, evasive, value, switched: self.mode != before })
-    }
-
-    /// One tick: from the relative state `x = (x1, x2, x3)` (the pursuer's position in the
-    /// evader's frame, m, and its heading relative to the evader's, rad) and the nominal
-    /// controller's yaw rate, the yaw rate to apply and the mode. A pursuer beyond the grid's
-    /// position range is far (the set lies inside the grid: checked when the supervisor was
-    /// built). A non-finite state is an error and leaves the mode as it was.
-    pub fn filter(&mut self, x: &[f32; 3], nominal: f32) -> Result<Decision, QueryError> {
-        let v = self.update(x)?;
-        Ok(Decision { mode: v.mode, control: v.evasive.unwrap_or(nominal), value: v.value, switched: v.switched })
     }
 }
 
