@@ -104,9 +104,49 @@ fn runtime(c: &mut Criterion) {
     );
 }
 
+/// The pursuit-evasion supervisor's `filter` per tick on an air3D-shaped table of the shipped
+/// spec's size (121 x 121 x 72), with and without the 80 ms look-ahead: states spread over
+/// the grid (mostly far: one read) and states near the set (the look-ahead's extra reads).
+fn supervisor(c: &mut Criterion) {
+    use reachtab_runtime::supervisor::Supervisor;
+    let tau = std::f64::consts::TAU;
+    let axes = [Axis::bounded(-0.6, 0.6, 121), Axis::bounded(-0.6, 0.6, 121), Axis::periodic(0.0, tau, 72)];
+    let h = 1.2 / 120.0;
+    let values: Vec<f32> = (0..121 * 121 * 72)
+        .map(|f| {
+            let (i, j, k) = (f / (121 * 72), (f / 72) % 121, f % 72);
+            let (x1, x2) = (-0.6 + i as f64 * h, -0.6 + j as f64 * h);
+            (x1.hypot(x2) - 0.05 + 0.02 * (k as f64 * tau / 72.0).cos()) as f32
+        })
+        .collect();
+    let bytes = TableBuilder::new(TableKind::ValueFunction, &axes)
+        .model(ModelId::Air3d as u32, &[0.42, 0.42, 2.6, 2.6])
+        .roles(Role::Maximize, Role::Minimize)
+        .section_f32(SectionKind::Value, &[121, 121, 72], &values)
+        .build()
+        .expect("bench table");
+    let table = Table::from_bytes(&bytes).expect("valid");
+    let spread = states::<3>(&axes);
+    let near: Vec<[f32; 3]> = spread.iter().map(|x| [x[0] * 0.2, x[1] * 0.2, x[2]]).collect();
+    let mut g = c.benchmark_group("supervisor");
+    for (name, lookahead) in [("paper rule", 0.0f32), ("80 ms look-ahead", 0.08)] {
+        for (where_, xs) in [("spread", &spread), ("near the set", &near)] {
+            let mut sup = Supervisor::new(&table, 0.01, 0.08).expect("supervisor").with_lookahead(lookahead);
+            let mut i = 0usize;
+            g.bench_function(BenchmarkId::new(format!("filter, {name}"), where_), |b| {
+                b.iter(|| {
+                    i = (i + 1) % STATES;
+                    black_box(sup.filter(black_box(&xs[i]), 0.3))
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = runtime
+    targets = runtime, supervisor
 }
 criterion_main!(benches);

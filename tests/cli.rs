@@ -386,3 +386,55 @@ fn inspect_draws_a_slice_with_the_zero_level() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("two different axis indices"), "{}", stderr(&o));
 }
+
+#[test]
+fn simulate_pursuit_evasion_reports_json_draws_a_png_and_refuses_bad_input() {
+    let dir = Dir::new("pe");
+    // The shipped spec at a small size (the tube has stopped growing by 1 s).
+    let shipped = include_str!("../specs/pursuit_evasion.toml");
+    let spec = shipped.replace("n = [121, 121, 72]", "n = [61, 61, 36]").replace("horizon = 4.0", "horizon = 1.0");
+    assert_ne!(spec, shipped);
+    let spec_path = dir.path("pe.toml");
+    std::fs::write(&spec_path, spec).unwrap();
+    let table = dir.path("pe.rtab");
+    let o = run(&["solve", spec_path.to_str().unwrap(), "-o", table.to_str().unwrap(), "-q"]);
+    assert!(o.status.code() == Some(0) || o.status.code() == Some(1), "{}", stderr(&o));
+    let png = dir.path("trial.png");
+    let t = table.to_str().unwrap();
+    let args = ["simulate", "pursuit-evasion", "--table", t, "--trials", "40", "--seed", "4", "--pursuer", "random"];
+    let o = run(&[&args[..], &["--format", "json", "--png", png.to_str().unwrap()]].concat());
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["trials", "collisions", "min_distance", "avoid_fraction", "switches_per_minute", "tracking_rms"] {
+        assert!(v[key].is_number(), "{key} in {v}");
+    }
+    assert_eq!(v["trials"], 40);
+    assert_eq!(v["collisions"], 0);
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+
+    // Text output names the settings.
+    let o = run(&args);
+    assert!(stdout(&o).contains("collisions") && stdout(&o).contains("alpha1 = 0.01 m"), "{}", stdout(&o));
+
+    // Bad input: exit 2 with a message, no panic.
+    let cases: [(&[&str], &str); 4] = [
+        (&["--alpha1", "0.08", "--alpha2", "0.01"], "0 < alpha1 < alpha2"),
+        (&["--trials", "0"], "trial"),
+        (&["--horizon", "12"], "horizon"),
+        (&["--png-trial", "99", "--png", png.to_str().unwrap()], "png-trial"),
+    ];
+    for (extra, want) in cases {
+        let o = run(&[&args[..], extra].concat());
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}");
+        assert!(stderr(&o).contains(want), "{extra:?}: {}", stderr(&o));
+    }
+    // A table of another model.
+    let di = solved(&dir);
+    let o = run(&["simulate", "pursuit-evasion", "--table", di.to_str().unwrap()]);
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not a 3-axis value table"), "{}", stderr(&o));
+}
