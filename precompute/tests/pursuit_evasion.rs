@@ -12,28 +12,35 @@ use reachtab_runtime::TableFile;
 use reachtab_runtime::supervisor::SupervisorError;
 use std::sync::OnceLock;
 
-/// The shipped spec at a test size, solved once per test binary.
+/// The shipped spec at a test size (with another pursuer speed), solved and written.
+fn solve_shipped(n: [usize; 3], pursuer_speed: f64, name: &str) -> std::path::PathBuf {
+    let shipped = include_str!("../../specs/pursuit_evasion.toml");
+    let (grid, horizon, vp) = ("n = [121, 121, 72]", "horizon = 4.0", "pursuer_speed = 0.42");
+    assert!(
+        shipped.contains(grid) && shipped.contains(horizon) && shipped.contains(vp),
+        "specs/pursuit_evasion.toml changed"
+    );
+    let text = shipped
+        .replace(grid, &format!("n = [{}, {}, {}]", n[0], n[1], n[2]))
+        .replace(horizon, "horizon = 1.5")
+        .replace(vp, &format!("pursuer_speed = {pursuer_speed}"))
+        .lines()
+        .filter(|l| !l.starts_with("converge_"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let problem = Problem::from_str(&text, None).unwrap();
+    let solution = solve(&problem, &SolveOptions::default()).unwrap();
+    let dir = std::env::temp_dir().join(format!("reachtab-pe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    write_table(&problem, &solution, &path).unwrap();
+    path
+}
+
+/// The shipped game (ve = vp) at 81 x 81 x 48, solved once per test binary.
 fn table_path() -> &'static std::path::Path {
     static PATH: OnceLock<std::path::PathBuf> = OnceLock::new();
-    PATH.get_or_init(|| {
-        let shipped = include_str!("../../specs/pursuit_evasion.toml");
-        let (grid, horizon) = ("n = [121, 121, 72]", "horizon = 4.0");
-        assert!(shipped.contains(grid) && shipped.contains(horizon), "specs/pursuit_evasion.toml changed");
-        let text = shipped
-            .replace(grid, "n = [81, 81, 48]")
-            .replace(horizon, "horizon = 1.5")
-            .lines()
-            .filter(|l| !l.starts_with("converge_"))
-            .collect::<Vec<_>>()
-            .join("\n");
-        let problem = Problem::from_str(&text, None).unwrap();
-        let solution = solve(&problem, &SolveOptions::default()).unwrap();
-        let dir = std::env::temp_dir().join(format!("reachtab-pe-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("pe.rtab");
-        write_table(&problem, &solution, &path).unwrap();
-        path
-    })
+    PATH.get_or_init(|| solve_shipped([81, 81, 48], 0.42, "pe.rtab"))
 }
 
 fn study(cfg: &StudyConfig) -> reachtab_precompute::pursuit_evasion::StudyReport {
@@ -54,6 +61,19 @@ fn no_collision_from_outside_s_alpha1_against_the_optimal_pursuer() {
     let paper = study(&StudyConfig { lookahead: false, ..cfg });
     eprintln!("look-ahead: {r:?}\npaper's rule: {paper:?}");
     assert!(paper.collisions >= 20, "{paper:?}");
+}
+
+#[test]
+fn a_slower_pursuer_never_collides_either_and_forces_less_evasion() {
+    // vp = 0.3 < ve = 0.42: a smaller tube (the game the paper's assumption vp <= ve allows).
+    let path = solve_shipped([61, 61, 36], 0.3, "pe_slow.rtab");
+    let file = TableFile::open(&path).unwrap();
+    let cfg = StudyConfig { trials: 1000, seed: 12, ..StudyConfig::default() };
+    let slow = run_study(&file.table(), &cfg).unwrap();
+    eprintln!("vp = 0.3: {slow:?}");
+    assert_eq!(slow.collisions, 0, "{slow:?}");
+    let equal = study(&cfg);
+    assert!(slow.avoid_fraction < equal.avoid_fraction, "{slow:?} vs {equal:?}");
 }
 
 #[test]

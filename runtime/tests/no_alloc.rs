@@ -138,21 +138,25 @@ fn the_supervisor_allocates_nothing() {
         .unwrap();
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let table = Table::from_bytes(&bytes).unwrap();
-    let mut sup = reachtab_runtime::supervisor::Supervisor::new(&table, 0.01, 0.08).unwrap();
+    let plain = reachtab_runtime::supervisor::Supervisor::new(&table, 0.01, 0.08).unwrap();
     let (mut avoid, mut checksum) = (0usize, 0.0f32);
+    // The paper's rule and the look-ahead (which predicts and, in avoidance, compares turns).
+    let mut sups = [plain, plain.with_lookahead(0.08)];
     for i in 0..100_000u32 {
         let t = i as f32 * 1e-3;
         // A pursuer circling in and out, sometimes beyond the grid.
         let r = 0.4 + 0.38 * (t * 0.7).sin();
         let x = [r * t.cos(), r * t.sin() * 1.7, t % std::f32::consts::TAU];
-        let d = sup.filter(&x, 0.1).unwrap();
-        avoid += usize::from(d.mode == reachtab_runtime::supervisor::Mode::Avoid);
-        checksum += d.control;
-        if sup.filter(&[f32::NAN, 0.0, 0.0], 0.0).is_ok() {
-            checksum += 1.0;
+        for sup in &mut sups {
+            let d = sup.filter(&x, 0.1).unwrap();
+            avoid += usize::from(d.mode == reachtab_runtime::supervisor::Mode::Avoid);
+            checksum += d.control + sup.update(&x).unwrap().value;
+            if sup.filter(&[f32::NAN, 0.0, 0.0], 0.0).is_ok() {
+                checksum += 1.0;
+            }
         }
     }
     assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "the supervisor allocated");
-    assert!(avoid > 1000 && avoid < 99_000, "both modes exercised: {avoid}");
+    assert!(avoid > 2000 && avoid < 198_000, "both modes exercised: {avoid}");
     std::hint::black_box(checksum);
 }
