@@ -130,20 +130,6 @@ pub struct Supervisor<'a> {
     period: f32,
 }
 
-/// Arc of a unicycle at speed `v`, yaw rate `u`, from pose `(x, y, h)` for `dt`.
-#[inline(always)]
-fn arc(x: f32, y: f32, h: f32, v: f32, u: f32, dt: f32) -> (f32, f32, f32) {
-    let h1 = h + u * dt;
-    if Float::abs(u * dt) < 1e-6 {
-        let (s, c) = Float::sin_cos(h);
-        (x + v * dt * c, y + v * dt * s, h1)
-    } else {
-        let (s0, c0) = Float::sin_cos(h);
-        let (s1, c1) = Float::sin_cos(h1);
-        (x + v / u * (s1 - s0), y - v / u * (c1 - c0), h1)
-    }
-}
-
 impl<'a> Supervisor<'a> {
     /// A supervisor on an air3D capture tube with thresholds `0 < enter < leave` (m): the
     /// paper's `α1` and `α2`.
@@ -224,9 +210,10 @@ impl<'a> Supervisor<'a> {
     fn best_held_turn(&self, x: &[f32; 3], bang: f32) -> Result<f32, QueryError> {
         let we = self.game.evader_turn_rate;
         let [first, rest @ ..] = if bang == 0.0 { [0.0, we, -we] } else { [bang, 0.0, -bang] };
-        let mut best = (first, self.predicted_min(x, first)?);
+        let arcs = self.pursuer_arcs(x);
+        let mut best = (first, self.predicted_min(&arcs, first)?);
         for u in rest {
-            let v = self.predicted_min(x, u)?;
+            let v = self.predicted_min(&arcs, u)?;
             if v > best.1 {
                 best = (u, v);
             }
@@ -234,18 +221,34 @@ impl<'a> Supervisor<'a> {
         Ok(best.0)
     }
 
-    /// The smallest V one period ahead if the evader holds `u` and the pursuer holds its
-    /// largest left turn, straight on, or its largest right turn (exact arcs). `+inf` where
-    /// every predicted state is beyond the grid.
-    fn predicted_min(&self, x: &[f32; 3], u: f32) -> Result<f32, QueryError> {
-        let dt = self.period;
-        let (ve, vp, wp) = (self.game.evader_speed, self.game.pursuer_speed, self.game.pursuer_turn_rate);
-        // The evader's frame at the start: it moves from the origin along an arc.
-        let (ex, ey, eh) = arc(0.0, 0.0, 0.0, ve, u, dt);
+    /// Where the pursuer is one period on (in the evader's starting frame) if it holds its
+    /// largest left turn, goes straight, or holds its largest right turn (exact arcs).
+    fn pursuer_arcs(&self, x: &[f32; 3]) -> [(f32, f32, f32); 3] {
+        let (dt, vp, wp) = (self.period, self.game.pursuer_speed, self.game.pursuer_turn_rate);
+        let (s0, c0) = Float::sin_cos(x[2]);
+        let straight = (x[0] + vp * dt * c0, x[1] + vp * dt * s0, x[2]);
+        let turn = |up: f32| {
+            if Float::abs(up * dt) < 1e-6 {
+                return straight;
+            }
+            let h1 = x[2] + up * dt;
+            let (s1, c1) = Float::sin_cos(h1);
+            (x[0] + vp / up * (s1 - s0), x[1] - vp / up * (c1 - c0), h1)
+        };
+        [turn(-wp), straight, turn(wp)]
+    }
+
+    /// The smallest V one period ahead if the evader holds `u` and the pursuer is at one of
+    /// `arcs` ([`Supervisor::pursuer_arcs`]). `+inf` where every predicted state is beyond the
+    /// grid.
+    fn predicted_min(&self, arcs: &[(f32, f32, f32); 3], u: f32) -> Result<f32, QueryError> {
+        let (dt, ve) = (self.period, self.game.evader_speed);
+        // The evader leaves the origin of its starting frame along an arc.
+        let eh = u * dt;
         let (s, c) = Float::sin_cos(eh);
+        let (ex, ey) = if Float::abs(eh) < 1e-6 { (ve * dt, 0.0) } else { (ve / u * s, -ve / u * (c - 1.0)) };
         let mut min = f32::INFINITY;
-        for up in [-wp, 0.0, wp] {
-            let (px, py, ph) = arc(x[0], x[1], x[2], vp, up, dt);
+        for &(px, py, ph) in arcs {
             let (dx, dy) = (px - ex, py - ey);
             let next = [c * dx + s * dy, -s * dx + c * dy, ph - eh];
             match self.table.value(&next) {
@@ -296,11 +299,12 @@ impl<'a> Supervisor<'a> {
                 if self.period > 0.0
                     && value <= self.enter + 2.0 * (self.game.evader_speed + self.game.pursuer_speed) * self.period =>
             {
+                let arcs = self.pursuer_arcs(x);
                 let worst = match nominal {
-                    Some(u) => self.predicted_min(x, u)?,
+                    Some(u) => self.predicted_min(&arcs, u)?,
                     None => {
                         let we = self.game.evader_turn_rate;
-                        self.predicted_min(x, we)?.min(self.predicted_min(x, -we)?)
+                        self.predicted_min(&arcs, we)?.min(self.predicted_min(&arcs, -we)?)
                     }
                 };
                 if worst <= self.enter { Mode::Avoid } else { Mode::Track }
