@@ -261,8 +261,10 @@ fn shape(cx: &Ctx<'_>, s: &ShapeSpec, key: &str, ndim: usize) -> Result<Shape, S
     let ball = |axes: Vec<usize>, center: &[f64], radius: f64, what: &str| -> Result<Shape, SpecError> {
         check_axes(&axes, what)?;
         check_len(center, "center", axes.len())?;
-        if !(radius.is_finite() && radius > 0.0) {
-            return Err(cx.err(format!("{key}.radius"), "must be positive and finite"));
+        // Radius 0 is a point (or a line, for a cylinder): l is then the distance to it, the
+        // error function of tracking problems.
+        if !(radius.is_finite() && radius >= 0.0) {
+            return Err(cx.err(format!("{key}.radius"), "must be finite and non-negative"));
         }
         Ok(Shape::Ball { axes, center: center.to_vec(), radius })
     };
