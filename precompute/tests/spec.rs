@@ -225,3 +225,16 @@ fn horizon_zero_solution_is_l_at_the_nodes_on_any_thread_count() {
         assert!((f64::from(*v) - want).abs() < 1e-5, "node {i} at {x:?}: {v} vs {want}");
     }
 }
+
+#[test]
+fn a_radius_zero_cylinder_is_the_distance_to_its_axis_line() {
+    // The error function of tracking problems: l = |(x1, x2)|.
+    let text = AIR3D.replace("radius = 5.0", "radius = 0.0");
+    let p = Problem::from_str(&text, None).unwrap();
+    let none = [None, None, None];
+    assert!((p.target.signed_distance(&[3.0, -4.0, 1.0], &none) - 5.0).abs() < 1e-12);
+    assert_eq!(p.target.signed_distance(&[0.0, 0.0, 2.0], &none), 0.0);
+    let e = err(&AIR3D.replace("radius = 5.0", "radius = -0.1"));
+    assert_eq!(e.key, "target.radius");
+    assert!(e.message.contains("non-negative"), "{}", e.message);
+}
