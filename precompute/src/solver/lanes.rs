@@ -8,7 +8,12 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// The widest block; scratch rows are padded to a multiple of it.
 pub(crate) const MAX_W: usize = 16;
 
+/// Aligned to 64 bytes (a whole AVX-512 register): without it LLVM's SLP vectorizer split the
+/// Hamiltonian's 16-lane products into 1 + 8 + 4 + 1 + 2-lane pieces read at offsets of one
+/// float from values just stored, and the failed store-to-load forwarding cost 30 % of the
+/// non-WENO part of the kernel (air3D 101^3: upwind1 1.58 s -> 1.11 s, WENO5 1.16x faster).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
 pub(crate) struct Lanes<const W: usize>(pub [f32; W]);
 
 impl<const W: usize> Lanes<W> {
