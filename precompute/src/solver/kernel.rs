@@ -149,31 +149,67 @@ fn ghost(b0: f32, b1: f32, d: f32) -> f32 {
     b0 + d * (b0 - b1).abs() * s
 }
 
-/// Derivatives along a non-row axis: node `i` reads `rows[m][i]`, m = 0..7 (the seven rows
-/// i-3..=i+3 along the axis). A plain loop over nodes, which the compiler vectorizes.
+/// Block starts for `n` nodes in blocks of `W`: `0, W, 2W, ...` and, if `W` does not divide
+/// `n`, one more block that ends at `n` and overlaps the previous one (its nodes are computed
+/// twice, to the same bits). A plain loop over `0..n` left up to `W - 1` nodes to narrow and
+/// scalar epilogues, each as costly as a full vector pass of the WENO5 arithmetic.
 #[inline(always)]
-fn sweep<D: Scheme>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
+fn block_starts<const W: usize>(n: usize) -> impl Iterator<Item = usize> {
+    let whole = n / W * W;
+    (0..whole).step_by(W).chain((whole < n).then(|| n - W))
+}
+
+/// Derivatives along a non-row axis: node `i` reads `rows[m][i]`, m = 0..7 (the seven rows
+/// i-3..=i+3 along the axis), in fixed blocks of `W` nodes (one vector pass each).
+#[inline(always)]
+fn sweep<D: Scheme, const W: usize>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
     let n = pl.len();
     let pr = &mut pr[..n];
     let (r0, r1, r2, r3, r4, r5, r6) =
         (&rows[0][..n], &rows[1][..n], &rows[2][..n], &rows[3][..n], &rows[4][..n], &rows[5][..n], &rows[6][..n]);
-    for i in 0..n {
-        let (l, r) = D::derivatives(&[r0[i], r1[i], r2[i], r3[i], r4[i], r5[i], r6[i]], inv_dx);
-        pl[i] = l;
-        pr[i] = r;
+    if n < W || !D::BLOCKED {
+        for i in 0..n {
+            let (l, r) = D::derivatives(&[r0[i], r1[i], r2[i], r3[i], r4[i], r5[i], r6[i]], inv_dx);
+            pl[i] = l;
+            pr[i] = r;
+        }
+        return;
+    }
+    for b in block_starts::<W>(n) {
+        let r: [&[f32; W]; 7] = std::array::from_fn(|m| rows[m][b..b + W].try_into().expect("block"));
+        let l: &mut [f32; W] = (&mut pl[b..b + W]).try_into().expect("block");
+        let q: &mut [f32; W] = (&mut pr[b..b + W]).try_into().expect("block");
+        for j in 0..W {
+            let (a, c) = D::derivatives(&[r[0][j], r[1][j], r[2][j], r[3][j], r[4][j], r[5][j], r[6][j]], inv_dx);
+            l[j] = a;
+            q[j] = c;
+        }
     }
 }
 
 /// Derivatives along the row axis from the row padded with `HALO` ghost nodes each side.
 #[inline(always)]
-fn sweep_padded<D: Scheme>(padded: &[f32], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
+fn sweep_padded<D: Scheme, const W: usize>(padded: &[f32], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
     let n = pl.len();
     let pr = &mut pr[..n];
     let p = &padded[..n + 2 * HALO];
-    for i in 0..n {
-        let (l, r) = D::derivatives(&[p[i], p[i + 1], p[i + 2], p[i + 3], p[i + 4], p[i + 5], p[i + 6]], inv_dx);
-        pl[i] = l;
-        pr[i] = r;
+    if n < W || !D::BLOCKED {
+        for i in 0..n {
+            let (l, r) = D::derivatives(&[p[i], p[i + 1], p[i + 2], p[i + 3], p[i + 4], p[i + 5], p[i + 6]], inv_dx);
+            pl[i] = l;
+            pr[i] = r;
+        }
+        return;
+    }
+    for b in block_starts::<W>(n) {
+        let w: [&[f32; W]; 7] = std::array::from_fn(|m| p[b + m..b + m + W].try_into().expect("block"));
+        let l: &mut [f32; W] = (&mut pl[b..b + W]).try_into().expect("block");
+        let q: &mut [f32; W] = (&mut pr[b..b + W]).try_into().expect("block");
+        for j in 0..W {
+            let (a, c) = D::derivatives(&[w[0][j], w[1][j], w[2][j], w[3][j], w[4][j], w[5][j], w[6][j]], inv_dx);
+            l[j] = a;
+            q[j] = c;
+        }
     }
 }
 
@@ -199,7 +235,7 @@ where
 
     /// One-sided derivatives of `src` along every axis, for row `row`.
     #[inline(always)]
-    fn derivatives<D: Scheme>(&self, src: &[f32], row: usize, s: &mut Scratch) {
+    fn derivatives<D: Scheme, const W: usize>(&self, src: &[f32], row: usize, s: &mut Scratch) {
         let len = self.row_len();
         let lp = s.lp;
         let Scratch { pl, pr, padded, ghosts, lead, .. } = s;
@@ -230,7 +266,7 @@ where
                     &ghosts[slot][..]
                 };
             }
-            sweep::<D>(rows, &mut pl[k * lp..k * lp + len], &mut pr[k * lp..k * lp + len], self.inv_dx[k]);
+            sweep::<D, W>(rows, &mut pl[k * lp..k * lp + len], &mut pr[k * lp..k * lp + len], self.inv_dx[k]);
         }
         // The row axis: pad the row with ghost nodes.
         let r = at(row);
@@ -245,7 +281,7 @@ where
             padded[HALO + len - 1 + d] = hi;
         }
         let last = (N - 1) * lp..(N - 1) * lp + len;
-        sweep_padded::<D>(padded, &mut pl[last.clone()], &mut pr[last], self.inv_dx[N - 1]);
+        sweep_padded::<D, W>(padded, &mut pl[last.clone()], &mut pr[last], self.inv_dx[N - 1]);
     }
 
     /// dV/dτ at every node of `row`, into `s.rate`. The runtime's formulas run on blocks of
@@ -255,7 +291,7 @@ where
         let mut lead = std::mem::take(&mut s.lead);
         self.decompose(row, &mut lead);
         s.lead = lead;
-        self.derivatives::<D>(src, row, s);
+        self.derivatives::<D, W>(src, row, s);
         self.coef.fill_row(&s.lead[..N - 1], s.len, &mut s.coef, &mut s.konst);
         // Whole blocks of `W` nodes, then the rest in blocks of 8: a 16-lane build would
         // otherwise waste up to 15 lanes per row (28 % on rows of 50 nodes).

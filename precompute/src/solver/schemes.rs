@@ -170,15 +170,20 @@ pub fn weno5<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
 
 /// A scheme as a type, so row loops are monomorphized per scheme and fully inlined.
 pub trait Scheme {
+    /// Whether row sweeps should run in whole vector blocks (with an overlapping last block)
+    /// rather than one loop with remainder epilogues: worth it where the arithmetic per node is
+    /// heavy (measured for WENO5: 1.03x-1.05x; for upwind1 and ENO3 the plain loop was faster).
+    const BLOCKED: bool;
     /// Left and right derivatives at the window's centre.
     fn derivatives<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T);
 }
 
 macro_rules! scheme_type {
-    ($(#[$doc:meta])* $name:ident, $f:ident) => {
+    ($(#[$doc:meta])* $name:ident, $f:ident, $blocked:expr) => {
         $(#[$doc])*
         pub struct $name;
         impl Scheme for $name {
+            const BLOCKED: bool = $blocked;
             #[inline(always)]
             fn derivatives<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
                 $f(w, inv_dx)
@@ -187,13 +192,13 @@ macro_rules! scheme_type {
     };
 }
 scheme_type!(/// [`upwind1`].
-    Upwind1, upwind1);
+    Upwind1, upwind1, false);
 scheme_type!(/// [`eno2`].
-    Eno2, eno2);
+    Eno2, eno2, false);
 scheme_type!(/// [`eno3`].
-    Eno3, eno3);
+    Eno3, eno3, false);
 scheme_type!(/// [`weno5`].
-    Weno5, weno5);
+    Weno5, weno5, true);
 
 #[cfg(test)]
 mod tests {
