@@ -187,30 +187,13 @@ fn sweep<D: Scheme, const W: usize>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut 
     }
 }
 
-/// Derivatives along the row axis from the row padded with `HALO` ghost nodes each side.
+/// Derivatives along the row axis from the row padded with `HALO` ghost nodes each side: the
+/// seven shifted views of the padded row are the seven "rows" of [`sweep`].
 #[inline(always)]
 fn sweep_padded<D: Scheme, const W: usize>(padded: &[f32], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
     let n = pl.len();
-    let pr = &mut pr[..n];
-    let p = &padded[..n + 2 * HALO];
-    if n < W || !D::BLOCKED {
-        for i in 0..n {
-            let (l, r) = D::derivatives(&[p[i], p[i + 1], p[i + 2], p[i + 3], p[i + 4], p[i + 5], p[i + 6]], inv_dx);
-            pl[i] = l;
-            pr[i] = r;
-        }
-        return;
-    }
-    for b in block_starts::<W>(n) {
-        let w: [&[f32; W]; 7] = std::array::from_fn(|m| p[b + m..b + m + W].try_into().expect("block"));
-        let l: &mut [f32; W] = (&mut pl[b..b + W]).try_into().expect("block");
-        let q: &mut [f32; W] = (&mut pr[b..b + W]).try_into().expect("block");
-        for j in 0..W {
-            let (a, c) = D::derivatives(&[w[0][j], w[1][j], w[2][j], w[3][j], w[4][j], w[5][j], w[6][j]], inv_dx);
-            l[j] = a;
-            q[j] = c;
-        }
-    }
+    let shifted: [&[f32]; 7] = std::array::from_fn(|m| &padded[m..m + n]);
+    sweep::<D, W>(shifted, pl, pr, inv_dx);
 }
 
 impl<S, const N: usize, const M: usize, const K: usize> Kernel<'_, '_, S, N, M, K>
