@@ -18,7 +18,8 @@ pub struct Args {
 #[derive(clap::Subcommand)]
 enum Study {
     /// Kogiso et al.'s toy cars: MPC tracking of an oval with the reachability supervisor
-    /// against a pursuer (needs a table from specs/pursuit_evasion.toml).
+    /// against a pursuer (needs a table from specs/pursuit_evasion.toml). Exit code 1 if any
+    /// trial collides.
     PursuitEvasion(PeArgs),
 }
 

@@ -120,7 +120,11 @@ impl Oval {
     /// the QP hardly sees a cross-track error (a yaw rate moves the car sideways by only
     /// v Ts² u within two steps) and the car drifts off the oval.
     pub fn references(&self, pose: [f64; 3], speed: f64, horizon: usize) -> Vec<[f64; 3]> {
-        let (mut phi, _) = self.nearest([pose[0], pose[1]]);
+        self.references_from(self.nearest([pose[0], pose[1]]).0, pose, speed, horizon)
+    }
+
+    /// [`Oval::references`] with the nearest point's phase `phi` already known.
+    pub fn references_from(&self, mut phi: f64, pose: [f64; 3], speed: f64, horizon: usize) -> Vec<[f64; 3]> {
         (0..horizon)
             .map(|_| {
                 phi = self.advance(phi, speed * PERIOD);
@@ -524,8 +528,8 @@ impl<'t> Setup<'t> {
         Err(StudyError::NoStart { what, tries })
     }
 
-    fn mpc_refs(&self, e: Car) -> Vec<[f64; 3]> {
-        self.cfg.oval.references([e.x, e.y, e.heading], self.mpc.speed, self.cfg.mpc.horizon)
+    fn mpc_refs(&self, e: Car, phi: f64) -> Vec<[f64; 3]> {
+        self.cfg.oval.references_from(phi, [e.x, e.y, e.heading], self.mpc.speed, self.cfg.mpc.horizon)
     }
 
     fn pursuer_control(&self, e: Car, p: Car, rel: [f64; 3], rng: &mut SplitMix64) -> Result<f64, StudyError> {
@@ -569,7 +573,7 @@ impl<'t> Setup<'t> {
         let ticks = (self.cfg.duration / PERIOD).round() as u64;
         for _ in 0..ticks {
             let rel = relative(e, p);
-            let (_, off) = self.cfg.oval.nearest([e.x, e.y]);
+            let (phi, off) = self.cfg.oval.nearest([e.x, e.y]);
             st.tracking_sq += off * off;
             st.ticks += 1;
             let (ue, avoiding) = match self.cfg.evader {
@@ -579,7 +583,7 @@ impl<'t> Setup<'t> {
                     let mut nominal = None;
                     if sup.mode() == Mode::Track {
                         st.mpc_solves += 1;
-                        nominal = Some(self.mpc.control([e.x, e.y, e.heading], prev, &self.mpc_refs(e))?);
+                        nominal = Some(self.mpc.control([e.x, e.y, e.heading], prev, &self.mpc_refs(e, phi))?);
                     }
                     let v = match nominal {
                         Some(u) => {
@@ -595,7 +599,7 @@ impl<'t> Setup<'t> {
                         (Mode::Track, Some(u)) => (u, false),
                         (Mode::Track, None) => {
                             st.mpc_solves += 1;
-                            (self.mpc.control([e.x, e.y, e.heading], prev, &self.mpc_refs(e))?, false)
+                            (self.mpc.control([e.x, e.y, e.heading], prev, &self.mpc_refs(e, phi))?, false)
                         }
                     }
                 }
