@@ -381,16 +381,18 @@ where
             #[allow(unsafe_code)]
             return unsafe { self.stage_rows_avx512(stage, out, ttr, s) };
         }
-        self.stage_rows_any::<8>(stage, out, ttr, s)
+        self.stage_rows_any::<16>(stage, out, ttr, s)
     }
 
-    /// The same code compiled for AVX2 + FMA. Results are bit-identical to the baseline
-    /// build: Rust never fuses `a * b + c` on its own, and lanes do not reorder arithmetic.
-    /// (Explicitly fused multiply-adds measured 4-5 % slower: longer dependency chains.)
+    /// The same code compiled for AVX2 + FMA, in blocks of 16 nodes (two registers; 8-node
+    /// `Lanes`, padded to 64 bytes, compiled to far slower code here). Results are
+    /// bit-identical to the baseline build: Rust never fuses `a * b + c` on its own, the
+    /// WENO5 code's explicit fused multiply-adds are correctly rounded everywhere, and lanes
+    /// do not reorder arithmetic.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     fn stage_rows_avx2(&self, stage: &Stage<'_>, out: &mut [f32], ttr: Option<&mut [f32]>, s: &mut Scratch) -> f32 {
-        self.stage_rows_any::<8>(stage, out, ttr, s)
+        self.stage_rows_any::<16>(stage, out, ttr, s)
     }
 
     /// The same code for AVX-512, 16 nodes per block.

@@ -12,6 +12,8 @@ pub(crate) const MAX_W: usize = 16;
 /// Hamiltonian's 16-lane products into 1 + 8 + 4 + 1 + 2-lane pieces read at offsets of one
 /// float from values just stored, and the failed store-to-load forwarding cost 30 % of the
 /// non-WENO part of the kernel (air3D 101^3: upwind1 1.58 s -> 1.11 s, WENO5 1.16x faster).
+/// Every build uses 16-node `Lanes` (8-node ones only for row tails): padded to 64 bytes,
+/// 8-node blocks compiled 5x slower in the AVX2 build.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub(crate) struct Lanes<const W: usize>(pub [f32; W]);

@@ -24,6 +24,10 @@ pub trait Num:
     fn max(self, other: Self) -> Self;
     /// Per lane: `x` where `|a| <= |b|`, else `y` (ENO's stencil choice).
     fn pick_abs_le(a: Self, b: Self, x: Self, y: Self) -> Self;
+    /// `self * b + c` with one rounding (IEEE fused multiply-add). Correctly rounded on every
+    /// target, so the SIMD builds and the portable one agree bit for bit; the portable x86-64
+    /// build (CPUs without FMA, before 2013) gets it from libm in software, about 20x slower.
+    fn fma(self, b: Self, c: Self) -> Self;
 }
 
 impl Num for f32 {
@@ -44,6 +48,10 @@ impl Num for f32 {
     #[inline(always)]
     fn pick_abs_le(a: Self, b: Self, x: Self, y: Self) -> Self {
         if a.abs() <= b.abs() { x } else { y }
+    }
+    #[inline(always)]
+    fn fma(self, b: Self, c: Self) -> Self {
+        self.mul_add(b, c)
     }
 }
 
@@ -123,15 +131,15 @@ fn weno_weights<T: Num>(s: [T; 3], phi: [T; 3], vmax: T) -> T {
     let sq = |x: T| x * x;
     let z = vmax + c(1e-12);
     let inv_z = c(1.0) / z;
-    let eps = (c(1e-6) * vmax + c(1e-12)) * inv_z;
-    let q1 = sq(s[0] * inv_z + eps);
-    let q2 = sq(s[1] * inv_z + eps);
-    let q3 = sq(s[2] * inv_z + eps);
+    let eps = c(1e-6).fma(vmax, c(1e-12)) * inv_z;
+    let q1 = sq(s[0].fma(inv_z, eps));
+    let q2 = sq(s[1].fma(inv_z, eps));
+    let q3 = sq(s[2].fma(inv_z, eps));
     // w_k ∝ c_k / q_k  =  c_k q_j q_l / (q1 q2 q3).
     let a1 = c(0.1) * q2 * q3;
     let a2 = c(0.6) * q1 * q3;
     let a3 = c(0.3) * q1 * q2;
-    (a1 * phi[0] + a2 * phi[1] + a3 * phi[2]) / (a1 + a2 + a3)
+    a1.fma(phi[0], a2.fma(phi[1], a3 * phi[2])) / (a1 + a2 + a3)
 }
 
 /// Fifth-order WENO. The left derivative combines the differences d0..d4, the right one
@@ -142,26 +150,30 @@ fn weno_weights<T: Num>(s: [T; 3], phi: [T; 3], vmax: T) -> T {
 pub fn weno5<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     let [d0, d1, d2, d3, d4, d5] = diffs(w, inv_dx);
     let c = T::splat;
-    let sq = |x: T| x * x;
     // 13/12 (a - 2b + c)^2 over consecutive differences, in index order.
-    let curv = |a: T, b: T, e: T| c(13.0 / 12.0) * sq(a - c(2.0) * b + e);
+    let curv = |a: T, b: T, e: T| {
+        let t = b.fma(c(-2.0), a + e);
+        (t * c(13.0 / 12.0)) * t
+    };
+    let quarter_sq = |x: T, base: T| (x * c(0.25)).fma(x, base);
     let (c012, c123, c234, c345) = (curv(d0, d1, d2), curv(d1, d2, d3), curv(d2, d3, d4), curv(d3, d4, d5));
     // Candidate stencil values; `mid_lo` is the left's second and the right's third, `mid_hi`
     // the left's third and the right's second.
-    let mid_lo = -d1 * c(1.0 / 6.0) + d2 * c(5.0 / 6.0) + d3 * c(1.0 / 3.0);
-    let mid_hi = d2 * c(1.0 / 3.0) + d3 * c(5.0 / 6.0) - d4 * c(1.0 / 6.0);
-    let left_phi1 = d0 * c(1.0 / 3.0) - d1 * c(7.0 / 6.0) + d2 * c(11.0 / 6.0);
-    let right_phi1 = d5 * c(1.0 / 3.0) - d4 * c(7.0 / 6.0) + d3 * c(11.0 / 6.0);
+    let mid_lo = d1.fma(c(-1.0 / 6.0), d2.fma(c(5.0 / 6.0), d3 * c(1.0 / 3.0)));
+    let mid_hi = d2.fma(c(1.0 / 3.0), d3.fma(c(5.0 / 6.0), d4 * c(-1.0 / 6.0)));
+    let left_phi1 = d0.fma(c(1.0 / 3.0), d1.fma(c(-7.0 / 6.0), d2 * c(11.0 / 6.0)));
+    let right_phi1 = d5.fma(c(1.0 / 3.0), d4.fma(c(-7.0 / 6.0), d3 * c(11.0 / 6.0)));
     let left_s = [
-        c012 + c(0.25) * sq(d0 - c(4.0) * d1 + c(3.0) * d2),
-        c123 + c(0.25) * sq(d1 - d3),
-        c234 + c(0.25) * sq(c(3.0) * d2 - c(4.0) * d3 + d4),
+        quarter_sq(d2.fma(c(3.0), d1.fma(c(-4.0), d0)), c012),
+        quarter_sq(d1 - d3, c123),
+        quarter_sq(d3.fma(c(-4.0), d2 * c(3.0)) + d4, c234),
     ];
     let right_s = [
-        c345 + c(0.25) * sq(d5 - c(4.0) * d4 + c(3.0) * d3),
-        c234 + c(0.25) * sq(d4 - d2),
-        c123 + c(0.25) * sq(c(3.0) * d3 - c(4.0) * d2 + d1),
+        quarter_sq(d3.fma(c(3.0), d4.fma(c(-4.0), d5)), c345),
+        quarter_sq(d4 - d2, c234),
+        quarter_sq(d2.fma(c(-4.0), d3 * c(3.0)) + d1, c123),
     ];
+    let sq = |x: T| x * x;
     let middle = sq(d1).max(sq(d2)).max(sq(d3).max(sq(d4)));
     let left = weno_weights(left_s, [left_phi1, mid_lo, mid_hi], middle.max(sq(d0)));
     let right = weno_weights(right_s, [right_phi1, mid_hi, mid_lo], middle.max(sq(d5)));
