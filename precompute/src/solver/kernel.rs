@@ -33,12 +33,12 @@ pub(crate) enum Alpha<const N: usize> {
 /// gives bit-identical tables (a test checks the ones the CPU runs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Simd {
-    /// Whatever the target's baseline is (SSE2 on x86-64).
+    /// Whatever the target's baseline is (SSE2 on x86-64; fused multiply-adds in software).
     Baseline,
-    /// AVX2 + FMA, 8-node blocks.
+    /// AVX2 + FMA: 16-node blocks in two registers, an 8-node tail per row.
     Avx2,
-    /// AVX-512 (F + VL), 16-node blocks and an 8-node tail per row: 19 % faster than AVX2 on
-    /// air3D at 101³, even at 51 × 40 × 50 (where whole 16-node blocks alone lost 15 %).
+    /// AVX-512 (F + VL): 16-node blocks in one register, an 8-node tail per row
+    /// (specs/air3d.toml: 0.71 s against 0.96 s with AVX2 on 2 threads).
     Avx512,
 }
 
