@@ -490,10 +490,6 @@ impl<'t> Setup<'t> {
         Ok(Self { table: view, supervisor, game, mpc, cfg: cfg.clone(), beta })
     }
 
-    fn capture_radius(&self) -> f64 {
-        self.beta
-    }
-
     /// A start state for trial `i`: the evader at the paper's start point heading along the
     /// oval, the pursuer at a random distance, bearing and heading within the start set.
     fn start(&self, rng: &mut SplitMix64) -> Result<(Car, Car), StudyError> {
@@ -509,7 +505,7 @@ impl<'t> Setup<'t> {
             let Ok(v) = self.table.value(&to_f32(rel)) else { continue };
             let ok = match self.cfg.start {
                 StartSet::OutsideEnter => f64::from(v) > self.cfg.alpha1,
-                StartSet::InsideTube => v <= 0.0 && r > self.capture_radius(),
+                StartSet::InsideTube => v <= 0.0 && r > self.beta,
             };
             if ok {
                 let (s, c) = e.heading.sin_cos();
@@ -568,7 +564,7 @@ impl<'t> Setup<'t> {
         let (ve, vp) = (f64::from(self.game.evader_speed), f64::from(self.game.pursuer_speed));
         let we = f64::from(self.game.evader_turn_rate);
         let mut prev = ([e.x, e.y, e.heading], 0.0);
-        let beta = self.capture_radius();
+        let beta = self.beta;
         let mut st = TrialStats { min_distance: (p.x - e.x).hypot(p.y - e.y), ..TrialStats::default() };
         let ticks = (self.cfg.duration / PERIOD).round() as u64;
         for _ in 0..ticks {
