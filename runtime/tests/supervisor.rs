@@ -167,3 +167,37 @@ fn tables_and_thresholds_it_cannot_use_are_refused_clearly() {
     let e = Supervisor::new(&Table::from_bytes(&two_d).unwrap(), 0.01, 0.08).unwrap_err();
     assert!(matches!(e, SupervisorError::View(ViewError::Dimension { table: 2, view: 3 })), "{e:?}");
 }
+
+#[test]
+fn the_lookahead_enters_before_a_head_on_pursuer_crosses_alpha1_and_goes_straight_in_a_tail_chase() {
+    let bytes = cone();
+    let t = Table::from_bytes(&bytes).unwrap();
+    // Head-on at r = 0.07 (V = 0.02 > α1): closing at 0.84 m/s, one 80 ms period brings the
+    // pursuer to r ≈ 0.003, V < 0. The sample-only rule keeps tracking; the look-ahead enters.
+    let head_on = [0.07f32, 0.0, std::f32::consts::PI];
+    let mut paper = Supervisor::new(&t, 0.01, 0.08).unwrap();
+    assert_eq!(paper.filter(&head_on, 0.0).unwrap().mode, Mode::Track);
+    let mut ahead = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    assert_eq!(ahead.lookahead(), 0.08);
+    assert_eq!(ahead.filter(&head_on, 0.0).unwrap().mode, Mode::Avoid);
+    // Far away no prediction can reach α1: tracking, the nominal command passes through.
+    let mut far = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    let d = far.filter(&[0.4, 0.1, std::f32::consts::PI], 0.25).unwrap();
+    assert_eq!((d.mode, d.control), (Mode::Track, 0.25));
+
+    // Tail chase: the pursuer 6 cm right behind, same heading and speed (V = 0.01 <= α1). The
+    // radial table gives no bang-bang preference (coefficient 0); of straight and the two
+    // hard turns, holding straight keeps the distance and is chosen.
+    let mut chase = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    let v = chase.update(&[-0.06, 0.0, 0.0]).unwrap();
+    assert_eq!((v.mode, v.evasive), (Mode::Avoid, Some(0.0)));
+    // The paper's bang-bang rule turns hard here: the interpolant's one-sided gradient on the
+    // symmetry line is not exactly radial (∂V/∂x2 = 0.04), so the switching coefficient is
+    // not zero; held for 80 ms, such turns zig-zag.
+    let mut plain = Supervisor::new(&t, 0.01, 0.08).unwrap();
+    let u = plain.update(&[-0.06, 0.0, 0.0]).unwrap().evasive.unwrap();
+    assert_eq!(u.abs(), 2.6, "{u}");
+    // A period that is not positive and finite turns the look-ahead off.
+    assert_eq!(Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(f32::NAN).lookahead(), 0.0);
+    assert_eq!(Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(-1.0).lookahead(), 0.0);
+}
