@@ -562,7 +562,6 @@ impl<'t> Setup<'t> {
         let mut sup = self.supervisor;
         sup.reset();
         let (ve, vp) = (f64::from(self.game.evader_speed), f64::from(self.game.pursuer_speed));
-        let we = f64::from(self.game.evader_turn_rate);
         let mut prev = ([e.x, e.y, e.heading], 0.0);
         let beta = self.beta;
         let mut st = TrialStats { min_distance: (p.x - e.x).hypot(p.y - e.y), ..TrialStats::default() };
@@ -620,7 +619,8 @@ impl<'t> Setup<'t> {
                 t.pursuer.push([p.x, p.y]);
                 t.avoid.push(avoiding);
             }
-            prev = ([e.x, e.y, e.heading], ue.clamp(-we, we));
+            // Every source of `ue` (the MPC's clamped QP, the supervisor's turns) is in bounds.
+            prev = ([e.x, e.y, e.heading], ue);
             let dt = PERIOD / SUBSTEPS as f64;
             for _ in 0..SUBSTEPS {
                 e = e.moved(ve, ue, dt);
