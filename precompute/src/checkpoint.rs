@@ -52,9 +52,12 @@ pub fn write(problem: &Problem, state: &SolveState, path: &Path) -> Result<(), W
         .scalar("checkpoint.tau", state.tau)
         .scalar("checkpoint.steps", state.steps as f64)
         .scalar("checkpoint.window_start", state.window_start)
-        .scalar("checkpoint.window_sum", state.window_sum)
         .scalar("checkpoint.last_change", state.last_change);
-    crate::with_state(b, problem, state).metadata(&meta)?.write(path)
+    let mut b = crate::with_state(b, problem, state);
+    if let Some(w) = &state.window_value {
+        b = b.section_f32(SectionKind::WindowStart, &problem.grid.shape(), w);
+    }
+    b.metadata(&meta)?.write(path)
 }
 
 /// Reads a checkpoint written by [`write`] for this very problem.
@@ -91,7 +94,11 @@ pub fn read(problem: &Problem, path: &Path) -> Result<SolveState, CheckpointErro
         time_to_reach,
         slices,
         window_start: scalar("checkpoint.window_start")?,
-        window_sum: scalar("checkpoint.window_sum")?,
+        window_value: match (problem.solve.converge_tol, f32s(SectionKind::WindowStart)) {
+            (Some(_), Some(w)) => Some(w),
+            (Some(_), None) => return Err(incomplete("window_start section (convergence window)")),
+            (None, _) => None,
+        },
         last_change: scalar("checkpoint.last_change")?,
     })
 }

@@ -131,6 +131,9 @@ pub enum SectionKind {
     ValueSlices = 4,
     /// Earliest time from which each node reaches the target: shaped like the grid.
     TimeToReach = 5,
+    /// The value at the start of the current convergence window (checkpoints only): shaped
+    /// like the grid.
+    WindowStart = 6,
 }
 
 impl SectionKind {
@@ -142,6 +145,7 @@ impl SectionKind {
             3 => Self::Times,
             4 => Self::ValueSlices,
             5 => Self::TimeToReach,
+            6 => Self::WindowStart,
             _ => return None,
         })
     }
@@ -153,6 +157,7 @@ impl SectionKind {
             Self::Times => "times",
             Self::ValueSlices => "value_slices",
             Self::TimeToReach => "time_to_reach",
+            Self::WindowStart => "window_start",
         }
     }
 }

@@ -622,7 +622,7 @@ impl Header {
         for (i, s) in sections.iter().enumerate() {
             let ok = match s.kind {
                 SectionKind::Metadata => s.dtype == Dtype::U8 && s.rank == 1,
-                SectionKind::Value | SectionKind::TimeToReach => {
+                SectionKind::Value | SectionKind::TimeToReach | SectionKind::WindowStart => {
                     matches!(s.dtype, Dtype::F32 | Dtype::F64) && grid_shape(s)
                 }
                 SectionKind::Times => s.dtype == Dtype::F64 && s.rank == 1,

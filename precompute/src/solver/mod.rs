@@ -34,11 +34,11 @@ pub struct SolveState {
     pub time_to_reach: Option<Vec<f32>>,
     /// Values stored at the requested times so far.
     pub slices: Vec<(f64, Vec<f32>)>,
-    /// Convergence bookkeeping: start of the current window and the sum of per-step max |ΔV|
-    /// since then (an upper bound of max |V(τ) - V(window start)|).
+    /// Convergence bookkeeping: τ at the start of the current window.
     pub window_start: f64,
-    /// See `window_start`.
-    pub window_sum: f64,
+    /// The value at `window_start` (kept only when the spec sets `converge_tol`): the
+    /// convergence test compares max |V(τ) - V(window start)| with the tolerance.
+    pub window_value: Option<Vec<f32>>,
     /// max |ΔV| of the last step.
     pub last_change: f64,
 }
@@ -172,6 +172,7 @@ pub fn initial_state(problem: &Problem) -> SolveState {
         .solve
         .time_to_reach
         .then(|| value.iter().map(|&v| if v <= 0.0 { 0.0 } else { f32::INFINITY }).collect());
+    let window_value = problem.solve.converge_tol.map(|_| value.clone());
     SolveState {
         tau: 0.0,
         steps: 0,
@@ -179,7 +180,7 @@ pub fn initial_state(problem: &Problem) -> SolveState {
         time_to_reach,
         slices: Vec::new(),
         window_start: 0.0,
-        window_sum: 0.0,
+        window_value,
         last_change: 0.0,
     }
 }
@@ -320,6 +321,7 @@ where
         + full(target.is_some())
         + full(obstacle.is_some())
         + full(state.time_to_reach.is_some())
+        + full(state.window_value.is_some())
         + state.slices.len()
         + settings.save_times.len();
     let info = RunInfo {
@@ -424,17 +426,25 @@ where
             max_change: f64::from(change),
             elapsed: started.elapsed().as_secs_f64(),
         });
-        if let Some(tol) = settings.converge_tol {
-            state.window_sum += f64::from(change);
-            if state.tau - state.window_start >= settings.converge_window * (1.0 - 1e-12) {
-                if state.window_sum < tol {
-                    converged = Some((state.tau, state.window_sum));
-                    ending = Ending::Converged;
-                    break;
-                }
-                state.window_start = state.tau;
-                state.window_sum = 0.0;
+        if let Some(tol) = settings.converge_tol
+            && state.tau - state.window_start >= settings.converge_window * (1.0 - 1e-12)
+        {
+            // max |V(τ) - V(window start)| over the grid: the change over the whole window
+            // (not the sum of per-step maxima, which oscillations inflate several-fold).
+            let window = state.window_value.get_or_insert_with(|| state.value.clone());
+            let moved = state
+                .value
+                .par_chunks(chunk)
+                .zip(window.par_chunks(chunk))
+                .map(|(v, w)| v.iter().zip(w).fold(0.0f32, |m, (a, b)| nan_max(m, (a - b).abs())))
+                .reduce(|| 0.0, nan_max);
+            if f64::from(moved) < tol {
+                converged = Some((state.tau, f64::from(moved)));
+                ending = Ending::Converged;
+                break;
             }
+            window.copy_from_slice(&state.value);
+            state.window_start = state.tau;
         }
         if let Some((every, save)) = control.checkpoint.as_mut()
             && last_checkpoint.elapsed().as_secs_f64() >= *every
