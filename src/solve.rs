@@ -102,16 +102,10 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         );
         return Ok(Outcome::Shortfall);
     }
-    reachtab_precompute::write_table(&problem, &solution, &out)
-        .with_context(|| format!("writing {}", out.display()))?;
-    if ckpt.exists() {
-        let _ = std::fs::remove_file(&ckpt);
-    }
     if !args.quiet {
         let shape: Vec<String> = problem.grid.axes().iter().map(|a| a.n.to_string()).collect();
         let mut line = format!(
-            "wrote {}: {} on {} grid, status {}, {} steps to t = {}, {:.3} s on {} threads, {:.1} MiB",
-            out.display(),
+            "solved {} on {} grid: status {}, {} steps to t = {}, {:.3} s on {} threads, {:.1} MiB",
             problem.name,
             shape.join("x"),
             solution.status.name(),
@@ -125,6 +119,37 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             line += &format!(", converged at t = -{at} (residual {residual:.2e})");
         }
         eprintln!("{line}");
+        if let Some(t) = &problem.tracking
+            && let Ok(b) = reachtab_precompute::tracking::bound(&problem, t, &solution)
+        {
+            let axes: Vec<String> = b.per_axis.iter().map(|(n, v)| format!("{n} {v:.4}")).collect();
+            eprintln!(
+                "tracking-error bound {:.4} (per axis: {}); from r = 0: {:.4}; clearance {} cells",
+                b.teb,
+                axes.join(", "),
+                b.value_at_origin,
+                b.clearance_cells
+            );
+        }
+    }
+    match reachtab_precompute::write_table(&problem, &solution, &out) {
+        Ok(()) => {}
+        // A tracking solve whose value gives no bound: a numerical shortfall (exit 1), and
+        // nothing is written.
+        Err(reachtab_precompute::TableError::Bound(e)) => {
+            eprintln!("error: {} not written: {e}", out.display());
+            if ckpt.exists() {
+                let _ = std::fs::remove_file(&ckpt);
+            }
+            return Ok(Outcome::Shortfall);
+        }
+        Err(e) => return Err(anyhow::Error::new(e).context(format!("writing {}", out.display()))),
+    }
+    if ckpt.exists() {
+        let _ = std::fs::remove_file(&ckpt);
+    }
+    if !args.quiet {
+        eprintln!("wrote {}", out.display());
     }
     Ok(if solution.status.is_success() { Outcome::Success } else { Outcome::Shortfall })
 }

@@ -438,3 +438,66 @@ fn simulate_pursuit_evasion_reports_json_draws_a_png_and_refuses_bad_input() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("not a 3-axis value table"), "{}", stderr(&o));
 }
+
+/// A small Dubins-vs-point tracking spec with planner speed `planner` per axis.
+fn tracking_spec(planner: f64, half: f64) -> String {
+    format!(
+        r#"
+name = "track"
+[grid]
+lo = [-{half}, -{half}, 0.0]
+hi = [{half}, {half}, 6.283185307179586]
+n = [41, 41, 31]
+periodic = [false, false, true]
+[tracking.tracker]
+type = "dubins_car"
+speed = 1.0
+max_turn_rate = 1.5
+[tracking.planner]
+type = "point"
+max_speed = [{planner}, {planner}]
+[solve]
+horizon = 8.0
+dissipation = "local"
+converge_tol = 0.03
+"#
+    )
+}
+
+#[test]
+fn a_tracking_solve_writes_its_bound_as_named_scalars() {
+    let dir = Dir::new("track");
+    let spec = dir.path("track.toml");
+    std::fs::write(&spec, tracking_spec(0.1, 2.5)).unwrap();
+    let out = dir.path("track.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("tracking-error bound"), "{}", stderr(&o));
+    let (o, v) = inspect_json(&out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(v["kind"], "tracking_error_bound", "{v}");
+    let scalars = &v["scalars"];
+    for name in ["teb", "teb_x", "teb_y", "value_at_origin", "converged_at", "residual"] {
+        assert!(scalars[name].is_number(), "scalar {name} missing: {scalars}");
+    }
+    let (teb, vmin) = (scalars["teb"].as_f64().unwrap(), v["values"]["min"].as_f64().unwrap());
+    assert!((teb - vmin).abs() < 1e-6, "teb is min V: {teb} vs {vmin}");
+    assert!(scalars["teb_x"].as_f64().unwrap() <= teb && scalars["value_at_origin"].as_f64().unwrap() > teb);
+    let text = stdout(&run(&["inspect", out.to_str().unwrap()]));
+    assert!(text.contains("tracking: tracker dubins_car"), "the model pair is recorded: {text}");
+}
+
+#[test]
+fn a_tracking_solve_without_a_bound_exits_1_and_writes_nothing() {
+    let dir = Dir::new("track-fast");
+    for (planner, half, words) in [(0.8, 3.0, "faster than the tracker"), (0.0, 1.0, "no tracking-error bound")] {
+        let spec = dir.path("fast.toml");
+        std::fs::write(&spec, tracking_spec(planner, half)).unwrap();
+        let out = dir.path("fast.rtab");
+        let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains(words), "{}", stderr(&o));
+        assert!(!out.exists() && !dir.path("fast.rtab.ckpt").exists());
+    }
+}

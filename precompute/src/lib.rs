@@ -12,6 +12,8 @@ pub mod rng;
 pub mod shapes;
 pub mod solver;
 pub mod spec;
+pub mod tracking;
+pub mod tracking_study;
 
 pub use grid::Grid;
 pub use problem::{ModelSpec, Problem};
@@ -19,6 +21,7 @@ pub use reachtab_tables::SolveStatus;
 pub use shapes::Shape;
 pub use solver::{Control, Ending, Observer, Progress, RunInfo, Silent, SolveState};
 pub use spec::SpecError;
+pub use tracking::{Bound, BoundError, Tracking};
 
 use reachtab_tables::{METADATA_VERSION, Metadata, SectionKind, TableBuilder, TableKind, WriteError};
 use std::path::Path;
@@ -187,10 +190,32 @@ fn with_state(mut b: TableBuilder, problem: &Problem, state: &SolveState) -> Tab
     b
 }
 
-/// Assembles the table for a solution (not yet written).
-pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuilder, WriteError> {
-    let meta = metadata(problem, solution.status, solution.state.steps, solution.wall_time_s, solution.info.threads);
-    let mut b = TableBuilder::new(TableKind::ValueFunction, problem.grid.axes())
+/// Why a solution gives no table.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    /// Writing failed.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// A tracking problem whose value gives no bound (nothing is written).
+    #[error(transparent)]
+    Bound(#[from] tracking::BoundError),
+}
+
+/// Assembles the table for a solution (not yet written). A tracking problem becomes a
+/// tracking-error-bound table with its [`tracking::Bound`] as scalars, or an error if its value
+/// gives no bound.
+pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuilder, TableError> {
+    let mut meta =
+        metadata(problem, solution.status, solution.state.steps, solution.wall_time_s, solution.info.threads);
+    let bound = match &problem.tracking {
+        Some(t) => {
+            meta.notes.push(t.describe());
+            Some(tracking::bound(problem, t, solution)?)
+        }
+        None => None,
+    };
+    let kind = if bound.is_some() { TableKind::TrackingErrorBound } else { TableKind::ValueFunction };
+    let mut b = TableBuilder::new(kind, problem.grid.axes())
         .roles(problem.control_role, problem.disturbance_role)
         .scalar("horizon", problem.solve.horizon)
         .scalar("time_reached", solution.state.tau)
@@ -201,17 +226,26 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
     if let Some(tol) = problem.solve.converge_tol {
         b = b.scalar("converge_tol", tol).scalar("converge_window", problem.solve.converge_window);
     }
-    if let Some((at, residual)) = solution.converged {
-        b = b.scalar("converged_at", at).scalar("residual", residual);
+    match &bound {
+        Some(bound) => {
+            for (name, v) in bound.scalars() {
+                b = b.scalar(&name, v);
+            }
+        }
+        None => {
+            if let Some((at, residual)) = solution.converged {
+                b = b.scalar("converged_at", at).scalar("residual", residual);
+            }
+        }
     }
     b = with_state(b, problem, &solution.state);
     if let Some(m) = &problem.model {
         b = b.model(m.id as u32, &m.params);
     }
-    b.metadata(&meta)
+    Ok(b.metadata(&meta)?)
 }
 
 /// Writes the table for a solution atomically to `path`.
-pub fn write_table(problem: &Problem, solution: &Solution, path: &Path) -> Result<(), WriteError> {
-    table_builder(problem, solution)?.write(path)
+pub fn write_table(problem: &Problem, solution: &Solution, path: &Path) -> Result<(), TableError> {
+    Ok(table_builder(problem, solution)?.write(path)?)
 }

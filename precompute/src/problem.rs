@@ -3,7 +3,8 @@
 
 use crate::grid::Grid;
 use crate::shapes::Shape;
-use crate::spec::{self, GameSpec, RoleSpec, ShapeSpec, SolveSpec, SpecError, SpecFile};
+use crate::spec::{self, GameSpec, PlannerSpec, RoleSpec, ShapeSpec, SolveSpec, SpecError, SpecFile, TrackingSpec};
+use crate::tracking::Tracking;
 use reachtab_runtime::Role;
 use reachtab_runtime::models::{Model, ModelId};
 use reachtab_tables::{Axis, MAX_AXIS_NODES, MAX_DIMS};
@@ -44,6 +45,9 @@ pub struct Problem {
     pub obstacle: Option<Shape>,
     /// Solver settings.
     pub solve: SolveSpec,
+    /// The tracking problem this is, if it is one (its model, roles, target and mode were
+    /// derived from it).
+    pub tracking: Option<Tracking>,
 }
 
 struct Ctx<'a> {
@@ -80,11 +84,53 @@ impl Problem {
         let file = spec::parse(text, path)?;
         let cx = Ctx { text, path };
         let grid = grid(&cx, &file)?;
-        let model = model(&cx, &file, grid.ndim())?;
-        let (control_role, disturbance_role) = roles(&cx, file.game.as_ref(), model.is_some())?;
-        let target = shape(&cx, &file.target, "target", grid.ndim())?;
+        let (model, control_role, disturbance_role, target, tracking, mut solve_spec);
+        if let Some(t) = &file.tracking {
+            for (present, key) in [
+                (file.model.is_some(), "model"),
+                (file.game.is_some(), "game"),
+                (file.target.is_some(), "target"),
+                (file.obstacle.is_some(), "obstacle"),
+            ] {
+                if present {
+                    return Err(cx.err(key, format!("a [tracking] problem derives its own [{key}]; remove this table")));
+                }
+            }
+            let tr = tracking_problem(&cx, t, &grid)?;
+            let relative = relative_model(&cx, &tr)?;
+            model = Some(relative);
+            // The tracker minimizes the largest distance; planner and disturbance maximize it.
+            (control_role, disturbance_role) = (Role::Minimize, Role::Maximize);
+            target =
+                Shape::Ball { axes: tr.position_axes.clone(), center: vec![0.0; tr.position_axes.len()], radius: 0.0 };
+            solve_spec = file.solve.clone();
+            match mode_key(text) {
+                None => solve_spec.mode = crate::spec::ModeSpec::MaxOverTime,
+                Some(m) if m == "max_over_time" => {}
+                Some(m) => {
+                    return Err(cx.err("solve.mode", format!("a [tracking] problem is solved max_over_time, not {m}")));
+                }
+            }
+            if solve_spec.converge_tol.is_none() {
+                return Err(cx.err(
+                    "solve",
+                    "a [tracking] problem stops on convergence: give solve.converge_tol (value units, e.g. 0.03 m per \
+                     solve.converge_window) and a horizon long enough to reach it",
+                ));
+            }
+            tracking = Some(tr);
+        } else {
+            model = self::model(&cx, &file, grid.ndim())?;
+            (control_role, disturbance_role) = roles(&cx, file.game.as_ref(), model.is_some())?;
+            let Some(t) = &file.target else {
+                return Err(cx.err("target", "missing [target] (the set whose signed distance is l(x))"));
+            };
+            target = shape(&cx, t, "target", grid.ndim())?;
+            solve_spec = file.solve.clone();
+            tracking = None;
+        }
         let obstacle = file.obstacle.as_ref().map(|o| shape(&cx, o, "obstacle", grid.ndim())).transpose()?;
-        let solve = solve(&cx, &file.solve, model.is_some(), obstacle.is_some())?;
+        let solve = solve(&cx, &solve_spec, model.is_some(), obstacle.is_some())?;
         let name = match &file.name {
             Some(n) if n.trim().is_empty() => return Err(cx.err("name", "must not be empty")),
             Some(n) => n.clone(),
@@ -101,6 +147,7 @@ impl Problem {
             target,
             obstacle,
             solve,
+            tracking,
         })
     }
 
@@ -208,6 +255,129 @@ fn model(cx: &Ctx<'_>, f: &SpecFile, ndim: usize) -> Result<Option<ModelSpec>, S
         );
     }
     Ok(Some(ModelSpec { id, params }))
+}
+
+/// `solve.mode` as written, if it is.
+fn mode_key(text: &str) -> Option<String> {
+    let doc: toml::Table = text.parse().ok()?;
+    Some(doc.get("solve")?.get("mode")?.as_str()?.to_string())
+}
+
+fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Tracking, SpecError> {
+    let name = match t.tracker.get("type") {
+        Some(toml::Value::String(s)) => s.as_str(),
+        Some(_) => return Err(cx.err("tracking.tracker.type", "must be a string naming the tracker model")),
+        None => return Err(cx.err("tracking.tracker", "missing `type` (supported trackers: dubins_car)")),
+    };
+    let Some(id) = ModelId::from_name(name).filter(|id| *id == ModelId::DubinsCar) else {
+        return Err(cx.err(
+            "tracking.tracker.type",
+            format!("`{name}` has no relative map to a point planner yet (supported trackers: dubins_car)"),
+        ));
+    };
+    // The tracker's own parameters, less the disturbance (given in tracking.disturbance).
+    let names: Vec<&str> = id.param_names().iter().copied().filter(|p| *p != "max_disturbance").collect();
+    for key in t.tracker.keys() {
+        if key == "max_disturbance" {
+            return Err(cx.err(
+                "tracking.tracker.max_disturbance",
+                "give the disturbance of a tracking problem as tracking.disturbance (one bound per position axis)",
+            ));
+        }
+        if key != "type" && !names.contains(&key.as_str()) {
+            return Err(cx.err(
+                format!("tracking.tracker.{key}"),
+                format!("unknown parameter of tracker {name} (expected: {})", names.join(", ")),
+            ));
+        }
+    }
+    let mut params = Vec::new();
+    for p in &names {
+        let v = match t.tracker.get(*p) {
+            Some(toml::Value::Float(v)) => *v,
+            Some(toml::Value::Integer(v)) => *v as f64,
+            Some(_) => return Err(cx.err(format!("tracking.tracker.{p}"), "must be a number")),
+            None => return Err(cx.err("tracking.tracker", format!("missing parameter `{p}` of tracker {name}"))),
+        };
+        params.push((p.to_string(), v));
+    }
+    // The Dubins car's position is its first two states.
+    let position_axes = vec![0usize, 1];
+    let PlannerSpec::Point { max_speed } = &t.planner;
+    let np = position_axes.len();
+    if max_speed.len() != np {
+        return Err(cx.err(
+            "tracking.planner.max_speed",
+            format!(
+                "{} entries, but the tracker {name} has {np} position coordinates (x, y): the relative state \
+                 is tracker minus planner in each, so the planner must move in the same {np}",
+                max_speed.len()
+            ),
+        ));
+    }
+    let disturbance = t.disturbance.clone().unwrap_or_else(|| vec![0.0; np]);
+    if disturbance.len() != np {
+        return Err(cx.err(
+            "tracking.disturbance",
+            format!("{} entries for the tracker's {np} position coordinates", disturbance.len()),
+        ));
+    }
+    for (key, v) in [("tracking.planner.max_speed", max_speed), ("tracking.disturbance", &disturbance)] {
+        if let Some(i) = v.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+            return Err(cx.err(format!("{key}[{i}]"), "must be finite and non-negative"));
+        }
+    }
+    if grid.ndim() != id.state_dim() {
+        return Err(cx.err(
+            "grid.lo",
+            format!("{} axes, but the relative state of a {name} tracker has {}", grid.ndim(), id.state_dim()),
+        ));
+    }
+    for &k in &position_axes {
+        let a = &grid.axes()[k];
+        if a.periodic || !(a.lo < 0.0 && a.hi > 0.0) {
+            return Err(cx.err(
+                format!("grid.lo[{k}]"),
+                format!(
+                    "position axis {k} must be non-periodic and contain 0 inside (tracker at the planner); got [{}, {}]",
+                    a.lo, a.hi
+                ),
+            ));
+        }
+    }
+    Ok(Tracking {
+        tracker: id,
+        tracker_params: params,
+        planner_max_speed: max_speed.clone(),
+        disturbance,
+        position_axes,
+    })
+}
+
+/// The relative dynamics as a registered model.
+fn relative_model(cx: &Ctx<'_>, t: &Tracking) -> Result<ModelSpec, SpecError> {
+    let b: Vec<f64> = t.planner_max_speed.iter().zip(&t.disturbance).map(|(p, d)| p + d).collect();
+    // DubinsCar takes one adversary bound for both position rates.
+    if (b[0] - b[1]).abs() > 1e-12 * b[0].abs().max(1.0) {
+        return Err(cx.err(
+            "tracking.planner.max_speed",
+            format!(
+                "the dubins_car relative model takes one adversary bound for x and y, but planner speed + \
+                 disturbance is {} on x and {} on y",
+                b[0], b[1]
+            ),
+        ));
+    }
+    let get = |n: &str| t.tracker_params.iter().find(|(k, _)| k == n).map_or(0.0, |(_, v)| *v);
+    let params = vec![get("speed"), get("max_turn_rate"), b[0]];
+    if let Err(e) = Model::from_params(t.tracker as u32, &params) {
+        let key = match e {
+            reachtab_runtime::models::ModelError::BadParam { name } => format!("tracking.tracker.{name}"),
+            _ => "tracking.tracker".into(),
+        };
+        return Err(cx.err(key, e.to_string()));
+    }
+    Ok(ModelSpec { id: t.tracker, params })
 }
 
 fn roles(cx: &Ctx<'_>, game: Option<&GameSpec>, has_model: bool) -> Result<(Role, Role), SpecError> {

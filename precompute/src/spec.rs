@@ -53,13 +53,41 @@ pub struct SpecFile {
     pub model: Option<BTreeMap<String, toml::Value>>,
     /// Who optimizes which way.
     pub game: Option<GameSpec>,
-    /// The target set, whose signed distance is the initial value l(x).
-    pub target: ShapeSpec,
+    /// The target set, whose signed distance is the initial value l(x) (required unless
+    /// `[tracking]` derives it).
+    pub target: Option<ShapeSpec>,
     /// A set to avoid (its signed distance g(x); the value is kept above -g).
     pub obstacle: Option<ShapeSpec>,
+    /// A FaSTrack tracking problem: tracker, planner and disturbance; the model, game, target
+    /// and mode follow from it (see [`crate::tracking`]).
+    pub tracking: Option<TrackingSpec>,
     /// Solver settings.
     #[serde(default)]
     pub solve: SolveSpec,
+}
+
+/// `[tracking]`: the tracker (a registered model's type and parameters, without its own
+/// disturbance parameter), the planner, and the disturbance on the tracker.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackingSpec {
+    /// `[tracking.tracker]`: `type` and the tracker model's parameters.
+    pub tracker: BTreeMap<String, toml::Value>,
+    /// `[tracking.planner]`: `type` (`"point"`) and `max_speed`, one bound per position axis.
+    pub planner: PlannerSpec,
+    /// Bound on each component of the disturbance on the tracker's position rates (default 0).
+    pub disturbance: Option<Vec<f64>>,
+}
+
+/// The planning model of a tracking problem.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PlannerSpec {
+    /// A point that moves with any velocity in the box `|v_i| <= max_speed[i]`.
+    Point {
+        /// Speed bound per position axis.
+        max_speed: Vec<f64>,
+    },
 }
 
 /// `[grid]`: one entry per axis in each array.

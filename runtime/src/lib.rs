@@ -32,6 +32,7 @@ extern crate std;
 
 pub mod models;
 pub mod supervisor;
+pub mod tracker;
 mod value_table;
 
 pub use reachtab_tables::{Axis, FormatError, ReadOptions, Role, SectionKind, Table, TableKind};

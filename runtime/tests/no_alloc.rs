@@ -160,3 +160,47 @@ fn the_supervisor_allocates_nothing() {
     assert!(avoid > 2000 && avoid < 198_000, "both modes exercised: {avoid}");
     std::hint::black_box(checksum);
 }
+
+#[test]
+fn the_tracker_allocates_nothing() {
+    COUNTED.with(|c| c.set(true));
+    let n = 41;
+    let axes =
+        [Axis::bounded(-2.0, 2.0, n), Axis::bounded(-2.0, 2.0, n), Axis::periodic(0.0, std::f64::consts::TAU, 24)];
+    let h = 4.0 / (n - 1) as f64;
+    let values: Vec<f32> = (0..n * n * 24)
+        .map(|f| {
+            let (i, j, k) = (f / (24 * n), (f / 24) % n, f % 24);
+            (0.5 + (-2.0 + i as f64 * h).hypot(-2.0 + j as f64 * h) + 0.1 * (k as f64 * 0.26).cos()) as f32
+        })
+        .collect();
+    let bytes = TableBuilder::new(TableKind::TrackingErrorBound, &axes)
+        .model(5, &[1.0, 1.5, 0.25])
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 0.4)
+        .scalar("value_at_origin", 0.6)
+        .section_f32(SectionKind::Value, &[n, n, 24], &values)
+        .build()
+        .unwrap();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let tracker = reachtab_runtime::tracker::Tracker::<3>::new(&table).unwrap().with_level(1.2).unwrap();
+    let tracker = tracker.with_band(0.3).unwrap();
+    let perf = reachtab_runtime::models::InputVec::new(&[0.2]);
+    let (mut inside, mut checksum) = (0usize, 0.0f32);
+    for i in 0..100_000u32 {
+        let t = i as f32 * 1e-3;
+        let r = 1.2 + 1.0 * (t * 0.7).sin(); // sometimes beyond the grid
+        let x = [r * t.cos(), r * t.sin(), t % std::f32::consts::TAU];
+        match tracker.blend(&x, &perf) {
+            Ok(s) => {
+                inside += usize::from(s.inside);
+                checksum += s.control.as_slice()[0] + s.weight;
+            }
+            Err(_) => checksum += 1.0,
+        }
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "the tracker allocated");
+    assert!(inside > 1000 && inside < 99_000, "both sides exercised: {inside}");
+    std::hint::black_box(checksum);
+}

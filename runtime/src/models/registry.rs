@@ -182,6 +182,17 @@ impl InputVec {
         }
         Self { values, len: M as u8 }
     }
+    /// From a slice of at most [`MAX_INPUTS`] entries (`None` if longer).
+    pub fn from_slice(v: &[f32]) -> Option<Self> {
+        if v.len() > MAX_INPUTS {
+            return None;
+        }
+        let mut values = [0.0; MAX_INPUTS];
+        for (o, i) in values.iter_mut().zip(v) {
+            *o = *i;
+        }
+        Some(Self { values, len: v.len() as u8 })
+    }
     /// The entries.
     pub fn as_slice(&self) -> &[f32] {
         self.values.get(..usize::from(self.len)).unwrap_or(&[])

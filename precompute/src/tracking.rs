@@ -1,0 +1,241 @@
+//! FaSTrack tracking problems (Herbert, Chen et al. 2017): a tracker with rich dynamics follows
+//! a planner with simple ones; in relative coordinates the tracker (control) plays against the
+//! planner's velocity plus a disturbance (adversary). The value `V(r)`, the max over time of
+//! the distance `l(r)` between the two in the position coordinates, is solved to convergence;
+//! its smallest level `teb = min V` is the tracking-error bound: from a relative state with
+//! `V(r) <= c`, `c >= teb`, the tracker's optimal control keeps the distance within `c`
+//! forever, whatever the planner and disturbance do.
+//!
+//! Pairs supported so far:
+//!
+//! | tracker | planner | relative state | relative model |
+//! |---|---|---|---|
+//! | `dubins_car` (speed `v`, turn rate `ω_max`) | `point` in (x, y), `\|v_i\| <= s_i` | (x_T - x_P, y_T - y_P, θ_T) | [`DubinsCar`](reachtab_runtime::models::DubinsCar) with `max_disturbance = s + d` |
+//!
+//! The planner's velocity enters the relative dynamics exactly like a disturbance on the
+//! tracker's position rates, so both become one adversary bounded by their sum per axis.
+//!
+//! What is computed from the converged value is [`Bound`]; where no bound can honestly be
+//! given (the value did not settle, or its level sets reach the grid's boundary, where the
+//! boundary condition and not the dynamics sets the value) the answer is a [`BoundError`] and
+//! no table is written.
+
+use crate::{Problem, Solution};
+use reachtab_runtime::models::ModelId;
+
+/// Cells of clearance the level set `V <= value_at_origin` must keep from every non-periodic
+/// boundary. Values within a few cells of the boundary come from the extrapolated ghost nodes
+/// (the WENO5 stencil reaches three nodes), not from the dynamics.
+pub const MIN_CLEARANCE_CELLS: usize = 3;
+
+/// A validated tracking problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tracking {
+    /// The tracker model.
+    pub tracker: ModelId,
+    /// The tracker's parameters, by name (without the disturbance).
+    pub tracker_params: Vec<(String, f64)>,
+    /// The planner's speed bound per position axis.
+    pub planner_max_speed: Vec<f64>,
+    /// The disturbance bound per position axis.
+    pub disturbance: Vec<f64>,
+    /// The grid axes that are position coordinates (where `l` measures distance).
+    pub position_axes: Vec<usize>,
+}
+
+impl Tracking {
+    /// One line naming the model pair, for the table's notes.
+    pub fn describe(&self) -> String {
+        let params: Vec<String> = self.tracker_params.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        format!(
+            "tracking: tracker {}({}) vs planner point(max_speed={:?}), disturbance {:?}; relative state = tracker - planner in position axes {:?}",
+            self.tracker.name(),
+            params.join(", "),
+            self.planner_max_speed,
+            self.disturbance,
+            self.position_axes
+        )
+    }
+}
+
+/// What the converged value gives: the bound and the facts behind it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bound {
+    /// The tracking-error bound `min V` (position units).
+    pub teb: f64,
+    /// Per position axis: the extent `max |r_i|` of the TEB set (never above `teb`).
+    pub per_axis: Vec<(String, f64)>,
+    /// `V` at zero relative position, maximized over the other axes: the bound for a tracker
+    /// that starts exactly at the planner.
+    pub value_at_origin: f64,
+    /// τ at which the convergence test passed.
+    pub converged_at: f64,
+    /// The change the convergence test saw over its last window.
+    pub residual: f64,
+    /// Fewest cells between the set `V <= value_at_origin` and a non-periodic boundary.
+    pub clearance_cells: usize,
+}
+
+impl Bound {
+    /// The scalars written into the table, with the names `inspect` shows.
+    pub fn scalars(&self) -> Vec<(String, f64)> {
+        let mut v = vec![("teb".to_string(), self.teb)];
+        v.extend(self.per_axis.iter().map(|(n, b)| (format!("teb_{n}"), *b)));
+        v.push(("value_at_origin".into(), self.value_at_origin));
+        v.push(("converged_at".into(), self.converged_at));
+        v.push(("residual".into(), self.residual));
+        v.push(("clearance_cells".into(), self.clearance_cells as f64));
+        v
+    }
+}
+
+/// Why a tracking solve gives no bound.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoundError {
+    /// The value kept changing up to the horizon.
+    #[error(
+        "no tracking-error bound: V did not settle within the horizon ({horizon} s, status {status}); \
+         either no level of V is invariant (the planner plus disturbance is faster than the tracker \
+         can follow: V grows without limit) or it converges more slowly than `solve.converge_tol` \
+         allows (raise `solve.horizon`)"
+    )]
+    NotConverged {
+        /// The horizon solved to.
+        horizon: f64,
+        /// How the solve ended.
+        status: &'static str,
+    },
+    /// A level set the bound relies on comes too close to the grid's edge.
+    #[error(
+        "no tracking-error bound: the set V <= {level:.4} (the bound from r = 0) reaches within {cells} \
+         cells of the {side} end of axis {axis} ({name}); there the boundary condition, not the \
+         dynamics, sets the value. Enlarge grid.lo/grid.hi along that axis (at least {MIN_CLEARANCE_CELLS} \
+         cells of clearance are needed)"
+    )]
+    Clipped {
+        /// The level whose set is too large.
+        level: f64,
+        /// Axis index.
+        axis: usize,
+        /// Axis name.
+        name: String,
+        /// `lower` or `upper`.
+        side: &'static str,
+        /// Cells of clearance found.
+        cells: usize,
+    },
+    /// The value holds NaN or infinities.
+    #[error("no tracking-error bound: the value is not finite everywhere (the solve diverged)")]
+    NotFinite,
+}
+
+/// The bound from a tracking problem's solution, or why there is none.
+pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Result<Bound, BoundError> {
+    let Some((converged_at, residual)) = solution.converged else {
+        return Err(BoundError::NotConverged { horizon: problem.solve.horizon, status: solution.status.name() });
+    };
+    let v = solution.values();
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(BoundError::NotFinite);
+    }
+    let grid = &problem.grid;
+    let axes = grid.axes();
+    let strides = grid.strides();
+    let spacing = grid.spacing();
+    let teb = v.iter().fold(f32::INFINITY, |m, &x| m.min(x)) as f64;
+    let value_at_origin = origin_value(problem, tracking, v);
+    let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
+    let name = |a: usize| names.get(a).map_or_else(|| format!("x{a}"), |s| s.to_string());
+
+    // Clearance of {V <= value_at_origin} from every non-periodic boundary.
+    let level = value_at_origin as f32;
+    let mut lo_idx = vec![usize::MAX; axes.len()];
+    let mut hi_idx = vec![0usize; axes.len()];
+    for (i, &x) in v.iter().enumerate() {
+        if x <= level {
+            for (k, ax) in axes.iter().enumerate() {
+                let j = (i / strides[k]) % ax.n as usize;
+                lo_idx[k] = lo_idx[k].min(j);
+                hi_idx[k] = hi_idx[k].max(j);
+            }
+        }
+    }
+    let mut clearance = usize::MAX;
+    for (k, ax) in axes.iter().enumerate() {
+        if ax.periodic {
+            continue;
+        }
+        let (below, above) = (lo_idx[k], ax.n as usize - 1 - hi_idx[k]);
+        let (cells, side) = if below <= above { (below, "lower") } else { (above, "upper") };
+        if cells < MIN_CLEARANCE_CELLS {
+            return Err(BoundError::Clipped { level: value_at_origin, axis: k, name: name(k), side, cells });
+        }
+        clearance = clearance.min(cells);
+    }
+
+    // Extent of the TEB set along each position axis. The set {V <= teb} is, on a grid, a
+    // single node (the minimum); its neighbourhood {V <= teb + tol} (tol the convergence
+    // tolerance: the value's own uncertainty) is what the extent is read from, half a cell
+    // added for the node spacing. With l the Euclidean distance, |r_i| <= l <= V, so the
+    // extent never exceeds teb and is capped there.
+    let tol = problem.solve.converge_tol.unwrap_or(0.0) as f32;
+    let near = teb as f32 + tol;
+    let per_axis = tracking
+        .position_axes
+        .iter()
+        .map(|&k| {
+            let mut ext = 0f64;
+            for (i, &x) in v.iter().enumerate() {
+                if x <= near {
+                    let j = (i / strides[k]) % axes[k].n as usize;
+                    let c = axes[k].lo + j as f64 * spacing[k];
+                    ext = ext.max(c.abs() + 0.5 * spacing[k]);
+                }
+            }
+            (name(k), ext.min(teb))
+        })
+        .collect();
+    Ok(Bound { teb, per_axis, value_at_origin, converged_at, residual, clearance_cells: clearance })
+}
+
+/// `V` at zero relative position, multilinear in the position axes, maximized over the nodes
+/// of the other axes.
+fn origin_value(problem: &Problem, tracking: &Tracking, v: &[f32]) -> f64 {
+    let grid = &problem.grid;
+    let axes = grid.axes();
+    let strides = grid.strides();
+    let spacing = grid.spacing();
+    // Cell and weight of 0 along each position axis (validation keeps 0 inside the domain).
+    let cells: Vec<(usize, usize, f64)> = tracking
+        .position_axes
+        .iter()
+        .map(|&k| {
+            let s = (0.0 - axes[k].lo) / spacing[k];
+            let j = (s.floor() as usize).min(axes[k].n as usize - 2);
+            (k, j, s - j as f64)
+        })
+        .collect();
+    let others: Vec<usize> = (0..axes.len()).filter(|k| !tracking.position_axes.contains(k)).collect();
+    let count: usize = others.iter().map(|&k| axes[k].n as usize).product();
+    let mut best = f64::NEG_INFINITY;
+    for mut o in 0..count {
+        let mut base = 0usize;
+        for &k in others.iter().rev() {
+            let n = axes[k].n as usize;
+            base += (o % n) * strides[k];
+            o /= n;
+        }
+        let mut sum = 0.0;
+        for corner in 0..1usize << cells.len() {
+            let (mut idx, mut w) = (base, 1.0);
+            for (b, &(k, j, t)) in cells.iter().enumerate() {
+                let up = corner >> b & 1 == 1;
+                idx += (j + usize::from(up)) * strides[k];
+                w *= if up { t } else { 1.0 - t };
+            }
+            sum += w * f64::from(v[idx]);
+        }
+        best = best.max(sum);
+    }
+    best
+}

@@ -1,0 +1,230 @@
+//! FaSTrack's tracking controller (Herbert, Chen et al. 2017) at run time, on a
+//! tracking-error-bound table.
+//!
+//! The table holds `V(r)`, the largest distance between tracker and planner the planner and
+//! disturbance can force from relative state `r` when the tracker plays optimally, and its
+//! smallest level `teb`. For any level `c >= teb` the set `{V <= c}` is invariant under the
+//! optimal tracking control, so a tracker whose relative state starts in it stays within
+//! distance `c` of the planner. The tracker's control is bang-bang from the gradient of `V`.
+//!
+//! **Priority band.** FaSTrack needs the optimal (safety) control only at the edge of the
+//! invariant set; inside, any controller may drive. With a band of width `b > 0` the command
+//! is the caller's performance control where `V(r) <= c - b`, the optimal control where
+//! `V(r) >= c`, and their convex blend `(1 - λ) u_perf + λ u_opt`, `λ = (V - (c - b)) / b`, in
+//! between. A blend of two commands inside the control box stays inside it, and at the edge of
+//! the set the command is purely optimal, so the set stays invariant (up to the sampling
+//! period, which is what the band's width absorbs). The band needs room: `c - b >= teb`, since
+//! below `teb` there is no state.
+//!
+//! ```no_run
+//! use reachtab_runtime::{Table, models::InputVec, tracker::Tracker};
+//! # fn bytes() -> &'static [u8] { &[] }
+//! let table = Table::from_bytes(bytes())?;
+//! let tracker = Tracker::<3>::new(&table)?            // level = the table's teb
+//!     .with_level(1.1)?                                // keep within 1.1 m instead
+//!     .with_band(0.2)?;                                // performance control below V = 0.9
+//! # let (tracker_state, planner_state) = ([0.1f32, 0.0, 0.3], [0.0f32, 0.0]);
+//! let r = [tracker_state[0] - planner_state[0], tracker_state[1] - planner_state[1], tracker_state[2]];
+//! let step = tracker.blend(&r, &InputVec::new(&[0.3]))?; // one value-and-gradient read
+//! let turn_rate = step.control.as_slice()[0];
+//! # Ok::<(), Box<dyn core::error::Error>>(())
+//! ```
+
+use crate::models::InputVec;
+use crate::value_table::{DomainPolicy, QueryError, ValueTable, ViewError};
+use core::fmt;
+use reachtab_tables::{Role, Table, TableKind};
+
+/// Why a tracker cannot be built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TrackerError {
+    /// The table cannot be viewed with this many axes.
+    View(ViewError),
+    /// The table is not a tracking-error-bound table.
+    NotTracking {
+        /// The kind found.
+        found: &'static str,
+    },
+    /// A scalar every tracking table carries is missing or not finite.
+    Scalar {
+        /// Its name.
+        name: &'static str,
+    },
+    /// The table records no model, so there is no optimal control.
+    NoModel,
+    /// The tracker (control) must minimize the value.
+    Roles {
+        /// The control's role in the table.
+        control: Role,
+    },
+    /// The level must be finite and at least the table's `teb`.
+    Level {
+        /// Level asked for.
+        level: f32,
+        /// The table's bound.
+        teb: f32,
+    },
+    /// The band must be finite, non-negative and leave `level - band >= teb`.
+    Band {
+        /// Band asked for.
+        band: f32,
+        /// The level it is below.
+        level: f32,
+        /// The table's bound.
+        teb: f32,
+    },
+}
+
+impl fmt::Display for TrackerError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::View(e) => write!(f, "cannot view the table: {e}"),
+            Self::NotTracking { found } => write!(f, "a tracker needs a tracking_error_bound table, not {found}"),
+            Self::Scalar { name } => write!(f, "the table lacks a finite scalar `{name}`"),
+            Self::NoModel => write!(f, "the table records no model, so no optimal tracking control"),
+            Self::Roles { control } => {
+                write!(f, "the tracker (control) must minimize the tracking error; the table has it {control:?}")
+            }
+            Self::Level { level, teb } => {
+                write!(f, "level {level} is below the table's tracking-error bound {teb} (no state is that close)")
+            }
+            Self::Band { band, level, teb } => write!(
+                f,
+                "band {band} below level {level} reaches under the tracking-error bound {teb}; use 0 <= band <= level - teb"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for TrackerError {}
+
+impl From<ViewError> for TrackerError {
+    fn from(e: ViewError) -> Self {
+        Self::View(e)
+    }
+}
+
+/// One tick of the tracker.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackStep {
+    /// The command to apply.
+    pub control: InputVec,
+    /// `V` at the relative state: the largest tracking error that can still be forced.
+    pub value: f32,
+    /// Whether the relative state is in the invariant set `{V <= level}`.
+    pub inside: bool,
+    /// The optimal control's share of the command: 0 pure performance, 1 pure optimal.
+    pub weight: f32,
+}
+
+/// The tracking controller on a `D`-axis tracking-error-bound table (no allocation; one
+/// value-and-gradient read per tick). Relative states outside the grid are an error
+/// ([`QueryError::OutOfDomain`]): the table says nothing there, and the caller must decide
+/// (stop the planner, brake, replan).
+#[derive(Clone, Copy, Debug)]
+pub struct Tracker<'a, const D: usize> {
+    table: ValueTable<'a, D>,
+    teb: f32,
+    value_at_origin: f32,
+    level: f32,
+    band: f32,
+}
+
+impl<'a, const D: usize> Tracker<'a, D> {
+    /// A tracker keeping the table's own bound (`level = teb`, no band).
+    pub fn new(table: &Table<'a>) -> Result<Self, TrackerError> {
+        if table.kind() != TableKind::TrackingErrorBound {
+            return Err(TrackerError::NotTracking { found: table.kind().name() });
+        }
+        let view = ValueTable::<D>::new(table)?.with_policy(DomainPolicy::Reject);
+        if view.model().is_none() {
+            return Err(TrackerError::NoModel);
+        }
+        let (control, _) = view.roles();
+        if control != Role::Minimize {
+            return Err(TrackerError::Roles { control });
+        }
+        let scalar = |name: &'static str| {
+            table.scalar(name).filter(|v| v.is_finite()).map(|v| v as f32).ok_or(TrackerError::Scalar { name })
+        };
+        let teb = scalar("teb")?;
+        let value_at_origin = scalar("value_at_origin")?;
+        Ok(Self { table: view, teb, value_at_origin, level: teb, band: 0.0 })
+    }
+
+    /// The same tracker keeping level `level >= teb` (e.g. [`value_at_origin`](Self::value_at_origin)
+    /// for a tracker that starts at the planner). The band is kept if it still fits.
+    pub fn with_level(mut self, level: f32) -> Result<Self, TrackerError> {
+        if !(level.is_finite() && level >= self.teb) {
+            return Err(TrackerError::Level { level, teb: self.teb });
+        }
+        if level - self.band < self.teb {
+            return Err(TrackerError::Band { band: self.band, level, teb: self.teb });
+        }
+        self.level = level;
+        Ok(self)
+    }
+
+    /// The same tracker with a priority band of width `band` below its level (0: always the
+    /// optimal control).
+    pub fn with_band(mut self, band: f32) -> Result<Self, TrackerError> {
+        if !(band.is_finite() && band >= 0.0 && self.level - band >= self.teb) {
+            return Err(TrackerError::Band { band, level: self.level, teb: self.teb });
+        }
+        self.band = band;
+        Ok(self)
+    }
+
+    /// The table's tracking-error bound (smallest invariant level).
+    pub fn teb(&self) -> f32 {
+        self.teb
+    }
+
+    /// `V` at zero relative position: the bound for a tracker started at the planner.
+    pub fn value_at_origin(&self) -> f32 {
+        self.value_at_origin
+    }
+
+    /// The level this tracker keeps.
+    pub fn level(&self) -> f32 {
+        self.level
+    }
+
+    /// The value table underneath.
+    pub fn table(&self) -> &ValueTable<'a, D> {
+        &self.table
+    }
+
+    /// Whether relative state `r` is in the invariant set `{V <= level}`.
+    pub fn is_inside(&self, r: &[f32; D]) -> Result<bool, QueryError> {
+        Ok(self.table.value(r)? <= self.level)
+    }
+
+    /// The optimal tracking control at `r` (the band is ignored).
+    pub fn control(&self, r: &[f32; D]) -> Result<TrackStep, QueryError> {
+        let s = self.table.value_and_gradient(r)?;
+        let control = self.table.optimal_control_for(r, &s.gradient)?;
+        Ok(TrackStep { control, value: s.value, inside: s.value <= self.level, weight: 1.0 })
+    }
+
+    /// The command at `r` given the performance controller's `performance` (see the band in
+    /// the module docs). `performance` must have the model's control dimension and lie in its
+    /// control box; a wrong length is answered with the optimal control alone.
+    pub fn blend(&self, r: &[f32; D], performance: &InputVec) -> Result<TrackStep, QueryError> {
+        let s = self.table.value_and_gradient(r)?;
+        let optimal = self.table.optimal_control_for(r, &s.gradient)?;
+        let inside = s.value <= self.level;
+        let weight =
+            if self.band > 0.0 { ((s.value - (self.level - self.band)) / self.band).clamp(0.0, 1.0) } else { 1.0 };
+        let (o, p) = (optimal.as_slice(), performance.as_slice());
+        if weight >= 1.0 || o.len() != p.len() {
+            return Ok(TrackStep { control: optimal, value: s.value, inside, weight: 1.0 });
+        }
+        let mut mixed = [0f32; crate::models::MAX_INPUTS];
+        for ((m, &a), &b) in mixed.iter_mut().zip(o).zip(p) {
+            *m = b + weight * (a - b);
+        }
+        let control = InputVec::from_slice(mixed.get(..o.len()).unwrap_or(&[])).unwrap_or(optimal);
+        Ok(TrackStep { control, value: s.value, inside, weight })
+    }
+}

@@ -1,0 +1,119 @@
+//! The FaSTrack tracker on synthetic tracking tables whose value is known in closed form:
+//! the bang-bang control it reads from the gradient, the priority band's blend, the invariant
+//! set test, and the clear errors for tables, levels and bands it cannot use.
+
+use reachtab_runtime::models::InputVec;
+use reachtab_runtime::tracker::{Tracker, TrackerError};
+use reachtab_runtime::*;
+use reachtab_tables::{AlignedBytes, TableBuilder};
+use std::f64::consts::TAU;
+
+const TEB: f64 = 0.5;
+const C: f64 = 0.2;
+
+/// A Dubins tracking table on [-2, 2]^2 x [0, 2π) with `V = TEB + |(x, y)| + C (1 - cos θ)`:
+/// its minimum `TEB` at r = 0, θ = 0, and `∂V/∂θ = C sin θ`.
+fn table(kind: TableKind, control: Role, scalars: &[(&str, f64)]) -> AlignedBytes {
+    let (n, nt) = (81u64, 48u64);
+    let axes = [Axis::bounded(-2.0, 2.0, n), Axis::bounded(-2.0, 2.0, n), Axis::periodic(0.0, TAU, nt)];
+    let dx = 4.0 / (n - 1) as f64;
+    let mut values = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..nt {
+                let (x, y, th) = (-2.0 + i as f64 * dx, -2.0 + j as f64 * dx, k as f64 * TAU / nt as f64);
+                values.push((TEB + x.hypot(y) + C * (1.0 - th.cos())) as f32);
+            }
+        }
+    }
+    let mut b = TableBuilder::new(kind, &axes).model(5, &[1.0, 1.5, 0.25]).roles(control, Role::Maximize).section_f32(
+        SectionKind::Value,
+        &[n, n, nt],
+        &values,
+    );
+    for (name, v) in scalars {
+        b = b.scalar(name, *v);
+    }
+    b.build().unwrap()
+}
+
+fn tracking() -> AlignedBytes {
+    table(TableKind::TrackingErrorBound, Role::Minimize, &[("teb", TEB), ("value_at_origin", TEB)])
+}
+
+#[test]
+fn the_control_is_bang_bang_against_the_heading_gradient() {
+    let bytes = tracking();
+    let t = Table::from_bytes(&bytes).unwrap();
+    let tr = Tracker::<3>::new(&t).unwrap();
+    assert_eq!((tr.teb(), tr.level(), tr.value_at_origin()), (0.5, 0.5, 0.5));
+    // dV/dθ = C sin θ > 0 for θ in (0, π): turning down (ω = -1.5) lowers V; < 0 beyond π.
+    for (th, want) in [(0.8f32, -1.5f32), (2.0, -1.5), (4.0, 1.5), (5.5, 1.5)] {
+        let s = tr.control(&[0.3, -0.2, th]).unwrap();
+        assert_eq!(s.control.as_slice(), &[want], "θ = {th}");
+        let exact = TEB + 0.3f64.hypot(0.2) + C * (1.0 - f64::from(th).cos());
+        assert!((f64::from(s.value) - exact).abs() < 2e-3, "V at θ = {th}: {} vs {exact}", s.value);
+        assert!(!s.inside && s.weight == 1.0);
+    }
+}
+
+#[test]
+fn the_band_blends_performance_into_optimal_control_linearly_in_v() {
+    let bytes = tracking();
+    let t = Table::from_bytes(&bytes).unwrap();
+    let tr = Tracker::<3>::new(&t).unwrap().with_level(1.0).unwrap().with_band(0.2).unwrap();
+    let perf = InputVec::new(&[0.4]);
+    // Along the x axis at θ = π/2 (dV/dθ = C > 0, so the optimal turn is -1.5):
+    // V = 0.5 + x + 0.2, so V = 0.8 (band's bottom) at x = 0.1 and V = 1.0 (level) at x = 0.3.
+    for (x, weight) in [(0.05f32, 0.0f32), (0.15, 0.25), (0.2, 0.5), (0.25, 0.75), (0.35, 1.0)] {
+        let s = tr.blend(&[x, 0.0, std::f32::consts::FRAC_PI_2], &perf).unwrap();
+        assert!((s.weight - weight).abs() < 0.01, "weight at x = {x}: {}", s.weight);
+        let want = 0.4 + s.weight * (-1.5 - 0.4);
+        assert!((s.control.as_slice()[0] - want).abs() < 1e-5, "control at x = {x}: {:?}", s.control);
+        assert!(s.control.as_slice()[0].abs() <= 1.5, "the blend stays in the control box");
+        assert_eq!(s.inside, x < 0.3, "inside at x = {x}");
+        assert_eq!(tr.is_inside(&[x, 0.0, std::f32::consts::FRAC_PI_2]).unwrap(), x < 0.3);
+    }
+    // Without a band: always the optimal control.
+    let plain = Tracker::<3>::new(&t).unwrap().with_level(1.0).unwrap();
+    let s = plain.blend(&[0.05, 0.0, std::f32::consts::FRAC_PI_2], &perf).unwrap();
+    assert_eq!((s.weight, s.control.as_slice()), (1.0, &[-1.5f32][..]));
+}
+
+#[test]
+fn relative_states_beyond_the_grid_are_errors() {
+    let bytes = tracking();
+    let t = Table::from_bytes(&bytes).unwrap();
+    let tr = Tracker::<3>::new(&t).unwrap();
+    assert!(matches!(tr.control(&[2.5, 0.0, 0.0]), Err(QueryError::OutOfDomain { axis: 0 })));
+    assert!(matches!(tr.is_inside(&[0.0, -2.01, 0.0]), Err(QueryError::OutOfDomain { axis: 1 })));
+    assert!(matches!(tr.blend(&[f32::NAN, 0.0, 0.0], &InputVec::new(&[0.0])), Err(QueryError::NonFiniteState { .. })));
+}
+
+#[test]
+fn unusable_tables_levels_and_bands_are_refused() {
+    let scalars = [("teb", TEB), ("value_at_origin", TEB)];
+    let plain = table(TableKind::ValueFunction, Role::Minimize, &scalars);
+    let t = Table::from_bytes(&plain).unwrap();
+    assert_eq!(Tracker::<3>::new(&t).unwrap_err(), TrackerError::NotTracking { found: "value_function" });
+    let wrong_role = table(TableKind::TrackingErrorBound, Role::Maximize, &scalars);
+    let t = Table::from_bytes(&wrong_role).unwrap();
+    assert_eq!(Tracker::<3>::new(&t).unwrap_err(), TrackerError::Roles { control: Role::Maximize });
+    let no_teb = table(TableKind::TrackingErrorBound, Role::Minimize, &[("value_at_origin", TEB)]);
+    let t = Table::from_bytes(&no_teb).unwrap();
+    assert_eq!(Tracker::<3>::new(&t).unwrap_err(), TrackerError::Scalar { name: "teb" });
+    let good = tracking();
+    let t = Table::from_bytes(&good).unwrap();
+    assert!(matches!(Tracker::<2>::new(&t), Err(TrackerError::View(_))));
+    let tr = Tracker::<3>::new(&t).unwrap();
+    assert!(matches!(tr.with_level(0.4), Err(TrackerError::Level { .. })));
+    assert!(matches!(tr.with_level(f32::NAN), Err(TrackerError::Level { .. })));
+    assert!(matches!(tr.with_band(0.1), Err(TrackerError::Band { .. })), "no room below teb");
+    let wide = tr.with_level(1.0).unwrap();
+    assert!(wide.with_band(0.5).is_ok() && wide.with_band(0.51).is_err() && wide.with_band(-0.1).is_err());
+    // Lowering the level under a band that no longer fits is refused too.
+    assert!(matches!(wide.with_band(0.4).unwrap().with_level(0.8), Err(TrackerError::Band { .. })));
+    for e in [TrackerError::NoModel, TrackerError::Level { level: 0.4, teb: 0.5 }] {
+        assert!(!e.to_string().is_empty());
+    }
+}
