@@ -144,9 +144,55 @@ fn supervisor(c: &mut Criterion) {
     g.finish();
 }
 
+/// The FaSTrack tracker per tick on a Dubins tracking table of the shipped spec's size
+/// (81 x 81 x 61): the optimal control alone, and blended with a performance command in a
+/// priority band.
+fn tracker(c: &mut Criterion) {
+    use reachtab_runtime::models::InputVec;
+    use reachtab_runtime::tracker::Tracker;
+    let tau = std::f64::consts::TAU;
+    let axes = [Axis::bounded(-2.5, 2.5, 81), Axis::bounded(-2.5, 2.5, 81), Axis::periodic(0.0, tau, 61)];
+    let h = 5.0 / 80.0;
+    let values: Vec<f32> = (0..81 * 81 * 61)
+        .map(|f| {
+            let (i, j, k) = (f / (81 * 61), (f / 61) % 81, f % 61);
+            let (x, y) = (-2.5 + i as f64 * h, -2.5 + j as f64 * h);
+            (1.4 + x.hypot(y) + 0.1 * (k as f64 * tau / 61.0).cos()) as f32
+        })
+        .collect();
+    let bytes = TableBuilder::new(TableKind::TrackingErrorBound, &axes)
+        .model(ModelId::DubinsCar as u32, &[1.0, 1.5, 0.25])
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 1.3)
+        .scalar("value_at_origin", 1.5)
+        .section_f32(SectionKind::Value, &[81, 81, 61], &values)
+        .build()
+        .expect("bench table");
+    let table = Table::from_bytes(&bytes).expect("valid");
+    let xs = states::<3>(&axes);
+    let plain = Tracker::<3>::new(&table).expect("tracker");
+    let banded = plain.with_level(2.5).and_then(|t| t.with_band(0.8)).expect("band");
+    let perf = InputVec::new(&[0.3]);
+    let mut g = c.benchmark_group("tracker");
+    let mut i = 0usize;
+    g.bench_function("control, dubins 81x81x61", |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            black_box(plain.control(black_box(&xs[i])))
+        })
+    });
+    g.bench_function("blend in band, dubins 81x81x61", |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            black_box(banded.blend(black_box(&xs[i]), &perf))
+        })
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = runtime, supervisor
+    targets = runtime, supervisor, tracker
 }
 criterion_main!(benches);
