@@ -21,6 +21,50 @@ enum Study {
     /// against a pursuer (needs a table from specs/pursuit_evasion.toml). Exit code 1 if any
     /// trial collides.
     PursuitEvasion(PeArgs),
+    /// FaSTrack planning with the bound: a Dubins car tracks an A* planner through random box
+    /// worlds, obstacles inflated by the table's bound (needs a table from
+    /// specs/fastrack_dubins*.toml). Exit code 1 if any run collides.
+    Fastrack(FtArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum AdversaryArg {
+    /// The table's worst-case disturbance, from its gradient.
+    Optimal,
+    /// Random disturbances, redrawn at random times.
+    Random,
+}
+
+#[derive(clap::Args)]
+struct FtArgs {
+    /// The tracking-error-bound table (.rtab).
+    #[arg(long)]
+    table: PathBuf,
+    /// Number of runs (one random world each).
+    #[arg(long, default_value_t = 100)]
+    runs: usize,
+    /// Seed of the worlds, starts and random disturbances.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The disturbance on the car (only where the table was solved with one).
+    #[arg(long, value_enum, default_value = "optimal")]
+    adversary: AdversaryArg,
+    /// Obstacles per world.
+    #[arg(long, default_value_t = 8)]
+    obstacles: usize,
+    /// The tracker keeps V <= teb + MARGIN, and obstacles are inflated by that (m).
+    #[arg(long, default_value_t = 0.05)]
+    margin: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t)]
+    format: Format,
+    /// Draw one run: obstacles (dark), their inflation (light grey), the TEB tube around the
+    /// planner (light blue), the planner's path (black) and the car's (blue).
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// Which run to draw.
+    #[arg(long, default_value_t = 0)]
+    png_run: usize,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -81,6 +125,7 @@ struct PeArgs {
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     match args.study {
         Study::PursuitEvasion(a) => pursuit_evasion(a),
+        Study::Fastrack(a) => fastrack(a),
     }
 }
 
@@ -143,6 +188,116 @@ fn pursuit_evasion(a: PeArgs) -> anyhow::Result<Outcome> {
     Ok(if report.collisions == 0 { Outcome::Success } else { Outcome::Shortfall })
 }
 
+fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
+    use reachtab_precompute::fastrack_world::{Disturbance, RunTrace, WorldConfig, run_worlds};
+    anyhow::ensure!(a.runs > 0, "--runs must be at least 1");
+    anyhow::ensure!(a.margin.is_finite() && a.margin >= 0.0, "--margin must be finite and >= 0");
+    anyhow::ensure!(a.png.is_none() || a.png_run < a.runs, "--png-run {} but only {} runs", a.png_run, a.runs);
+    let file = TableFile::open(&a.table)?;
+    let table = file.table();
+    let cfg = WorldConfig {
+        runs: a.runs,
+        seed: a.seed,
+        disturbance: match a.adversary {
+            AdversaryArg::Optimal => Disturbance::Optimal,
+            AdversaryArg::Random => Disturbance::Random,
+        },
+        obstacles: a.obstacles,
+        margin: a.margin,
+        ..WorldConfig::default()
+    };
+    let mut trace = RunTrace::default();
+    let t0 = Instant::now();
+    let report = run_worlds(&table, &cfg, a.png.as_ref().map(|_| (a.png_run, &mut trace)))
+        .with_context(|| format!("{}", a.table.display()))?;
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(png) = &a.png {
+        draw_world(&trace, report.level, report.teb, png)?;
+    }
+    match a.format {
+        Format::Json => println!(
+            "{}",
+            serde_json::json!({
+                "runs": report.runs,
+                "collisions": report.collisions,
+                "max_tracking_error": report.max_tracking_error,
+                "teb": report.teb,
+                "level": report.level,
+                "replan_ms_median": report.replan_ms_median,
+                "replan_ms_max": report.replan_ms_max,
+                "replans": report.replans,
+                "goals_reached": report.goals_reached,
+                "left_table": report.left_table,
+                "mean_time_to_goal": report.mean_time_to_goal,
+            })
+        ),
+        Format::Text => {
+            println!(
+                "fastrack: {} runs in {:.0} x {:.0} m worlds with {} boxes, {:?} disturbance",
+                report.runs, cfg.size[0], cfg.size[1], cfg.obstacles, cfg.disturbance
+            );
+            println!("  collisions           {}", report.collisions);
+            println!("  goals reached        {} (mean {:.1} s)", report.goals_reached, report.mean_time_to_goal);
+            println!("  max tracking error   {:.4} m", report.max_tracking_error);
+            println!(
+                "  teb / level kept     {:.4} / {:.4} m (obstacles inflated by the level)",
+                report.teb, report.level
+            );
+            println!(
+                "  replans              {} (median {:.2} ms, max {:.2} ms)",
+                report.replans, report.replan_ms_median, report.replan_ms_max
+            );
+            if report.left_table > 0 {
+                println!("  left the table       {}", report.left_table);
+            }
+            println!("  {:.2} s wall", wall);
+        }
+    }
+    Ok(if report.collisions == 0 && report.left_table == 0 { Outcome::Success } else { Outcome::Shortfall })
+}
+
+fn draw_world(
+    trace: &reachtab_precompute::fastrack_world::RunTrace,
+    level: f64,
+    teb: f64,
+    path: &Path,
+) -> anyhow::Result<()> {
+    let world = trace.world.as_ref().context("no run traced")?;
+    let w = 1000usize;
+    let scale = w as f64 / world.size[0];
+    let h = (world.size[1] * scale).ceil() as usize;
+    let mut c = Canvas { w, h, rgb: vec![255; w * h * 3], lo: [0.0, 0.0], scale };
+    // The tube: discs of radius `level` around the planner (light blue), drawn first.
+    let tube = [222, 235, 247];
+    for p in trace.planner.iter().step_by(2) {
+        let (x, y) = c.px(*p);
+        c.dot(x, y, level * scale, tube);
+    }
+    for o in &world.obstacles {
+        c.rect(o.inflated([level, level]).lo, o.inflated([level, level]).hi, [215, 215, 215]);
+    }
+    for o in &world.obstacles {
+        c.rect(o.lo, o.hi, [90, 90, 90]);
+    }
+    for win in trace.planner.windows(2) {
+        c.line(win[0], win[1], 2.0, [30, 30, 30]);
+    }
+    for win in trace.car.windows(2) {
+        c.line(win[0], win[1], 2.5, [33, 102, 172]);
+    }
+    // The bound's circle (radius teb) at the end, for scale.
+    if let Some(p) = trace.planner.last() {
+        c.ring(*p, teb * scale, [33, 102, 172]);
+    }
+    c.ring(world.start, 6.0, [30, 30, 30]);
+    c.ring(world.goal, 6.0, [0, 140, 0]);
+    if let Some(q) = trace.collision {
+        let (x, y) = c.px(q);
+        c.dot(x, y, 8.0, [215, 48, 39]);
+    }
+    c.save(path)
+}
+
 /// A small RGB canvas with world coordinates.
 struct Canvas {
     w: usize,
@@ -178,6 +333,29 @@ impl Canvas {
             let t = i as f64 / n as f64;
             self.dot(x0 + t * (x1 - x0), y0 + t * (y1 - y0), width / 2.0, c);
         }
+    }
+
+    /// A box filled with `c`.
+    fn rect(&mut self, lo: [f64; 2], hi: [f64; 2], c: [u8; 3]) {
+        let ((x0, y1), (x1, y0)) = (self.px(lo), self.px(hi));
+        let clamp = |v: f64, n: usize| v.round().clamp(0.0, n as f64) as usize;
+        for y in clamp(y0, self.h)..clamp(y1, self.h) {
+            for x in clamp(x0, self.w)..clamp(x1, self.w) {
+                let i = (y * self.w + x) * 3;
+                self.rgb[i..i + 3].copy_from_slice(&c);
+            }
+        }
+    }
+
+    fn save(&self, path: &Path) -> anyhow::Result<()> {
+        let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.w as u32, self.h as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut writer = enc.write_header().context("writing PNG header")?;
+        writer.write_image_data(&self.rgb).context("writing PNG data")?;
+        writer.finish().context("finishing PNG")?;
+        Ok(())
     }
 
     fn ring(&mut self, p: [f64; 2], r: f64, c: [u8; 3]) {

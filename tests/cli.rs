@@ -501,3 +501,34 @@ fn a_tracking_solve_without_a_bound_exits_1_and_writes_nothing() {
         assert!(!out.exists() && !dir.path("fast.rtab.ckpt").exists());
     }
 }
+
+#[test]
+fn simulate_fastrack_plans_around_inflated_obstacles_without_collisions() {
+    let dir = Dir::new("track-sim");
+    let spec = dir.path("track.toml");
+    std::fs::write(&spec, tracking_spec(0.25, 3.0)).unwrap();
+    let table = dir.path("track.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", table.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = dir.path("world.png");
+    let args = ["simulate", "fastrack", "--table", table.to_str().unwrap(), "--runs", "6", "--seed", "3"];
+    let o = run(&[&args[..], &["--format", "json", "--png", png.to_str().unwrap()]].concat());
+    no_panic(&o);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for f in ["runs", "collisions", "max_tracking_error", "teb", "replan_ms_median"] {
+        assert!(v[f].is_number(), "field {f} missing: {v}");
+    }
+    assert_eq!((v["runs"].as_u64(), v["collisions"].as_u64()), (Some(6), Some(0)), "{v}");
+    let (err, level) = (v["max_tracking_error"].as_f64().unwrap(), v["level"].as_f64().unwrap());
+    assert!(err <= level + 0.07, "tracking error {err} beyond the level kept {level}: {v}");
+    assert!(v["goals_reached"].as_u64().unwrap() >= 4, "{v}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // Not a tracking table: a clear error, exit 2.
+    let di = solved(&dir);
+    let o = run(&["simulate", "fastrack", "--table", di.to_str().unwrap(), "--runs", "1"]);
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("tracking_error_bound"), "{}", stderr(&o));
+}

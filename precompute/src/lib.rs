@@ -5,6 +5,7 @@
 //! [`Solution`], not an error; errors are bad input and I/O.
 
 pub mod checkpoint;
+pub mod fastrack_world;
 pub mod grid;
 pub mod problem;
 pub mod pursuit_evasion;
@@ -230,6 +231,15 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
         Some(bound) => {
             for (name, v) in bound.scalars() {
                 b = b.scalar(&name, v);
+            }
+            // The model pair's bounds, for studies that rebuild the planner and disturbance.
+            if let Some(t) = &problem.tracking {
+                let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
+                for (i, &k) in t.position_axes.iter().enumerate() {
+                    let axis = names.get(k).copied().unwrap_or("?");
+                    b = b.scalar(&format!("planner_max_speed_{axis}"), t.planner_max_speed[i]);
+                    b = b.scalar(&format!("disturbance_{axis}"), t.disturbance[i]);
+                }
             }
         }
         None => {

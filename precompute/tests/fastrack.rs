@@ -192,3 +192,26 @@ fn tracking_specs_that_do_not_fit_are_refused_at_the_key() {
         assert!(e.to_string().contains(words), "{e}");
     }
 }
+
+#[test]
+fn planning_with_the_inflated_bound_never_collides_in_1000_worlds() {
+    use reachtab_precompute::fastrack_world::{Disturbance, WorldConfig, run_worlds};
+    // The disturbed spec: the car also fights 0.05 m/s per axis, here the table's worst case.
+    let bytes = table_of(include_str!("../../specs/fastrack_dubins_disturbed.toml"));
+    let t = Table::from_bytes(&bytes).unwrap();
+    let cfg = WorldConfig {
+        runs: 1000,
+        seed: 2,
+        disturbance: Disturbance::Optimal,
+        obstacles: 5,
+        size: [16.0, 11.0],
+        max_time: 120.0,
+        ..WorldConfig::default()
+    };
+    let r = run_worlds(&t, &cfg, None).unwrap();
+    assert_eq!((r.runs, r.collisions, r.left_table), (1000, 0, 0), "{r:?}");
+    // Starts have V(r0) <= teb + 0.05 = the level kept; one cell (0.0625 m) of tolerance.
+    assert!(r.max_tracking_error <= r.level + 0.0625, "{r:?}");
+    assert!(r.goals_reached >= 950, "the planner does get through: {r:?}");
+    assert!(r.replan_ms_median > 0.0 && r.replans >= 1000, "{r:?}");
+}

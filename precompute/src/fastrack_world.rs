@@ -1,0 +1,584 @@
+//! Planning with the bound: a Dubins car follows a point planner through a 2D world of box
+//! obstacles. The planner runs A* on a lattice over the obstacles it has sensed, inflated by
+//! the level the tracker keeps (per axis: a box inflation, which contains the TEB set since
+//! |r_i| <= V), shortcuts the lattice path, follows it at its speed bound, and replans every
+//! second and whenever a newly sensed obstacle blocks its path. The car applies the runtime
+//! [`Tracker`]'s control; a disturbance on its position rates (when the table was solved with
+//! one) is the table's worst case or random. Collisions are counted in continuous time against
+//! the true (uninflated) obstacles and the world's walls.
+
+use crate::rng::SplitMix64;
+use reachtab_runtime::models::Model;
+use reachtab_runtime::tracker::Tracker;
+use reachtab_runtime::{QueryError, Table};
+use std::collections::BinaryHeap;
+use std::time::Instant;
+
+/// An axis-aligned box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rect {
+    /// Lower corner.
+    pub lo: [f64; 2],
+    /// Upper corner.
+    pub hi: [f64; 2],
+}
+
+impl Rect {
+    /// Whether `p` is inside (closed).
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        (0..2).all(|k| p[k] >= self.lo[k] && p[k] <= self.hi[k])
+    }
+    /// Grown by `m[k]` along each axis.
+    pub fn inflated(&self, m: [f64; 2]) -> Rect {
+        Rect { lo: [self.lo[0] - m[0], self.lo[1] - m[1]], hi: [self.hi[0] + m[0], self.hi[1] + m[1]] }
+    }
+    /// Euclidean distance from `p` (0 inside).
+    pub fn distance(&self, p: [f64; 2]) -> f64 {
+        let d = |k: usize| (self.lo[k] - p[k]).max(p[k] - self.hi[k]).max(0.0);
+        d(0).hypot(d(1))
+    }
+    /// Whether the segment `a`-`b` meets the box (slab test).
+    pub fn hits_segment(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for k in 0..2 {
+            let d = b[k] - a[k];
+            if d.abs() < 1e-12 {
+                if a[k] < self.lo[k] || a[k] > self.hi[k] {
+                    return false;
+                }
+            } else {
+                let (mut s, mut e) = ((self.lo[k] - a[k]) / d, (self.hi[k] - a[k]) / d);
+                if s > e {
+                    std::mem::swap(&mut s, &mut e);
+                }
+                t0 = t0.max(s);
+                t1 = t1.min(e);
+                if t0 > t1 {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+/// The world: a walled rectangle `[0, size]` with box obstacles, a start and a goal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct World {
+    /// Extent (m).
+    pub size: [f64; 2],
+    /// The obstacles.
+    pub obstacles: Vec<Rect>,
+    /// The planner's start.
+    pub start: [f64; 2],
+    /// The planner's goal.
+    pub goal: [f64; 2],
+}
+
+impl World {
+    /// A seeded random world: `count` boxes of 0.8-3 m sides, a start near the left wall and
+    /// a goal near the right one, both at least `clearance` from every box and wall, and a path
+    /// between them for a planner that knew every box (inflated by `clearance - 0.5`, on a
+    /// 0.2 m lattice). `None` if 1000 draws found none (the world is too small or crowded).
+    pub fn random(seed: u64, count: usize, size: [f64; 2], clearance: f64) -> Option<World> {
+        let mut rng = SplitMix64::new(seed);
+        let mut u = |a: f64, b: f64| a + (b - a) * rng.next_f64();
+        if size[0] < 4.0 * clearance || size[1] < 2.0 * clearance {
+            return None;
+        }
+        for _ in 0..1000 {
+            let obstacles: Vec<Rect> = (0..count)
+                .map(|_| {
+                    let (w, h) = (u(0.8, 3.0), u(0.8, 3.0));
+                    let (x, y) = (u(0.15 * size[0], 0.85 * size[0] - w), u(0.0, size[1] - h));
+                    Rect { lo: [x, y], hi: [x + w, y + h] }
+                })
+                .collect();
+            let start = [clearance + u(0.0, 0.05) * size[0], u(clearance, size[1] - clearance)];
+            let goal = [size[0] - clearance - u(0.0, 0.05) * size[0], u(clearance, size[1] - clearance)];
+            let w = World { size, obstacles, start, goal };
+            let inflate = (clearance - 0.5).max(0.0);
+            if w.clearance(start) >= clearance
+                && w.clearance(goal) >= clearance
+                && plan(&w, &w.obstacles, [inflate, inflate], 0.2, start).is_some()
+            {
+                return Some(w);
+            }
+        }
+        None
+    }
+
+    /// Distance from `p` to the nearest obstacle or wall.
+    pub fn clearance(&self, p: [f64; 2]) -> f64 {
+        let walls = p[0].min(self.size[0] - p[0]).min(p[1]).min(self.size[1] - p[1]);
+        self.obstacles.iter().map(|o| o.distance(p)).fold(walls, f64::min)
+    }
+
+    /// Whether `p` collides (inside an obstacle or beyond a wall).
+    pub fn collides(&self, p: [f64; 2]) -> bool {
+        p[0] < 0.0
+            || p[1] < 0.0
+            || p[0] > self.size[0]
+            || p[1] > self.size[1]
+            || self.obstacles.iter().any(|o| o.contains(p))
+    }
+}
+
+/// A* on a square lattice of spacing `h` over `world`, avoiding `known` obstacles inflated by
+/// `inflate` and the walls moved in by it; then shortcut by line of sight. A lattice node is
+/// usable when its distance to every inflated box is above `h / sqrt 2`, so the straight
+/// segment to any usable neighbour stays outside them. `None` when no path exists.
+pub fn plan(world: &World, known: &[Rect], inflate: [f64; 2], h: f64, from: [f64; 2]) -> Option<Vec<[f64; 2]>> {
+    let boxes: Vec<Rect> = known.iter().map(|o| o.inflated(inflate)).collect();
+    let inner = Rect { lo: inflate, hi: [world.size[0] - inflate[0], world.size[1] - inflate[1]] };
+    let (nx, ny) = ((world.size[0] / h).floor() as usize + 1, (world.size[1] / h).floor() as usize + 1);
+    let node = |i: usize, j: usize| [i as f64 * h, j as f64 * h];
+    let margin = h / std::f64::consts::SQRT_2;
+    let free: Vec<bool> = (0..nx * ny)
+        .map(|f| {
+            let p = node(f / ny, f % ny);
+            let wall = (p[0] - inner.lo[0]).min(inner.hi[0] - p[0]).min(p[1] - inner.lo[1]).min(inner.hi[1] - p[1]);
+            wall > margin && boxes.iter().all(|b| b.distance(p) > margin)
+        })
+        .collect();
+    let nearest = |p: [f64; 2]| {
+        let (i, j) = ((p[0] / h).round() as isize, (p[1] / h).round() as isize);
+        // The closest usable node within two cells, reachable in a straight line.
+        let mut best: Option<(f64, usize)> = None;
+        for di in -2..=2 {
+            for dj in -2..=2 {
+                let (a, b) = (i + di, j + dj);
+                if a < 0 || b < 0 || a >= nx as isize || b >= ny as isize {
+                    continue;
+                }
+                let f = a as usize * ny + b as usize;
+                let q = node(a as usize, b as usize);
+                let d = (q[0] - p[0]).hypot(q[1] - p[1]);
+                if free[f] && !boxes.iter().any(|x| x.hits_segment(p, q)) && best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, f));
+                }
+            }
+        }
+        best.map(|(_, f)| f)
+    };
+    let (s, g) = (nearest(from)?, nearest(world.goal)?);
+    let pos = |f: usize| node(f / ny, f % ny);
+    let heur = |f: usize| {
+        let (p, q) = (pos(f), pos(g));
+        (p[0] - q[0]).hypot(p[1] - q[1])
+    };
+    #[derive(PartialEq)]
+    struct Item(f64, usize);
+    impl Eq for Item {}
+    impl PartialOrd for Item {
+        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for Item {
+        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+            o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+        }
+    }
+    let mut cost = vec![f64::INFINITY; nx * ny];
+    let mut prev = vec![usize::MAX; nx * ny];
+    let mut open = BinaryHeap::new();
+    cost[s] = 0.0;
+    open.push(Item(heur(s), s));
+    while let Some(Item(_, f)) = open.pop() {
+        if f == g {
+            break;
+        }
+        let (i, j) = ((f / ny) as isize, (f % ny) as isize);
+        for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+            let (a, b) = (i + di, j + dj);
+            if a < 0 || b < 0 || a >= nx as isize || b >= ny as isize {
+                continue;
+            }
+            let n = a as usize * ny + b as usize;
+            if !free[n] {
+                continue;
+            }
+            let c = cost[f] + h * if di != 0 && dj != 0 { std::f64::consts::SQRT_2 } else { 1.0 };
+            if c < cost[n] {
+                cost[n] = c;
+                prev[n] = f;
+                open.push(Item(c + heur(n), n));
+            }
+        }
+    }
+    if !cost[g].is_finite() {
+        return None;
+    }
+    let mut cells = vec![g];
+    while *cells.last()? != s {
+        cells.push(prev[*cells.last()?]);
+    }
+    cells.reverse();
+    let mut raw: Vec<[f64; 2]> = vec![from];
+    raw.extend(cells.iter().map(|&f| pos(f)));
+    raw.push(world.goal);
+    // Shortcut: from each kept point, jump to the farthest later point in line of sight.
+    let clear = |a: [f64; 2], b: [f64; 2]| {
+        !boxes.iter().any(|x| x.hits_segment(a, b))
+            && [a, b].iter().all(|p| inner.contains(*p) || (*p == from) || (*p == world.goal))
+    };
+    let mut path = vec![raw[0]];
+    let mut k = 0;
+    while k + 1 < raw.len() {
+        let mut far = k + 1;
+        for m in (k + 2..raw.len()).rev() {
+            if clear(raw[k], raw[m]) {
+                far = m;
+                break;
+            }
+        }
+        path.push(raw[far]);
+        k = far;
+    }
+    Some(path)
+}
+
+/// What the car's disturbance does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Disturbance {
+    /// The table's worst-case direction, at the disturbance bound.
+    Optimal,
+    /// Random in the box, redrawn at random times (mean hold 0.5 s).
+    Random,
+}
+
+/// Settings of a planning study.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorldConfig {
+    /// Runs (one random world each).
+    pub runs: usize,
+    /// Seed.
+    pub seed: u64,
+    /// The disturbance.
+    pub disturbance: Disturbance,
+    /// Obstacles per world.
+    pub obstacles: usize,
+    /// World size (m).
+    pub size: [f64; 2],
+    /// The planner senses obstacles within this distance (m).
+    pub sensing: f64,
+    /// Lattice spacing of A* (m).
+    pub lattice: f64,
+    /// Replanning period (s).
+    pub replan_every: f64,
+    /// Control period (s).
+    pub period: f64,
+    /// Longest run (s).
+    pub max_time: f64,
+    /// The tracker keeps `teb + margin`; runs start with `V(r0) <= teb + margin`.
+    pub margin: f64,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            runs: 100,
+            seed: 1,
+            disturbance: Disturbance::Optimal,
+            obstacles: 8,
+            size: [24.0, 16.0],
+            sensing: 5.0,
+            lattice: 0.2,
+            replan_every: 1.0,
+            period: 0.01,
+            max_time: 200.0,
+            margin: 0.05,
+        }
+    }
+}
+
+/// One run, for drawing.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunTrace {
+    /// The world.
+    pub world: Option<World>,
+    /// Planner positions every 0.1 s.
+    pub planner: Vec<[f64; 2]>,
+    /// Car positions every 0.1 s.
+    pub car: Vec<[f64; 2]>,
+    /// Where the car collided, if it did.
+    pub collision: Option<[f64; 2]>,
+}
+
+/// What a planning study measured.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WorldReport {
+    /// Runs.
+    pub runs: usize,
+    /// Runs in which the car hit an obstacle or a wall.
+    pub collisions: usize,
+    /// Runs whose planner reached its goal.
+    pub goals_reached: usize,
+    /// Largest car-planner distance over all runs (m).
+    pub max_tracking_error: f64,
+    /// The table's bound (m).
+    pub teb: f64,
+    /// The level kept and the obstacles' inflation (m).
+    pub level: f64,
+    /// Replans done.
+    pub replans: usize,
+    /// Median and largest replanning time (ms).
+    pub replan_ms_median: f64,
+    /// See `replan_ms_median`.
+    pub replan_ms_max: f64,
+    /// Runs whose relative state left the table's grid.
+    pub left_table: usize,
+    /// Mean time to the goal of the runs that reached it (s).
+    pub mean_time_to_goal: f64,
+}
+
+/// Why a planning study cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    /// The table does not fit.
+    #[error("{0}")]
+    Table(String),
+    /// A query failed on a state inside the grid.
+    #[error("table query failed: {0}")]
+    Query(#[from] QueryError),
+    /// No world with a feasible start, goal and path was found.
+    #[error(
+        "no {size:?} m world with {obstacles} boxes found in 1000 draws whose start and goal keep {clearance:.2} m \
+         clear and are connected: use a larger world or fewer boxes"
+    )]
+    NoWorld {
+        /// World size.
+        size: [f64; 2],
+        /// Boxes asked for.
+        obstacles: usize,
+        /// Clearance needed (level + 0.5 m).
+        clearance: f64,
+    },
+}
+
+/// Runs a planning study; `trace` receives run `trace_run` if given.
+pub fn run_worlds(
+    table: &Table<'_>,
+    cfg: &WorldConfig,
+    mut trace: Option<(usize, &mut RunTrace)>,
+) -> Result<WorldReport, WorldError> {
+    let base = Tracker::<3>::new(table).map_err(|e| WorldError::Table(e.to_string()))?;
+    let level = base.teb() + cfg.margin as f32;
+    let tracker = base.with_level(level).map_err(|e| WorldError::Table(e.to_string()))?;
+    let Some(Model::DubinsCar(car)) = tracker.table().model().copied() else {
+        return Err(WorldError::Table("the table's model is not dubins_car".into()));
+    };
+    let scalar = |n: &str| table.scalar(n).unwrap_or(0.0);
+    let planner_speed = [scalar("planner_max_speed_x"), scalar("planner_max_speed_y")];
+    let dist = [scalar("disturbance_x"), scalar("disturbance_y")];
+    if planner_speed.iter().any(|s| *s <= 0.0) {
+        return Err(WorldError::Table("the table records no positive planner speed (planner_max_speed_x/_y)".into()));
+    }
+    let view = *tracker.table();
+    let axes = table.axes();
+    let inflate = [f64::from(level), f64::from(level)];
+    let mut report = WorldReport { teb: f64::from(base.teb()), level: f64::from(level), ..WorldReport::default() };
+    let mut replan_ms = Vec::new();
+    let mut goal_times = Vec::new();
+    for run in 0..cfg.runs {
+        let mut rng = SplitMix64::for_stream(cfg.seed, run as u64);
+        let clearance = f64::from(level) + 0.5;
+        let Some(world) = World::random(
+            cfg.seed.wrapping_mul(1_000_003).wrapping_add(run as u64),
+            cfg.obstacles,
+            cfg.size,
+            clearance,
+        ) else {
+            return Err(WorldError::NoWorld { size: cfg.size, obstacles: cfg.obstacles, clearance });
+        };
+        // The car starts inside {V <= level} relative to the planner's start.
+        let r0 = loop {
+            let r: [f32; 3] = std::array::from_fn(|k| (axes[k].lo + rng.next_f64() * (axes[k].hi - axes[k].lo)) as f32);
+            if view.value(&r).is_ok_and(|v| v <= level) {
+                break r;
+            }
+        };
+        let mut p = world.start;
+        let mut c = [p[0] + f64::from(r0[0]), p[1] + f64::from(r0[1]), f64::from(r0[2])];
+        let mut known: Vec<Rect> = Vec::new();
+        let sense = |p: [f64; 2], known: &mut Vec<Rect>| {
+            let mut new = false;
+            for o in &world.obstacles {
+                if o.distance(p) <= cfg.sensing && !known.contains(o) {
+                    known.push(*o);
+                    new = true;
+                }
+            }
+            new
+        };
+        sense(p, &mut known);
+        let replan = |p: [f64; 2], known: &[Rect], ms: &mut Vec<f64>| {
+            let t = Instant::now();
+            let path = plan(&world, known, inflate, cfg.lattice, p);
+            ms.push(t.elapsed().as_secs_f64() * 1e3);
+            path
+        };
+        let mut path = replan(p, &known, &mut replan_ms);
+        let mut since_plan = 0.0;
+        let (mut d, mut hold) = ([0f64; 2], 0.0f64);
+        let mut worst = (c[0] - p[0]).hypot(c[1] - p[1]);
+        let mut collided = None;
+        let mut reached = None;
+        let mut left = false;
+        let steps = (cfg.max_time / cfg.period).round() as usize;
+        let record = trace.as_ref().is_some_and(|(k, _)| *k == run);
+        let mut tr = RunTrace { world: record.then(|| world.clone()), ..RunTrace::default() };
+        for step in 0..steps {
+            let t = step as f64 * cfg.period;
+            if record && step % 10 == 0 {
+                tr.planner.push(p);
+                tr.car.push([c[0], c[1]]);
+            }
+            // Sense; replan on a schedule or when a new obstacle blocks the path.
+            since_plan += cfg.period;
+            let blocked = sense(p, &mut known)
+                && path.as_ref().is_none_or(|w| {
+                    w.windows(2).any(|s| known.iter().any(|o| o.inflated(inflate).hits_segment(s[0], s[1])))
+                });
+            if blocked || since_plan >= cfg.replan_every {
+                path = replan(p, &known, &mut replan_ms);
+                report.replans += 1;
+                since_plan = 0.0;
+            }
+            // The planner's velocity: along its path at the box speed bound.
+            let mut vp = [0.0, 0.0];
+            if let Some(w) = &mut path {
+                while w.len() > 1 && (w[1][0] - p[0]).hypot(w[1][1] - p[1]) < 1e-6 {
+                    w.remove(0);
+                }
+                if w.len() > 1 {
+                    let (dx, dy) = (w[1][0] - p[0], w[1][1] - p[1]);
+                    let len = dx.hypot(dy);
+                    let s = (planner_speed[0] / (dx / len).abs().max(1e-12))
+                        .min(planner_speed[1] / (dy / len).abs().max(1e-12));
+                    let step_len = (s * cfg.period).min(len);
+                    vp = [dx / len * step_len / cfg.period, dy / len * step_len / cfg.period];
+                }
+            }
+            // The car: the tracker's turn rate, the disturbance.
+            let r = [(c[0] - p[0]) as f32, (c[1] - p[1]) as f32, c[2].rem_euclid(std::f64::consts::TAU) as f32];
+            let s = match tracker.control(&r) {
+                Ok(s) => s,
+                Err(QueryError::OutOfDomain { .. }) => {
+                    left = true;
+                    break;
+                }
+                Err(e) => return Err(e.into()),
+            };
+            let omega = f64::from(s.control.as_slice().first().copied().unwrap_or(0.0));
+            match cfg.disturbance {
+                Disturbance::Optimal => {
+                    let w = view.optimal_disturbance(&r)?;
+                    // The combined adversary's worst direction, at the disturbance's bound.
+                    d = [dist[0] * f64::from(w.as_slice()[0].signum()), dist[1] * f64::from(w.as_slice()[1].signum())];
+                }
+                Disturbance::Random => {
+                    hold -= cfg.period;
+                    if hold <= 0.0 {
+                        d = [(2.0 * rng.next_f64() - 1.0) * dist[0], (2.0 * rng.next_f64() - 1.0) * dist[1]];
+                        hold = -0.5 * (1.0 - rng.next_f64()).ln();
+                    }
+                }
+            }
+            const SUB: usize = 8;
+            let v = f64::from(car.speed);
+            let (x0, y0, th0) = (c[0], c[1], c[2]);
+            for k in 1..=SUB {
+                let tau = cfg.period * k as f64 / SUB as f64;
+                let th = th0 + omega * tau;
+                let (dx, dy) = if omega.abs() < 1e-9 {
+                    (v * tau * th0.cos(), v * tau * th0.sin())
+                } else {
+                    (v / omega * (th.sin() - th0.sin()), -v / omega * (th.cos() - th0.cos()))
+                };
+                let q = [x0 + dx + d[0] * tau, y0 + dy + d[1] * tau];
+                let pp = [p[0] + vp[0] * tau, p[1] + vp[1] * tau];
+                worst = worst.max((q[0] - pp[0]).hypot(q[1] - pp[1]));
+                if collided.is_none() && world.collides(q) {
+                    collided = Some(q);
+                }
+                if k == SUB {
+                    c = [q[0], q[1], th];
+                    p = pp;
+                }
+            }
+            if collided.is_some() {
+                break;
+            }
+            if reached.is_none() && (p[0] - world.goal[0]).hypot(p[1] - world.goal[1]) < 1e-6 {
+                reached = Some(t + cfg.period);
+            }
+            // Once the planner is at its goal, let the car settle for 5 s more.
+            if reached.is_some_and(|r| t > r + 5.0) {
+                break;
+            }
+        }
+        report.runs += 1;
+        report.collisions += usize::from(collided.is_some());
+        report.left_table += usize::from(left);
+        report.max_tracking_error = report.max_tracking_error.max(worst);
+        if let Some(t) = reached {
+            report.goals_reached += 1;
+            goal_times.push(t);
+        }
+        if record && let Some((_, out)) = trace.as_mut() {
+            tr.collision = collided;
+            **out = tr;
+        }
+    }
+    replan_ms.sort_by(f64::total_cmp);
+    report.replan_ms_median = replan_ms.get(replan_ms.len() / 2).copied().unwrap_or(0.0);
+    report.replan_ms_max = replan_ms.last().copied().unwrap_or(0.0);
+    report.mean_time_to_goal =
+        if goal_times.is_empty() { 0.0 } else { goal_times.iter().sum::<f64>() / goal_times.len() as f64 };
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_and_boxes() {
+        let b = Rect { lo: [1.0, 1.0], hi: [2.0, 2.0] };
+        assert!(b.hits_segment([0.0, 0.0], [3.0, 3.0]));
+        assert!(b.hits_segment([1.5, 0.0], [1.5, 1.0]), "touching the face counts");
+        assert!(!b.hits_segment([0.0, 0.0], [3.0, 0.5]));
+        assert!(!b.hits_segment([0.0, 2.5], [2.5, 2.5]));
+        assert!((b.distance([0.0, 0.0]) - 2f64.sqrt()).abs() < 1e-12 && b.distance([1.5, 1.5]) == 0.0);
+    }
+
+    #[test]
+    fn worlds_too_small_for_the_clearance_are_refused() {
+        assert!(World::random(1, 0, [6.0, 6.0], 2.0).is_none());
+        let w = World::random(1, 3, [24.0, 16.0], 2.0).unwrap();
+        assert!(w.clearance(w.start) >= 2.0 && w.clearance(w.goal) >= 2.0);
+    }
+
+    #[test]
+    fn planned_paths_keep_the_inflation_clear_of_every_box() {
+        for seed in 0..20 {
+            let w = World::random(seed, 8, [24.0, 16.0], 2.0).unwrap();
+            let inflate = [1.5, 1.5];
+            let Some(path) = plan(&w, &w.obstacles, inflate, 0.2, w.start) else { continue };
+            assert_eq!((path[0], *path.last().unwrap()), (w.start, w.goal));
+            // Sample every segment finely: each point is at least the inflation (box metric)
+            // away from every obstacle.
+            for s in path.windows(2) {
+                for k in 0..=200 {
+                    let t = k as f64 / 200.0;
+                    let q = [s[0][0] + t * (s[1][0] - s[0][0]), s[0][1] + t * (s[1][1] - s[0][1])];
+                    for o in &w.obstacles {
+                        assert!(!o.inflated([1.5 - 1e-9, 1.5 - 1e-9]).contains(q), "seed {seed}: {q:?} in {o:?}");
+                    }
+                }
+            }
+        }
+    }
+}
