@@ -187,6 +187,31 @@ fn tracker(c: &mut Criterion) {
             black_box(banded.blend(black_box(&xs[i]), &perf))
         })
     });
+    // 4D: a planar double integrator tracking a point, 41 x 31 x 41 x 31.
+    let axes4 = [
+        Axis::bounded(-2.0, 2.0, 41),
+        Axis::bounded(-1.5, 1.5, 31),
+        Axis::bounded(-2.0, 2.0, 41),
+        Axis::bounded(-1.5, 1.5, 31),
+    ];
+    let values4: Vec<f32> = (0..41 * 31 * 41 * 31).map(|f| 0.6 + ((f as f32) * 0.618).sin().abs()).collect();
+    let bytes4 = TableBuilder::new(TableKind::TrackingErrorBound, &axes4)
+        .model(ModelId::PlanarTrackingIntegrator as u32, &[0.5, 0.5, 0.0])
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 0.6)
+        .scalar("value_at_origin", 0.6)
+        .section_f32(SectionKind::Value, &[41, 31, 41, 31], &values4)
+        .build()
+        .expect("bench table");
+    let table4 = Table::from_bytes(&bytes4).expect("valid");
+    let tracker4 = Tracker::<4>::new(&table4).expect("tracker");
+    let xs4 = states::<4>(&axes4);
+    g.bench_function("control, planar point mass 41x31x41x31", |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            black_box(tracker4.control(black_box(&xs4[i])))
+        })
+    });
     g.finish();
 }
 

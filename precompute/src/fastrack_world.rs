@@ -370,10 +370,10 @@ pub fn run_worlds(
         return Err(WorldError::Table("the table's model is not dubins_car".into()));
     };
     let scalar = |n: &str| table.scalar(n).unwrap_or(0.0);
-    let planner_speed = [scalar("planner_max_speed_x"), scalar("planner_max_speed_y")];
+    let planner_speed = [scalar("planner_speed_x"), scalar("planner_speed_y")];
     let dist = [scalar("disturbance_x"), scalar("disturbance_y")];
     if planner_speed.iter().any(|s| *s <= 0.0) {
-        return Err(WorldError::Table("the table records no positive planner speed (planner_max_speed_x/_y)".into()));
+        return Err(WorldError::Table("the table records no positive planner speed (planner_speed_x/_y)".into()));
     }
     let view = *tracker.table();
     let axes = table.axes();

@@ -237,7 +237,7 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
                 let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
                 for (i, &k) in t.position_axes.iter().enumerate() {
                     let axis = names.get(k).copied().unwrap_or("?");
-                    b = b.scalar(&format!("planner_max_speed_{axis}"), t.planner_max_speed[i]);
+                    b = b.scalar(&format!("planner_speed_{axis}"), t.planner_max_speed[i]);
                     b = b.scalar(&format!("disturbance_{axis}"), t.disturbance[i]);
                 }
             }

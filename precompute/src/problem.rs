@@ -101,8 +101,7 @@ impl Problem {
             model = Some(relative);
             // The tracker minimizes the largest distance; planner and disturbance maximize it.
             (control_role, disturbance_role) = (Role::Minimize, Role::Maximize);
-            target =
-                Shape::Ball { axes: tr.position_axes.clone(), center: vec![0.0; tr.position_axes.len()], radius: 0.0 };
+            target = crate::tracking::error_shape(&tr, grid.ndim());
             solve_spec = file.solve.clone();
             match mode_key(text) {
                 None => solve_spec.mode = crate::spec::ModeSpec::MaxOverTime,
@@ -263,22 +262,36 @@ fn mode_key(text: &str) -> Option<String> {
     Some(doc.get("solve")?.get("mode")?.as_str()?.to_string())
 }
 
+/// The tracker models with a relative map to a point planner: the relative model, the
+/// position axes and the tracker's own parameters (others are refused).
+fn tracking_pair(id: ModelId) -> Option<(ModelId, Vec<usize>, &'static [&'static str])> {
+    Some(match id {
+        ModelId::DubinsCar => (ModelId::DubinsCar, vec![0, 1], &["speed", "max_turn_rate"]),
+        ModelId::DoubleIntegrator => (ModelId::TrackingIntegrator, vec![0], &["max_accel", "max_disturbance"]),
+        ModelId::PlanarPointMass => (ModelId::PlanarTrackingIntegrator, vec![0, 2], &["max_accel", "max_disturbance"]),
+        _ => return None,
+    })
+}
+
 fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Tracking, SpecError> {
+    let supported = "dubins_car, double_integrator, planar_point_mass";
     let name = match t.tracker.get("type") {
         Some(toml::Value::String(s)) => s.as_str(),
         Some(_) => return Err(cx.err("tracking.tracker.type", "must be a string naming the tracker model")),
-        None => return Err(cx.err("tracking.tracker", "missing `type` (supported trackers: dubins_car)")),
+        None => return Err(cx.err("tracking.tracker", format!("missing `type` (supported trackers: {supported})"))),
     };
-    let Some(id) = ModelId::from_name(name).filter(|id| *id == ModelId::DubinsCar) else {
+    let Some((id, (relative, position_axes, names))) =
+        ModelId::from_name(name).and_then(|id| tracking_pair(id).map(|p| (id, p)))
+    else {
         return Err(cx.err(
             "tracking.tracker.type",
-            format!("`{name}` has no relative map to a point planner yet (supported trackers: dubins_car)"),
+            format!("`{name}` has no relative map to a point planner yet (supported trackers: {supported})"),
         ));
     };
-    // The tracker's own parameters, less the disturbance (given in tracking.disturbance).
-    let names: Vec<&str> = id.param_names().iter().copied().filter(|p| *p != "max_disturbance").collect();
     for key in t.tracker.keys() {
-        if key == "max_disturbance" {
+        // The Dubins car's own disturbance acts on its position rates: that is
+        // tracking.disturbance. A point mass's acts on its acceleration: its own.
+        if key == "max_disturbance" && id == ModelId::DubinsCar {
             return Err(cx.err(
                 "tracking.tracker.max_disturbance",
                 "give the disturbance of a tracking problem as tracking.disturbance (one bound per position axis)",
@@ -292,26 +305,28 @@ fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Track
         }
     }
     let mut params = Vec::new();
-    for p in &names {
+    for p in names {
         let v = match t.tracker.get(*p) {
             Some(toml::Value::Float(v)) => *v,
             Some(toml::Value::Integer(v)) => *v as f64,
             Some(_) => return Err(cx.err(format!("tracking.tracker.{p}"), "must be a number")),
+            // A point mass's acceleration disturbance may be left out.
+            None if *p == "max_disturbance" => 0.0,
             None => return Err(cx.err("tracking.tracker", format!("missing parameter `{p}` of tracker {name}"))),
         };
         params.push((p.to_string(), v));
     }
-    // The Dubins car's position is its first two states.
-    let position_axes = vec![0usize, 1];
     let PlannerSpec::Point { max_speed } = &t.planner;
     let np = position_axes.len();
+    let axis_names: Vec<&str> = position_axes.iter().map(|&k| relative.state_names()[k]).collect();
     if max_speed.len() != np {
         return Err(cx.err(
             "tracking.planner.max_speed",
             format!(
-                "{} entries, but the tracker {name} has {np} position coordinates (x, y): the relative state \
+                "{} entries, but the tracker {name} has {np} position coordinates ({}): the relative state \
                  is tracker minus planner in each, so the planner must move in the same {np}",
-                max_speed.len()
+                max_speed.len(),
+                axis_names.join(", ")
             ),
         ));
     }
@@ -327,10 +342,15 @@ fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Track
             return Err(cx.err(format!("{key}[{i}]"), "must be finite and non-negative"));
         }
     }
-    if grid.ndim() != id.state_dim() {
+    if grid.ndim() != relative.state_dim() {
         return Err(cx.err(
             "grid.lo",
-            format!("{} axes, but the relative state of a {name} tracker has {}", grid.ndim(), id.state_dim()),
+            format!(
+                "{} axes, but the relative state of a {name} tracker has {} ({})",
+                grid.ndim(),
+                relative.state_dim(),
+                relative.state_names().join(", ")
+            ),
         ));
     }
     for &k in &position_axes {
@@ -347,37 +367,42 @@ fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Track
     }
     Ok(Tracking {
         tracker: id,
+        relative,
         tracker_params: params,
         planner_max_speed: max_speed.clone(),
         disturbance,
         position_axes,
+        error: t.error,
     })
 }
 
 /// The relative dynamics as a registered model.
 fn relative_model(cx: &Ctx<'_>, t: &Tracking) -> Result<ModelSpec, SpecError> {
     let b: Vec<f64> = t.planner_max_speed.iter().zip(&t.disturbance).map(|(p, d)| p + d).collect();
-    // DubinsCar takes one adversary bound for both position rates.
-    if (b[0] - b[1]).abs() > 1e-12 * b[0].abs().max(1.0) {
+    // The relative models take one adversary bound for all position axes.
+    if b.iter().any(|v| (v - b[0]).abs() > 1e-12 * b[0].abs().max(1.0)) {
         return Err(cx.err(
             "tracking.planner.max_speed",
             format!(
-                "the dubins_car relative model takes one adversary bound for x and y, but planner speed + \
-                 disturbance is {} on x and {} on y",
-                b[0], b[1]
+                "the {} relative model takes one adversary bound for every position axis, but planner speed + \
+                 disturbance is {b:?}",
+                t.relative.name()
             ),
         ));
     }
     let get = |n: &str| t.tracker_params.iter().find(|(k, _)| k == n).map_or(0.0, |(_, v)| *v);
-    let params = vec![get("speed"), get("max_turn_rate"), b[0]];
-    if let Err(e) = Model::from_params(t.tracker as u32, &params) {
+    let params = match t.relative {
+        ModelId::DubinsCar => vec![get("speed"), get("max_turn_rate"), b[0]],
+        _ => vec![get("max_accel"), b[0], get("max_disturbance")],
+    };
+    if let Err(e) = Model::from_params(t.relative as u32, &params) {
         let key = match e {
             reachtab_runtime::models::ModelError::BadParam { name } => format!("tracking.tracker.{name}"),
             _ => "tracking.tracker".into(),
         };
         return Err(cx.err(key, e.to_string()));
     }
-    Ok(ModelSpec { id: t.tracker, params })
+    Ok(ModelSpec { id: t.relative, params })
 }
 
 fn roles(cx: &Ctx<'_>, game: Option<&GameSpec>, has_model: bool) -> Result<(Role, Role), SpecError> {

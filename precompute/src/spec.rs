@@ -77,6 +77,21 @@ pub struct TrackingSpec {
     pub planner: PlannerSpec,
     /// Bound on each component of the disturbance on the tracker's position rates (default 0).
     pub disturbance: Option<Vec<f64>>,
+    /// The tracking error l: `"euclidean"` (default) distance in the position coordinates, or
+    /// `"max_axis"`, the largest per-axis distance (for which decomposition is exact).
+    #[serde(default)]
+    pub error: ErrorNorm,
+}
+
+/// How the tracking error is measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorNorm {
+    /// `|r|` over the position axes.
+    #[default]
+    Euclidean,
+    /// `max_i |r_i|` over the position axes.
+    MaxAxis,
 }
 
 /// The planning model of a tracking problem.

@@ -11,6 +11,8 @@
 //! | tracker | planner | relative state | relative model |
 //! |---|---|---|---|
 //! | `dubins_car` (speed `v`, turn rate `ω_max`) | `point` in (x, y), `\|v_i\| <= s_i` | (x_T - x_P, y_T - y_P, θ_T) | [`DubinsCar`](reachtab_runtime::models::DubinsCar) with `max_disturbance = s + d` |
+//! | `double_integrator` (`max_accel`, `max_disturbance` on the acceleration) | `point` on a line | (p_T - p_P, v_T) | [`TrackingIntegrator`](reachtab_runtime::models::TrackingIntegrator) |
+//! | `planar_point_mass` (same) | `point` in (x, y) | (x_T - x_P, vx_T, y_T - y_P, vy_T) | [`PlanarTrackingIntegrator`](reachtab_runtime::models::PlanarTrackingIntegrator) |
 //!
 //! The planner's velocity enters the relative dynamics exactly like a disturbance on the
 //! tracker's position rates, so both become one adversary bounded by their sum per axis.
@@ -33,6 +35,8 @@ pub const MIN_CLEARANCE_CELLS: usize = 3;
 pub struct Tracking {
     /// The tracker model.
     pub tracker: ModelId,
+    /// The relative model the solve uses.
+    pub relative: ModelId,
     /// The tracker's parameters, by name (without the disturbance).
     pub tracker_params: Vec<(String, f64)>,
     /// The planner's speed bound per position axis.
@@ -41,6 +45,8 @@ pub struct Tracking {
     pub disturbance: Vec<f64>,
     /// The grid axes that are position coordinates (where `l` measures distance).
     pub position_axes: Vec<usize>,
+    /// How `l` measures the error.
+    pub error: crate::spec::ErrorNorm,
 }
 
 impl Tracking {
@@ -48,13 +54,38 @@ impl Tracking {
     pub fn describe(&self) -> String {
         let params: Vec<String> = self.tracker_params.iter().map(|(k, v)| format!("{k}={v}")).collect();
         format!(
-            "tracking: tracker {}({}) vs planner point(max_speed={:?}), disturbance {:?}; relative state = tracker - planner in position axes {:?}",
+            "tracking: tracker {}({}) vs planner point(max_speed={:?}), disturbance {:?}; relative model {}, tracker - planner in position axes {:?}, error {:?}",
             self.tracker.name(),
             params.join(", "),
             self.planner_max_speed,
             self.disturbance,
-            self.position_axes
+            self.relative.name(),
+            self.position_axes,
+            self.error
         )
+    }
+}
+
+/// The error function l as a shape: a ball of radius 0 at the origin of the position axes
+/// (Euclidean distance), or the intersection of the half-spaces `±r_i <= 0` (signed distance
+/// `max_i |r_i|`).
+pub fn error_shape(t: &Tracking, ndim: usize) -> crate::Shape {
+    use crate::Shape;
+    let axes = &t.position_axes;
+    match t.error {
+        crate::spec::ErrorNorm::Euclidean => {
+            Shape::Ball { axes: axes.clone(), center: vec![0.0; axes.len()], radius: 0.0 }
+        }
+        crate::spec::ErrorNorm::MaxAxis => Shape::Intersection(
+            axes.iter()
+                .flat_map(|&k| {
+                    [1.0, -1.0].map(|s| Shape::HalfSpace {
+                        normal: (0..ndim).map(|i| if i == k { s } else { 0.0 }).collect(),
+                        offset: 0.0,
+                    })
+                })
+                .collect(),
+        ),
     }
 }
 
@@ -65,8 +96,9 @@ pub struct Bound {
     pub teb: f64,
     /// Per position axis: the extent `max |r_i|` of the TEB set (never above `teb`).
     pub per_axis: Vec<(String, f64)>,
-    /// `V` at zero relative position, maximized over the other axes: the bound for a tracker
-    /// that starts exactly at the planner.
+    /// `V` at the relative state zero (position, and velocities where the state has them),
+    /// maximized over headings: the bound for a tracker that starts at rest exactly at the
+    /// planner.
     pub value_at_origin: f64,
     /// τ at which the convergence test passed.
     pub converged_at: f64,
@@ -141,7 +173,6 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     let grid = &problem.grid;
     let axes = grid.axes();
     let strides = grid.strides();
-    let spacing = grid.spacing();
     let teb = v.iter().fold(f32::INFINITY, |m, &x| m.min(x)) as f64;
     let value_at_origin = origin_value(problem, tracking, v);
     let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
@@ -173,41 +204,34 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
         clearance = clearance.min(cells);
     }
 
-    // Extent of the TEB set along each position axis. The set {V <= teb} is, on a grid, a
-    // single node (the minimum); its neighbourhood {V <= teb + tol} (tol the convergence
-    // tolerance: the value's own uncertainty) is what the extent is read from, half a cell
-    // added for the node spacing. With l the Euclidean distance, |r_i| <= l <= V, so the
-    // extent never exceeds teb and is capped there.
-    let tol = problem.solve.converge_tol.unwrap_or(0.0) as f32;
-    let near = teb as f32 + tol;
-    let per_axis = tracking
-        .position_axes
-        .iter()
-        .map(|&k| {
-            let mut ext = 0f64;
-            for (i, &x) in v.iter().enumerate() {
-                if x <= near {
-                    let j = (i / strides[k]) % axes[k].n as usize;
-                    let c = axes[k].lo + j as f64 * spacing[k];
-                    ext = ext.max(c.abs() + 0.5 * spacing[k]);
-                }
-            }
-            (name(k), ext.min(teb))
-        })
-        .collect();
+    // The bound per position axis. |r_i| <= l <= V, so teb bounds every axis; a tighter
+    // per-axis bound would be the extent of the TEB set, but on a grid that set is not
+    // resolved: the numerical V along the trajectories from the minimum sits above the
+    // minimum (the viscosity at a kink, docs/fastrack.md), so a thin band {V <= teb + tol}
+    // holds only the nodes next to the minimizer and its extent can fall far below what the
+    // trajectories visit (measured: 0.23 m against teb 0.61 m for a double integrator). Only
+    // decomposition gives honest tighter per-axis bounds (each subsystem's own teb).
+    let per_axis = tracking.position_axes.iter().map(|&k| (name(k), teb)).collect();
     Ok(Bound { teb, per_axis, value_at_origin, converged_at, residual, clearance_cells: clearance })
 }
 
-/// `V` at zero relative position, multilinear in the position axes, maximized over the nodes
-/// of the other axes.
+/// `V` at the relative state zero, multilinear in the axes interpolated at 0, maximized over
+/// the nodes of periodic axes and axes that do not contain 0.
 fn origin_value(problem: &Problem, tracking: &Tracking, v: &[f32]) -> f64 {
     let grid = &problem.grid;
     let axes = grid.axes();
     let strides = grid.strides();
     let spacing = grid.spacing();
-    // Cell and weight of 0 along each position axis (validation keeps 0 inside the domain).
-    let cells: Vec<(usize, usize, f64)> = tracking
-        .position_axes
+    // Zero relative position, and zero along every other non-periodic axis that contains 0
+    // (a point-mass tracker's velocity: at rest at the planner); the maximum over periodic
+    // axes (a heading: any) and axes without 0. Cell and weight of 0 along each interpolated
+    // axis (validation keeps 0 inside the position axes).
+    let at_zero: Vec<usize> = (0..axes.len())
+        .filter(|&k| {
+            tracking.position_axes.contains(&k) || (!axes[k].periodic && axes[k].lo <= 0.0 && axes[k].hi >= 0.0)
+        })
+        .collect();
+    let cells: Vec<(usize, usize, f64)> = at_zero
         .iter()
         .map(|&k| {
             let s = (0.0 - axes[k].lo) / spacing[k];
@@ -215,7 +239,7 @@ fn origin_value(problem: &Problem, tracking: &Tracking, v: &[f32]) -> f64 {
             (k, j, s - j as f64)
         })
         .collect();
-    let others: Vec<usize> = (0..axes.len()).filter(|k| !tracking.position_axes.contains(k)).collect();
+    let others: Vec<usize> = (0..axes.len()).filter(|k| !at_zero.contains(k)).collect();
     let count: usize = others.iter().map(|&k| axes[k].n as usize).product();
     let mut best = f64::NEG_INFINITY;
     for mut o in 0..count {

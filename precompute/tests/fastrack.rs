@@ -215,3 +215,51 @@ fn planning_with_the_inflated_bound_never_collides_in_1000_worlds() {
     assert!(r.goals_reached >= 950, "the planner does get through: {r:?}");
     assert!(r.replan_ms_median > 0.0 && r.replans >= 1000, "{r:?}");
 }
+
+#[test]
+fn decomposition_matches_the_whole_planar_problem() {
+    // A planar double integrator (|a| <= 0.5 per axis) tracking a point planner (0.5 m/s per
+    // axis) with the error max(|x|, |y|): the axes are independent, so the whole 4D value is
+    // max(V_x, V_y) of the 1D (position, velocity) subproblems exactly; here the subproblems are
+    // identical. Both solved to the same horizon on the same spacing (position 1/6 m,
+    // velocity 0.15 m/s).
+    let text = |d: usize| {
+        let (lo, hi, n, ty, speed) = if d == 4 {
+            ("[-2.0, -1.5, -2.0, -1.5]", "[2.0, 1.5, 2.0, 1.5]", "[25, 21, 25, 21]", "planar_point_mass", "[0.5, 0.5]")
+        } else {
+            ("[-2.0, -1.5]", "[2.0, 1.5]", "[25, 21]", "double_integrator", "[0.5]")
+        };
+        format!(
+            "[grid]\nlo = {lo}\nhi = {hi}\nn = {n}\n[tracking]\nerror = \"max_axis\"\n[tracking.tracker]\ntype = \"{ty}\"\n\
+             max_accel = 0.5\n[tracking.planner]\ntype = \"point\"\nmax_speed = {speed}\n[solve]\nhorizon = 6.0\n\
+             dissipation = \"local\"\nconverge_tol = 1e-9\n"
+        )
+    };
+    let run = |d: usize| {
+        let p = Problem::from_str(&text(d), None).unwrap();
+        solve(&p, &SolveOptions::default()).unwrap().state.value
+    };
+    let (whole, axis) = (run(4), run(2));
+    let (n1, n2) = (25 * 21, 25 * 21 * 25 * 21);
+    assert_eq!((axis.len(), whole.len()), (n1, n2));
+    // Node (i, j, k, l) of the whole against max(V(i, j), V(k, l)), where that is at most 1.2 m
+    // (twice the bound: the states a tracker visits). Beyond, near the velocity edges, the
+    // extrapolated boundaries of the 4D and 2D grids differ and so do the values.
+    let mut worst = 0f32;
+    for (f, w) in whole.iter().enumerate() {
+        let (a, b) = (f / n1, f % n1);
+        let m = axis[a].max(axis[b]);
+        if m <= 1.2 {
+            worst = worst.max((w - m).abs());
+        }
+    }
+    let min = |v: &[f32]| v.iter().fold(f32::INFINITY, |m, &x| m.min(x));
+    let (teb_whole, teb_axes) = (min(&whole), min(&axis));
+    eprintln!("teb whole {teb_whole}, decomposed {teb_axes}, max |V - max(Vx, Vy)| {worst}");
+    // Measured: teb 0.628 whole vs 0.588 decomposed (a quarter cell; the whole is the higher:
+    // 4D steps are 2x shorter and smooth the kink of max(V_x, V_y) where the axes tie, which
+    // raises V there: 0.19 m = 1.2 cells at most).
+    let cell = 4.0 / 24.0;
+    assert!((teb_whole - teb_axes).abs() <= 0.5 * cell, "whole {teb_whole} vs decomposed {teb_axes}");
+    assert!(worst <= 1.5 * cell, "max |V_whole - max(V_x, V_y)| = {worst}");
+}

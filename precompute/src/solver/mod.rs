@@ -15,8 +15,8 @@ pub use kernel::Simd;
 use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, Stage, TargetOp};
 use rayon::prelude::*;
 use reachtab_runtime::models::{
-    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, ModelId, Parts, PlanarPointMass, SpatialPointMass,
-    max_abs_partials_from_parts,
+    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, ModelId, Parts, PlanarPointMass, PlanarTrackingIntegrator,
+    SpatialPointMass, TrackingIntegrator, max_abs_partials_from_parts,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -215,6 +215,8 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
         ModelId::PlanarPointMass => go!(PlanarPointMass<f32>, 4, 2, 2),
         ModelId::SpatialPointMass => go!(SpatialPointMass<f32>, 6, 3, 3),
         ModelId::DubinsCar => go!(DubinsCar<f32>, 3, 1, 2),
+        ModelId::TrackingIntegrator => go!(TrackingIntegrator<f32>, 2, 1, 2),
+        ModelId::PlanarTrackingIntegrator => go!(PlanarTrackingIntegrator<f32>, 4, 2, 4),
     }
 }
 

@@ -10,12 +10,14 @@ mod air3d;
 mod double_integrator;
 mod dubins;
 mod registry;
+mod tracking_integrator;
 
 pub use air3d::Air3d;
 pub use double_integrator::{DoubleIntegrator, PlanarPointMass, SpatialPointMass};
 pub use dubins::DubinsCar;
 pub use num_traits::Float;
 pub use registry::{InputVec, MAX_INPUTS, Model, ModelError, ModelId};
+pub use tracking_integrator::{PlanarTrackingIntegrator, TrackingIntegrator};
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 use reachtab_tables::Role;

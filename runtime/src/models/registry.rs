@@ -2,8 +2,8 @@
 //! it, and `Model` answers for it at run time without knowing its dimensions statically.
 
 use super::{
-    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, Float, PlanarPointMass, SpatialPointMass, dynamics, hamiltonian,
-    optimal_control, optimal_disturbance,
+    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, Float, PlanarPointMass, PlanarTrackingIntegrator,
+    SpatialPointMass, TrackingIntegrator, dynamics, hamiltonian, optimal_control, optimal_disturbance,
 };
 use core::fmt;
 use reachtab_tables::Role;
@@ -25,12 +25,23 @@ pub enum ModelId {
     SpatialPointMass = 4,
     /// [`DubinsCar`] (3 states, 1 control, 2 disturbances).
     DubinsCar = 5,
+    /// [`TrackingIntegrator`] (2 states, 1 control, 2 disturbances).
+    TrackingIntegrator = 6,
+    /// [`PlanarTrackingIntegrator`] (4 states, 2 controls, 4 disturbances).
+    PlanarTrackingIntegrator = 7,
 }
 
 impl ModelId {
     /// Every registered model.
-    pub const ALL: [ModelId; 5] =
-        [Self::DoubleIntegrator, Self::Air3d, Self::PlanarPointMass, Self::SpatialPointMass, Self::DubinsCar];
+    pub const ALL: [ModelId; 7] = [
+        Self::DoubleIntegrator,
+        Self::Air3d,
+        Self::PlanarPointMass,
+        Self::SpatialPointMass,
+        Self::DubinsCar,
+        Self::TrackingIntegrator,
+        Self::PlanarTrackingIntegrator,
+    ];
 
     /// Decodes a stored id.
     pub const fn from_u32(v: u32) -> Option<Self> {
@@ -40,6 +51,8 @@ impl ModelId {
             3 => Self::PlanarPointMass,
             4 => Self::SpatialPointMass,
             5 => Self::DubinsCar,
+            6 => Self::TrackingIntegrator,
+            7 => Self::PlanarTrackingIntegrator,
             _ => return None,
         })
     }
@@ -51,6 +64,8 @@ impl ModelId {
             Self::PlanarPointMass => "planar_point_mass",
             Self::SpatialPointMass => "spatial_point_mass",
             Self::DubinsCar => "dubins_car",
+            Self::TrackingIntegrator => "tracking_integrator",
+            Self::PlanarTrackingIntegrator => "planar_tracking_integrator",
         }
     }
     /// Looks a model up by its spec name.
@@ -65,6 +80,8 @@ impl ModelId {
             Self::PlanarPointMass => &PlanarPointMass::<f32>::PARAMS,
             Self::SpatialPointMass => &SpatialPointMass::<f32>::PARAMS,
             Self::DubinsCar => &DubinsCar::<f32>::PARAMS,
+            Self::TrackingIntegrator => &TrackingIntegrator::<f32>::PARAMS,
+            Self::PlanarTrackingIntegrator => &PlanarTrackingIntegrator::<f32>::PARAMS,
         }
     }
     /// Names of the state coordinates.
@@ -75,6 +92,8 @@ impl ModelId {
             Self::PlanarPointMass => &PlanarPointMass::<f32>::STATES,
             Self::SpatialPointMass => &SpatialPointMass::<f32>::STATES,
             Self::DubinsCar => &DubinsCar::<f32>::STATES,
+            Self::TrackingIntegrator => &TrackingIntegrator::<f32>::STATES,
+            Self::PlanarTrackingIntegrator => &PlanarTrackingIntegrator::<f32>::STATES,
         }
     }
     /// Number of states.
@@ -84,8 +103,8 @@ impl ModelId {
     /// Number of controls.
     pub const fn control_dim(self) -> usize {
         match self {
-            Self::DoubleIntegrator | Self::Air3d | Self::DubinsCar => 1,
-            Self::PlanarPointMass => 2,
+            Self::DoubleIntegrator | Self::Air3d | Self::DubinsCar | Self::TrackingIntegrator => 1,
+            Self::PlanarPointMass | Self::PlanarTrackingIntegrator => 2,
             Self::SpatialPointMass => 3,
         }
     }
@@ -93,8 +112,9 @@ impl ModelId {
     pub const fn disturbance_dim(self) -> usize {
         match self {
             Self::DoubleIntegrator | Self::Air3d => 1,
-            Self::PlanarPointMass | Self::DubinsCar => 2,
+            Self::PlanarPointMass | Self::DubinsCar | Self::TrackingIntegrator => 2,
             Self::SpatialPointMass => 3,
+            Self::PlanarTrackingIntegrator => 4,
         }
     }
 }
@@ -212,6 +232,10 @@ pub enum Model {
     SpatialPointMass(SpatialPointMass<f32>),
     /// See [`DubinsCar`].
     DubinsCar(DubinsCar<f32>),
+    /// See [`TrackingIntegrator`].
+    TrackingIntegrator(TrackingIntegrator<f32>),
+    /// See [`PlanarTrackingIntegrator`].
+    PlanarTrackingIntegrator(PlanarTrackingIntegrator<f32>),
 }
 
 fn arr<const N: usize>(v: &[f32]) -> Result<&[f32; N], ModelError> {
@@ -281,6 +305,8 @@ macro_rules! each_model {
             Model::PlanarPointMass($m) => $body,
             Model::SpatialPointMass($m) => $body,
             Model::DubinsCar($m) => $body,
+            Model::TrackingIntegrator($m) => $body,
+            Model::PlanarTrackingIntegrator($m) => $body,
         }
     };
 }
@@ -301,6 +327,12 @@ impl Model {
             ModelId::PlanarPointMass => Model::PlanarPointMass(PlanarPointMass::from_params(params).map_err(named)?),
             ModelId::SpatialPointMass => Model::SpatialPointMass(SpatialPointMass::from_params(params).map_err(named)?),
             ModelId::DubinsCar => Model::DubinsCar(DubinsCar::from_params(params).map_err(named)?),
+            ModelId::TrackingIntegrator => {
+                Model::TrackingIntegrator(TrackingIntegrator::from_params(params).map_err(named)?)
+            }
+            ModelId::PlanarTrackingIntegrator => {
+                Model::PlanarTrackingIntegrator(PlanarTrackingIntegrator::from_params(params).map_err(named)?)
+            }
         })
     }
 
@@ -312,6 +344,8 @@ impl Model {
             Model::PlanarPointMass(_) => ModelId::PlanarPointMass,
             Model::SpatialPointMass(_) => ModelId::SpatialPointMass,
             Model::DubinsCar(_) => ModelId::DubinsCar,
+            Model::TrackingIntegrator(_) => ModelId::TrackingIntegrator,
+            Model::PlanarTrackingIntegrator(_) => ModelId::PlanarTrackingIntegrator,
         }
     }
 

@@ -125,3 +125,33 @@ fn f32_and_f64_models_agree() {
     let h32 = hamiltonian(&m32, &[1.0, 2.0, 0.3], &[0.5, -1.0, 0.25], Role::Maximize, Role::Minimize);
     assert!((h64 - f64::from(h32)).abs() < 1e-5);
 }
+
+#[test]
+fn planar_tracking_integrator_matches_brute_force_over_the_input_vertices() {
+    // Linear in the inputs: the optimum over boxes sits at a vertex; enumerate all 2^2 x 2^4.
+    let m = PlanarTrackingIntegrator { max_accel: 2.0, max_rate_disturbance: 0.3, max_accel_disturbance: 0.1 };
+    let x = [0.4, -0.2, -1.0, 0.7];
+    for p in [[1.0, -0.5, 0.25, 2.0], [-0.3, 0.8, -1.5, -0.1], [0.0, 1.0, 0.0, -1.0]] {
+        let (mut best, mut worst_for_best) = (f64::INFINITY, 0.0);
+        for ui in 0..4 {
+            let u = [if ui & 1 == 0 { -2.0 } else { 2.0 }, if ui & 2 == 0 { -2.0 } else { 2.0 }];
+            let mut w = f64::NEG_INFINITY;
+            for di in 0..16 {
+                let d: [f64; 4] = core::array::from_fn(|q| {
+                    let b = if q % 2 == 0 { 0.3 } else { 0.1 };
+                    if di >> q & 1 == 0 { -b } else { b }
+                });
+                let f = dynamics(&m, &x, &u, &d);
+                w = w.max(f.iter().zip(&p).map(|(a, b)| a * b).sum());
+            }
+            if w < best {
+                (best, worst_for_best) = (w, w);
+            }
+        }
+        let h = hamiltonian(&m, &x, &p, Role::Minimize, Role::Maximize);
+        assert!((h - worst_for_best).abs() < TOL, "p = {p:?}: {h} vs {best}");
+        // r' = v + d_r, v' = u + d_v on each axis.
+        let f = dynamics(&m, &x, &[1.0, -1.0], &[0.1, 0.02, -0.2, 0.05]);
+        assert_eq!(f, [-0.2 + 0.1, 1.02, 0.7 - 0.2, -0.95]);
+    }
+}
