@@ -488,16 +488,11 @@ pub fn run_worlds(
             }
             const SUB: usize = 8;
             let v = f64::from(car.speed);
-            let (x0, y0, th0) = (c[0], c[1], c[2]);
+            let start = c;
             for k in 1..=SUB {
                 let tau = cfg.period * k as f64 / SUB as f64;
-                let th = th0 + omega * tau;
-                let (dx, dy) = if omega.abs() < 1e-9 {
-                    (v * tau * th0.cos(), v * tau * th0.sin())
-                } else {
-                    (v / omega * (th.sin() - th0.sin()), -v / omega * (th.cos() - th0.cos()))
-                };
-                let q = [x0 + dx + d[0] * tau, y0 + dy + d[1] * tau];
+                let (qx, qy, th) = crate::tracking_study::dubins_arc(start, v, omega, d, tau);
+                let q = [qx, qy];
                 let pp = [p[0] + vp[0] * tau, p[1] + vp[1] * tau];
                 worst = worst.max((q[0] - pp[0]).hypot(q[1] - pp[1]));
                 if collided.is_none() && world.collides(q) {

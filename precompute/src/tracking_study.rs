@@ -186,20 +186,25 @@ pub fn run_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<StudyReport, St
     Ok(report)
 }
 
+/// A Dubins car's pose `t` seconds on from `x = (x, y, θ)` at speed `v`, constant turn rate
+/// `w` and constant position drift `d`: exactly, an arc plus a straight drift.
+pub fn dubins_arc(x: [f64; 3], v: f64, w: f64, d: [f64; 2], t: f64) -> (f64, f64, f64) {
+    let [x0, y0, th0] = x;
+    let th = th0 + w * t;
+    let (dx, dy) = if w.abs() < 1e-9 {
+        (v * t * th0.cos(), v * t * th0.sin())
+    } else {
+        (v / w * (th.sin() - th0.sin()), -v / w * (th.cos() - th0.cos()))
+    };
+    (x0 + dx + d[0] * t, y0 + dy + d[1] * t, th)
+}
+
 /// Moves the relative state for `dt` at turn rate `omega` and drift `d` (exactly: an arc plus
 /// a straight drift); returns the new state and the largest distance at the substeps.
 fn advance(car: &DubinsCar<f32>, r: [f32; 3], omega: f32, d: [f32; 2], dt: f64) -> ([f32; 3], f64) {
     let (v, w) = (f64::from(car.speed), f64::from(omega));
     let (x0, y0, th0) = (f64::from(r[0]), f64::from(r[1]), f64::from(r[2]));
-    let at = |t: f64| {
-        let th = th0 + w * t;
-        let (dx, dy) = if w.abs() < 1e-9 {
-            (v * t * th0.cos(), v * t * th0.sin())
-        } else {
-            (v / w * (th.sin() - th0.sin()), -v / w * (th.cos() - th0.cos()))
-        };
-        (x0 + dx + f64::from(d[0]) * t, y0 + dy + f64::from(d[1]) * t, th)
-    };
+    let at = |t: f64| dubins_arc([x0, y0, th0], v, w, [f64::from(d[0]), f64::from(d[1])], t);
     let mut worst = 0f64;
     for k in 1..=SUBSTEPS {
         let (x, y, _) = at(dt * k as f64 / SUBSTEPS as f64);
