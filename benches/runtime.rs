@@ -164,7 +164,7 @@ fn tracker(c: &mut Criterion) {
         .model(ModelId::DubinsCar as u32, &[1.0, 1.5, 0.25])
         .roles(Role::Minimize, Role::Maximize)
         .scalar("teb", 1.3)
-        .scalar("value_at_origin", 1.5)
+        .scalar("value_at_origin", 2.5)
         .section_f32(SectionKind::Value, &[81, 81, 61], &values)
         .build()
         .expect("bench table");

@@ -407,12 +407,5 @@ fn draw(trace: &TrialTrace, cfg: &StudyConfig, path: &Path) -> anyhow::Result<()
         let (x, y) = c.px(*e);
         c.dot(x, y, 8.0, [215, 48, 39]);
     }
-    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut writer = enc.write_header().context("writing PNG header")?;
-    writer.write_image_data(&c.rgb).context("writing PNG data")?;
-    writer.finish().context("finishing PNG")?;
-    Ok(())
+    c.save(path)
 }

@@ -482,7 +482,7 @@ fn a_tracking_solve_writes_its_bound_as_named_scalars() {
     }
     let (teb, vmin) = (scalars["teb"].as_f64().unwrap(), v["values"]["min"].as_f64().unwrap());
     assert!((teb - vmin).abs() < 1e-6, "teb is min V: {teb} vs {vmin}");
-    assert!(scalars["teb_x"].as_f64().unwrap() <= teb && scalars["value_at_origin"].as_f64().unwrap() > teb);
+    assert!(scalars["value_at_origin"].as_f64().unwrap() > teb, "from r = 0 the car must swing out: {scalars}");
     let text = stdout(&run(&["inspect", out.to_str().unwrap()]));
     assert!(text.contains("tracking: tracker dubins_car"), "the model pair is recorded: {text}");
 }

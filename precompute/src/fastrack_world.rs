@@ -393,11 +393,11 @@ pub fn run_worlds(
             return Err(WorldError::NoWorld { size: cfg.size, obstacles: cfg.obstacles, clearance });
         };
         // The car starts inside {V <= level} relative to the planner's start.
-        let r0 = loop {
-            let r: [f32; 3] = std::array::from_fn(|k| (axes[k].lo + rng.next_f64() * (axes[k].hi - axes[k].lo)) as f32);
-            if view.value(&r).is_ok_and(|v| v <= level) {
-                break r;
-            }
+        let Some((r0, _)) = crate::tracking_study::sample_start(&view, axes, level, &mut rng) else {
+            return Err(WorldError::Table(format!(
+                "no relative state with V <= {level} in {} draws: raise --margin",
+                crate::tracking_study::START_TRIES
+            )));
         };
         let mut p = world.start;
         let mut c = [p[0] + f64::from(r0[0]), p[1] + f64::from(r0[1]), f64::from(r0[2])];

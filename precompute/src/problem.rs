@@ -6,7 +6,7 @@ use crate::shapes::Shape;
 use crate::spec::{self, GameSpec, PlannerSpec, RoleSpec, ShapeSpec, SolveSpec, SpecError, SpecFile, TrackingSpec};
 use crate::tracking::Tracking;
 use reachtab_runtime::Role;
-use reachtab_runtime::models::{Model, ModelId};
+use reachtab_runtime::models::{Model, ModelError, ModelId};
 use reachtab_tables::{Axis, MAX_AXIS_NODES, MAX_DIMS};
 use std::path::{Path, PathBuf};
 
@@ -397,6 +397,12 @@ fn relative_model(cx: &Ctx<'_>, t: &Tracking) -> Result<ModelSpec, SpecError> {
     };
     if let Err(e) = Model::from_params(t.relative as u32, &params) {
         let key = match e {
+            // The adversary's bound comes from the planner and the disturbance.
+            ModelError::BadParam { name: "max_rate_disturbance" } => "tracking.planner.max_speed".to_string(),
+            ModelError::BadParam { name: "max_disturbance" } if t.relative == ModelId::DubinsCar => {
+                "tracking.planner.max_speed".to_string()
+            }
+            ModelError::BadParam { name: "max_accel_disturbance" } => "tracking.tracker.max_disturbance".to_string(),
             reachtab_runtime::models::ModelError::BadParam { name } => format!("tracking.tracker.{name}"),
             _ => "tracking.tracker".into(),
         };

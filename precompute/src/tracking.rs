@@ -94,7 +94,7 @@ pub fn error_shape(t: &Tracking, ndim: usize) -> crate::Shape {
 pub struct Bound {
     /// The tracking-error bound `min V` (position units).
     pub teb: f64,
-    /// Per position axis: the extent `max |r_i|` of the TEB set (never above `teb`).
+    /// Per position axis, the bound on `|r_i|`: `teb` itself for one table (see [`bound`]).
     pub per_axis: Vec<(String, f64)>,
     /// `V` at the relative state zero (position, and velocities where the state has them),
     /// maximized over headings: the bound for a tracker that starts at rest exactly at the
@@ -163,13 +163,13 @@ pub enum BoundError {
 
 /// The bound from a tracking problem's solution, or why there is none.
 pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Result<Bound, BoundError> {
+    let v = solution.values();
+    if solution.status == crate::SolveStatus::Diverged || v.iter().any(|x| !x.is_finite()) {
+        return Err(BoundError::NotFinite);
+    }
     let Some((converged_at, residual)) = solution.converged else {
         return Err(BoundError::NotConverged { horizon: problem.solve.horizon, status: solution.status.name() });
     };
-    let v = solution.values();
-    if v.iter().any(|x| !x.is_finite()) {
-        return Err(BoundError::NotFinite);
-    }
     let grid = &problem.grid;
     let axes = grid.axes();
     let strides = grid.strides();

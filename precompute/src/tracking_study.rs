@@ -119,21 +119,9 @@ pub fn run_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<StudyReport, St
     let steps = (cfg.duration / cfg.period).round() as usize;
     for run in 0..cfg.runs {
         let mut rng = SplitMix64::for_stream(cfg.seed, run as u64);
-        // A start inside {V <= teb + margin}, by rejection over the grid's box.
         let level = (teb + cfg.start_margin) as f32;
-        let mut start = None;
-        const TRIES: usize = 2_000_000;
-        for _ in 0..TRIES {
-            let r: [f32; 3] = std::array::from_fn(|k| (axes[k].lo + rng.next_f64() * (axes[k].hi - axes[k].lo)) as f32);
-            if let Ok(v) = view.value(&r)
-                && v <= level
-            {
-                start = Some((r, v));
-                break;
-            }
-        }
-        let Some((mut r, v0)) = start else {
-            return Err(StudyError::NoStart { margin: cfg.start_margin, tries: TRIES });
+        let Some((mut r, v0)) = sample_start(&view, axes, level, &mut rng) else {
+            return Err(StudyError::NoStart { margin: cfg.start_margin, tries: START_TRIES });
         };
         report.max_start_value = report.max_start_value.max(f64::from(v0));
         let mut worst = f64::from(r[0]).hypot(f64::from(r[1]));
@@ -184,6 +172,28 @@ pub fn run_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<StudyReport, St
         report.runs += 1;
     }
     Ok(report)
+}
+
+/// Draws tried by [`sample_start`].
+pub const START_TRIES: usize = 2_000_000;
+
+/// A relative state with `V <= level`, by rejection over the grid's box (`None` after
+/// [`START_TRIES`] draws), and its value.
+pub fn sample_start(
+    view: &reachtab_runtime::ValueTable<'_, 3>,
+    axes: &[reachtab_runtime::Axis],
+    level: f32,
+    rng: &mut SplitMix64,
+) -> Option<([f32; 3], f32)> {
+    for _ in 0..START_TRIES {
+        let r: [f32; 3] = std::array::from_fn(|k| (axes[k].lo + rng.next_f64() * (axes[k].hi - axes[k].lo)) as f32);
+        if let Ok(v) = view.value(&r)
+            && v <= level
+        {
+            return Some((r, v));
+        }
+    }
+    None
 }
 
 /// A Dubins car's pose `t` seconds on from `x = (x, y, θ)` at speed `v`, constant turn rate

@@ -521,3 +521,52 @@ fn global_dissipation_steps_obey_the_cfl_bound_of_its_own_coefficients() {
     let rel = (sol.info.dt - want).abs() / want;
     assert!(rel < 1e-5, "dt {} vs {want}", sol.info.dt);
 }
+
+#[test]
+fn a_resumed_solve_converges_where_an_uninterrupted_one_does() {
+    // A FaSTrack problem that stops on convergence; interrupted in the middle of a window, so
+    // the window's starting value must come back from the checkpoint.
+    let text = r#"
+[grid]
+lo = [-1.5, -1.5, 0.0]
+hi = [1.5, 1.5, 6.283185307179586]
+n = [31, 31, 21]
+periodic = [false, false, true]
+[tracking.tracker]
+type = "dubins_car"
+speed = 1.0
+max_turn_rate = 1.5
+[tracking.planner]
+type = "point"
+max_speed = [0.0, 0.0]
+[solve]
+horizon = 10.0
+dissipation = "local"
+converge_tol = 0.05
+converge_window = 0.5
+"#;
+    let p = problem(text);
+    let whole = solve(&p, &SolveOptions { threads: Some(2) }).unwrap();
+    assert_eq!(whole.status, reachtab_tables::SolveStatus::Converged);
+    let (at, _) = whole.converged.unwrap();
+
+    let dir = std::env::temp_dir().join(format!("reachtab-resume-conv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ckpt = checkpoint::path_for(&dir.join("t.rtab"));
+    let flag = AtomicBool::new(false);
+    let mut observer = StopAfter { steps: 37, flag: &flag };
+    let mut save = |s: &SolveState| checkpoint::write(&p, s, &ckpt).unwrap();
+    let mut control =
+        Control { observer: &mut observer, interrupt: Some(&flag), checkpoint: Some((3600.0, &mut save)), simd: None };
+    let first = solve_with(&p, &SolveOptions { threads: Some(1) }, None, &mut control).unwrap();
+    assert_eq!(first.status, reachtab_tables::SolveStatus::Interrupted);
+    assert!(first.state.tau > first.state.window_start && first.state.tau < at, "stopped inside a window");
+    let resumed = checkpoint::read(&p, &ckpt).unwrap();
+    assert_eq!(resumed.window_value, first.state.window_value, "the window's start survives the checkpoint");
+    let mut silent = Silent;
+    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
+    let rest = solve_with(&p, &SolveOptions { threads: Some(2) }, Some(resumed), &mut control).unwrap();
+    assert_eq!((rest.status, rest.converged), (whole.status, whole.converged));
+    assert_eq!(rest.state.value, whole.state.value);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -11,7 +11,8 @@
 //! invariant set; inside, any controller may drive. With a band of width `b > 0` the command
 //! is the caller's performance control where `V(r) <= c - b`, the optimal control where
 //! `V(r) >= c`, and their convex blend `(1 - λ) u_perf + λ u_opt`, `λ = (V - (c - b)) / b`, in
-//! between. A blend of two commands inside the control box stays inside it, and at the edge of
+//! between. A blend of two commands inside the control box stays inside it (the caller's
+//! performance command must lie in the box: it is not clamped), and at the edge of
 //! the set the command is purely optimal, so the set stays invariant (up to the sampling
 //! period, which is what the band's width absorbs). The band needs room: `c - b >= teb`, since
 //! below `teb` there is no state.
@@ -57,12 +58,16 @@ pub enum TrackerError {
         /// The control's role in the table.
         control: Role,
     },
-    /// The level must be finite and at least the table's `teb`.
+    /// The level must be finite, at least the table's `teb` and at most its
+    /// `value_at_origin` (the largest level whose set the solve checked to keep clear of the
+    /// grid's edge).
     Level {
         /// Level asked for.
         level: f32,
         /// The table's bound.
         teb: f32,
+        /// The table's `value_at_origin`.
+        checked: f32,
     },
     /// The band must be finite, non-negative and leave `level - band >= teb`.
     Band {
@@ -85,9 +90,11 @@ impl fmt::Display for TrackerError {
             Self::Roles { control } => {
                 write!(f, "the tracker (control) must minimize the tracking error; the table has it {control:?}")
             }
-            Self::Level { level, teb } => {
-                write!(f, "level {level} is below the table's tracking-error bound {teb} (no state is that close)")
-            }
+            Self::Level { level, teb, checked } => write!(
+                f,
+                "level {level} is outside [{teb}, {checked}]: below the tracking-error bound no state is that close; \
+                 above value_at_origin the solve did not check that the set stays clear of the grid's edge"
+            ),
             Self::Band { band, level, teb } => write!(
                 f,
                 "band {band} below level {level} reaches under the tracking-error bound {teb}; use 0 <= band <= level - teb"
@@ -152,11 +159,12 @@ impl<'a, const D: usize> Tracker<'a, D> {
         Ok(Self { table: view, teb, value_at_origin, level: teb, band: 0.0 })
     }
 
-    /// The same tracker keeping level `level >= teb` (e.g. [`value_at_origin`](Self::value_at_origin)
-    /// for a tracker that starts at the planner). The band is kept if it still fits.
+    /// The same tracker keeping level `teb <= level <= value_at_origin` (e.g.
+    /// [`value_at_origin`](Self::value_at_origin) for a tracker that starts at the planner).
+    /// The band is kept if it still fits.
     pub fn with_level(mut self, level: f32) -> Result<Self, TrackerError> {
-        if !(level.is_finite() && level >= self.teb) {
-            return Err(TrackerError::Level { level, teb: self.teb });
+        if !(level.is_finite() && level >= self.teb && level <= self.value_at_origin) {
+            return Err(TrackerError::Level { level, teb: self.teb, checked: self.value_at_origin });
         }
         if level - self.band < self.teb {
             return Err(TrackerError::Band { band: self.band, level, teb: self.teb });

@@ -178,7 +178,7 @@ fn the_tracker_allocates_nothing() {
         .model(5, &[1.0, 1.5, 0.25])
         .roles(Role::Minimize, Role::Maximize)
         .scalar("teb", 0.4)
-        .scalar("value_at_origin", 0.6)
+        .scalar("value_at_origin", 1.5)
         .section_f32(SectionKind::Value, &[n, n, 24], &values)
         .build()
         .unwrap();

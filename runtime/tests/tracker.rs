@@ -38,7 +38,7 @@ fn table(kind: TableKind, control: Role, scalars: &[(&str, f64)]) -> AlignedByte
 }
 
 fn tracking() -> AlignedBytes {
-    table(TableKind::TrackingErrorBound, Role::Minimize, &[("teb", TEB), ("value_at_origin", TEB)])
+    table(TableKind::TrackingErrorBound, Role::Minimize, &[("teb", TEB), ("value_at_origin", 1.2)])
 }
 
 #[test]
@@ -46,7 +46,7 @@ fn the_control_is_bang_bang_against_the_heading_gradient() {
     let bytes = tracking();
     let t = Table::from_bytes(&bytes).unwrap();
     let tr = Tracker::<3>::new(&t).unwrap();
-    assert_eq!((tr.teb(), tr.level(), tr.value_at_origin()), (0.5, 0.5, 0.5));
+    assert_eq!((tr.teb(), tr.level(), tr.value_at_origin()), (0.5, 0.5, 1.2));
     // dV/dθ = C sin θ > 0 for θ in (0, π): turning down (ω = -1.5) lowers V; < 0 beyond π.
     for (th, want) in [(0.8f32, -1.5f32), (2.0, -1.5), (4.0, 1.5), (5.5, 1.5)] {
         let s = tr.control(&[0.3, -0.2, th]).unwrap();
@@ -108,12 +108,14 @@ fn unusable_tables_levels_and_bands_are_refused() {
     let tr = Tracker::<3>::new(&t).unwrap();
     assert!(matches!(tr.with_level(0.4), Err(TrackerError::Level { .. })));
     assert!(matches!(tr.with_level(f32::NAN), Err(TrackerError::Level { .. })));
+    assert!(matches!(tr.with_level(1.21), Err(TrackerError::Level { .. })), "above value_at_origin");
+    assert!(tr.with_level(1.2).is_ok());
     assert!(matches!(tr.with_band(0.1), Err(TrackerError::Band { .. })), "no room below teb");
     let wide = tr.with_level(1.0).unwrap();
     assert!(wide.with_band(0.5).is_ok() && wide.with_band(0.51).is_err() && wide.with_band(-0.1).is_err());
     // Lowering the level under a band that no longer fits is refused too.
     assert!(matches!(wide.with_band(0.4).unwrap().with_level(0.8), Err(TrackerError::Band { .. })));
-    for e in [TrackerError::NoModel, TrackerError::Level { level: 0.4, teb: 0.5 }] {
+    for e in [TrackerError::NoModel, TrackerError::Level { level: 0.4, teb: 0.5, checked: 1.2 }] {
         assert!(!e.to_string().is_empty());
     }
 }

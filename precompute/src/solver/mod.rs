@@ -433,7 +433,13 @@ where
         {
             // max |V(τ) - V(window start)| over the grid: the change over the whole window
             // (not the sum of per-step maxima, which oscillations inflate several-fold).
-            let window = state.window_value.get_or_insert_with(|| state.value.clone());
+            let Some(window) = state.window_value.as_mut() else {
+                // No start of this window on record (cannot happen for states made here):
+                // start one now rather than compare V with itself.
+                state.window_value = Some(state.value.clone());
+                state.window_start = state.tau;
+                continue;
+            };
             let moved = state
                 .value
                 .par_chunks(chunk)

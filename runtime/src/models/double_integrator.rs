@@ -4,6 +4,18 @@
 
 use super::{Bounds, ControlAffine, Float, ModelError};
 
+/// Drift of independent (position, velocity) axes `[x1, v1, x2, v2, ...]`: `x_i' = v_i`.
+#[inline]
+pub(super) fn chain_drift<T: Float, const N: usize>(x: &[T; N]) -> [T; N] {
+    core::array::from_fn(|i| if i % 2 == 0 { x.get(i + 1).copied().unwrap_or(T::zero()) } else { T::zero() })
+}
+
+/// Control matrix of independent axes with one acceleration input each (input j on state 2j + 1).
+#[inline]
+pub(super) fn chain_control<T: Float, const N: usize, const A: usize>() -> [[T; A]; N] {
+    core::array::from_fn(|i| core::array::from_fn(|j| if i == 2 * j + 1 { T::one() } else { T::zero() }))
+}
+
 macro_rules! point_mass {
     ($(#[$doc:meta])* $name:ident, axes = $a:literal, states = $n:literal, names = $states:expr) => {
         $(#[$doc])*
@@ -43,15 +55,15 @@ macro_rules! point_mass {
             #[inline]
             fn drift(&self, x: &[T; $n]) -> [T; $n] {
                 // position' = velocity; velocity' = 0 (before inputs).
-                core::array::from_fn(|i| if i % 2 == 0 { x.get(i + 1).copied().unwrap_or(T::zero()) } else { T::zero() })
+                chain_drift(x)
             }
             #[inline]
             fn control_matrix(&self, _x: &[T; $n]) -> [[T; $a]; $n] {
-                core::array::from_fn(|i| core::array::from_fn(|j| if i == 2 * j + 1 { T::one() } else { T::zero() }))
+                chain_control()
             }
             #[inline]
             fn disturbance_matrix(&self, _x: &[T; $n]) -> [[T; $a]; $n] {
-                core::array::from_fn(|i| core::array::from_fn(|j| if i == 2 * j + 1 { T::one() } else { T::zero() }))
+                chain_control()
             }
             #[inline]
             fn control_bounds(&self) -> Bounds<T, $a> {

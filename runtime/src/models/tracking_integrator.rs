@@ -48,11 +48,11 @@ macro_rules! tracking_integrator {
         impl<T: Float> ControlAffine<T, $n, $a, $k> for $name<T> {
             #[inline]
             fn drift(&self, x: &[T; $n]) -> [T; $n] {
-                core::array::from_fn(|i| if i % 2 == 0 { x.get(i + 1).copied().unwrap_or(T::zero()) } else { T::zero() })
+                super::double_integrator::chain_drift(x)
             }
             #[inline]
             fn control_matrix(&self, _x: &[T; $n]) -> [[T; $a]; $n] {
-                core::array::from_fn(|i| core::array::from_fn(|j| if i == 2 * j + 1 { T::one() } else { T::zero() }))
+                super::double_integrator::chain_control()
             }
             #[inline]
             fn disturbance_matrix(&self, _x: &[T; $n]) -> [[T; $k]; $n] {
