@@ -17,7 +17,8 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t)]
     format: Format,
-    /// Also draw a 2D slice of the value as a PNG (blue inside, red outside, zero level black).
+    /// Also draw a 2D slice of the value as a PNG (blue where V <= the level, red above, the
+    /// level's contour black).
     #[arg(long, value_name = "FILE")]
     png: Option<PathBuf>,
     /// The slice's horizontal and vertical axes [default: 0,1].
@@ -26,6 +27,10 @@ pub struct Args {
     /// Where the other axes sit, e.g. `--at 2=1.57` [default: each axis's middle].
     #[arg(long, value_name = "AXIS=VALUE", requires = "png")]
     at: Vec<String>,
+    /// The level drawn [default: 0; for a tracking-error-bound table its `value_at_origin`,
+    /// the set a tracker started at the planner stays in].
+    #[arg(long, requires = "png", allow_negative_numbers = true)]
+    level: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -137,7 +142,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     if let Some(png) = &args.png {
         let slice = crate::picture::Slice::parse(args.axes.as_deref(), &args.at, table.axes().len())?;
-        crate::picture::render(&table, &slice, png)?;
+        let level = args.level.unwrap_or_else(|| match table.kind() {
+            reachtab_runtime::TableKind::TrackingErrorBound => table.scalar("value_at_origin").unwrap_or(0.0),
+            _ => 0.0,
+        });
+        anyhow::ensure!(level.is_finite(), "--level must be finite");
+        crate::picture::render(&table, &slice, level as f32, png)?;
         eprintln!("drew {}", png.display());
     }
     Ok(Outcome::Success)

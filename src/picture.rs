@@ -54,11 +54,11 @@ impl Slice {
 }
 
 /// Renders `slice` of `table` into a PNG at `path`.
-pub fn render(table: &Table<'_>, slice: &Slice, path: &Path) -> anyhow::Result<()> {
+pub fn render(table: &Table<'_>, slice: &Slice, level: f32, path: &Path) -> anyhow::Result<()> {
     macro_rules! by_dim {
         ($($d:literal)*) => {
             match table.axes().len() {
-                $($d => render_d::<$d>(table, slice, path),)*
+                $($d => render_d::<$d>(table, slice, level, path),)*
                 d => bail!("--png supports tables of 2 to 8 axes, not {d}"),
             }
         };
@@ -66,7 +66,7 @@ pub fn render(table: &Table<'_>, slice: &Slice, path: &Path) -> anyhow::Result<(
     by_dim!(2 3 4 5 6 7 8)
 }
 
-fn render_d<const D: usize>(table: &Table<'_>, slice: &Slice, path: &Path) -> anyhow::Result<()> {
+fn render_d<const D: usize>(table: &Table<'_>, slice: &Slice, level: f32, path: &Path) -> anyhow::Result<()> {
     let view = ValueTable::<D>::new(table).context("cannot draw this table")?;
     let axes = table.axes();
     let (ax, ay) = slice.axes;
@@ -100,6 +100,10 @@ fn render_d<const D: usize>(table: &Table<'_>, slice: &Slice, path: &Path) -> an
             s[ay] = y as f32;
             *v = view.value(&s).with_context(|| format!("value at {s:?}"))?;
         }
+    }
+    // Shaded relative to the level: the values are drawn as V - level.
+    for v in &mut values {
+        *v -= level;
     }
     let (lo, hi) = values.iter().fold((0.0f32, 0.0f32), |(a, b), &v| (a.min(v), b.max(v)));
     let mut rgb = vec![0u8; w * h * 3];

@@ -381,6 +381,18 @@ fn inspect_draws_a_slice_with_the_zero_level() {
     // The zero level is drawn: the box edge x = 0.5 sits at column 320 + 0.5 * 160 = 400.
     let black: Vec<u32> = (380..420).filter(|&x| px(x, 160) == (0, 0, 0)).collect();
     assert!(black.iter().any(|&x| (398..=402).contains(&x)), "zero level near column 400: {black:?}");
+    // `--level` moves the drawn set: far above every value the corner is inside (blue), far
+    // below the centre is outside (red).
+    for (level, x, y, blue) in [("100", 5, 5, true), ("-100", 320, 160, false)] {
+        let o = run(&["inspect", table.to_str().unwrap(), "--png", png_path.to_str().unwrap(), "--level", level]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png_path).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        let i = ((y * info.width + x) * 3) as usize;
+        assert_eq!(buf[i + 2] > buf[i], blue, "level {level}: pixel ({x}, {y}) = {:?}", &buf[i..i + 3]);
+    }
     // Bad slice options are clear errors.
     let o = run(&["inspect", table.to_str().unwrap(), "--png", png_path.to_str().unwrap(), "--axes", "0,0"]);
     assert_eq!(o.status.code(), Some(2));
