@@ -408,13 +408,8 @@ struct Car {
 impl Car {
     /// Exact unicycle motion for `dt` at speed `v` and yaw rate `u`.
     fn moved(self, v: f64, u: f64, dt: f64) -> Self {
-        let h = self.heading + u * dt;
-        let (dx, dy) = if (u * dt).abs() < 1e-9 {
-            (v * dt * self.heading.cos(), v * dt * self.heading.sin())
-        } else {
-            (v / u * (h.sin() - self.heading.sin()), -v / u * (h.cos() - self.heading.cos()))
-        };
-        Self { x: self.x + dx, y: self.y + dy, heading: h }
+        let (x, y, heading) = crate::tracking_study::dubins_arc([self.x, self.y, self.heading], v, u, [0.0, 0.0], dt);
+        Self { x, y, heading }
     }
 }
 

@@ -197,11 +197,12 @@ pub fn sample_start(
 }
 
 /// A Dubins car's pose `t` seconds on from `x = (x, y, θ)` at speed `v`, constant turn rate
-/// `w` and constant position drift `d`: exactly, an arc plus a straight drift.
+/// `w` and constant position drift `d`: exactly, an arc plus a straight drift (a straight line
+/// where the heading turns by less than 1e-9 rad). The one formula for every study here.
 pub fn dubins_arc(x: [f64; 3], v: f64, w: f64, d: [f64; 2], t: f64) -> (f64, f64, f64) {
     let [x0, y0, th0] = x;
     let th = th0 + w * t;
-    let (dx, dy) = if w.abs() < 1e-9 {
+    let (dx, dy) = if (w * t).abs() < 1e-9 {
         (v * t * th0.cos(), v * t * th0.sin())
     } else {
         (v / w * (th.sin() - th0.sin()), -v / w * (th.cos() - th0.cos()))
