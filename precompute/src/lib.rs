@@ -234,9 +234,7 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
             }
             // The model pair's bounds, for studies that rebuild the planner and disturbance.
             if let Some(t) = &problem.tracking {
-                let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
-                for (i, &k) in t.position_axes.iter().enumerate() {
-                    let axis = names.get(k).copied().unwrap_or("?");
+                for (i, axis) in t.axis_names.iter().enumerate() {
                     b = b.scalar(&format!("planner_speed_{axis}"), t.planner_max_speed[i]);
                     b = b.scalar(&format!("disturbance_{axis}"), t.disturbance[i]);
                 }

@@ -96,8 +96,8 @@ impl Problem {
                     return Err(cx.err(key, format!("a [tracking] problem derives its own [{key}]; remove this table")));
                 }
             }
-            let tr = tracking_problem(&cx, t, &grid)?;
-            let relative = relative_model(&cx, &tr)?;
+            let mut tr = tracking_problem(&cx, t, &grid)?;
+            let relative = relative_model(&cx, &mut tr, &grid)?;
             model = Some(relative);
             // The tracker minimizes the largest distance; planner and disturbance maximize it.
             (control_role, disturbance_role) = (Role::Minimize, Role::Maximize);
@@ -262,54 +262,137 @@ fn mode_key(text: &str) -> Option<String> {
     Some(doc.get("solve")?.get("mode")?.as_str()?.to_string())
 }
 
-/// The tracker models with a relative map to a point planner: the relative model, the
-/// position axes and the tracker's own parameters (others are refused).
-fn tracking_pair(id: ModelId) -> Option<(ModelId, Vec<usize>, &'static [&'static str])> {
-    Some(match id {
-        ModelId::DubinsCar => (ModelId::DubinsCar, vec![0, 1], &["speed", "max_turn_rate"]),
-        ModelId::DoubleIntegrator => (ModelId::TrackingIntegrator, vec![0], &["max_accel", "max_disturbance"]),
-        ModelId::PlanarPointMass => (ModelId::PlanarTrackingIntegrator, vec![0, 2], &["max_accel", "max_disturbance"]),
-        _ => return None,
+/// A tracker type with a relative map to a point planner.
+struct Pair {
+    /// The relative model the solve uses.
+    relative: ModelId,
+    /// The grid axes that are position coordinates.
+    position_axes: Vec<usize>,
+    /// The tracker's parameters this problem needs, in the order the spec lists them.
+    params: &'static [&'static str],
+    /// Parameters accepted but not needed here (those of the tracker's other subsystems).
+    accepted: &'static [&'static str],
+    /// The planner's position coordinates (entries of `max_speed` and `disturbance`).
+    planner_dim: usize,
+    /// The planner coordinates this problem tracks, one per position axis.
+    planner_axes: Vec<usize>,
+    /// Names of the position axes (`teb_<name>`).
+    axis_names: Vec<String>,
+    /// The subsystem, for trackers solved by decomposition.
+    subsystem: Option<String>,
+}
+
+/// The near-hover quadrotor's parameters (FaSTrack's 10D model, `runtime::models::quadrotor`).
+const QUAD_LATERAL: &[&str] = &["gravity", "d0", "d1", "n0", "max_angle"];
+const QUAD_VERTICAL: &[&str] = &["gravity", "thrust_gain", "max_thrust"];
+const QUAD_ALL: &[&str] = &["gravity", "d0", "d1", "n0", "max_angle", "thrust_gain", "max_thrust"];
+
+/// The trackers with a relative map to a point planner, by spec name.
+fn tracking_pair(cx: &Ctx<'_>, name: &str, t: &TrackingSpec) -> Result<Pair, SpecError> {
+    let supported = "dubins_car, double_integrator, planar_point_mass, near_hover_quadrotor";
+    let states = |id: ModelId, axes: &[usize]| axes.iter().map(|&k| id.state_names()[k].to_string()).collect();
+    let whole = |relative: ModelId, axes: Vec<usize>, params: &'static [&'static str]| Pair {
+        relative,
+        axis_names: states(relative, &axes),
+        planner_dim: axes.len(),
+        planner_axes: (0..axes.len()).collect(),
+        position_axes: axes,
+        params,
+        accepted: &[],
+        subsystem: None,
+    };
+    let sub = t.tracker.get("subsystem");
+    if name != "near_hover_quadrotor" && sub.is_some() {
+        return Err(cx.err("tracking.tracker.subsystem", format!("tracker {name} is solved whole (no subsystems)")));
+    }
+    Ok(match name {
+        "dubins_car" => whole(ModelId::DubinsCar, vec![0, 1], &["speed", "max_turn_rate"]),
+        "double_integrator" => whole(ModelId::TrackingIntegrator, vec![0], &["max_accel", "max_disturbance"]),
+        "planar_point_mass" => whole(ModelId::PlanarTrackingIntegrator, vec![0, 2], &["max_accel", "max_disturbance"]),
+        "near_hover_quadrotor" => {
+            // The 10D model is solved by exact decomposition: one spec per chain.
+            let sub = match sub {
+                Some(toml::Value::String(s)) => s.as_str(),
+                Some(_) => return Err(cx.err("tracking.tracker.subsystem", "must be \"x\", \"y\" or \"z\"")),
+                None => {
+                    return Err(cx.err(
+                        "tracking.tracker",
+                        "missing `subsystem`: the 10D near-hover quadrotor is solved by decomposition, one spec \
+                         per chain (\"x\" and \"y\": 4D position, velocity, angle, angle rate; \"z\": 2D)",
+                    ));
+                }
+            };
+            let (relative, axis, params) = match sub {
+                "x" => (ModelId::QuadrotorLateral, 0, QUAD_LATERAL),
+                "y" => (ModelId::QuadrotorLateral, 1, QUAD_LATERAL),
+                "z" => (ModelId::QuadrotorVertical, 2, QUAD_VERTICAL),
+                other => {
+                    return Err(cx.err(
+                        "tracking.tracker.subsystem",
+                        format!("`{other}` is not a subsystem of near_hover_quadrotor (x, y or z)"),
+                    ));
+                }
+            };
+            Pair {
+                relative,
+                position_axes: vec![0],
+                params,
+                accepted: QUAD_ALL,
+                planner_dim: 3,
+                planner_axes: vec![axis],
+                axis_names: vec![sub.to_string()],
+                subsystem: Some(sub.to_string()),
+            }
+        }
+        _ => {
+            return Err(cx.err(
+                "tracking.tracker.type",
+                format!("`{name}` has no relative map to a point planner yet (supported trackers: {supported})"),
+            ));
+        }
     })
 }
 
 fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Tracking, SpecError> {
-    let supported = "dubins_car, double_integrator, planar_point_mass";
+    let supported = "dubins_car, double_integrator, planar_point_mass, near_hover_quadrotor";
     let name = match t.tracker.get("type") {
         Some(toml::Value::String(s)) => s.as_str(),
         Some(_) => return Err(cx.err("tracking.tracker.type", "must be a string naming the tracker model")),
         None => return Err(cx.err("tracking.tracker", format!("missing `type` (supported trackers: {supported})"))),
     };
-    let Some((id, (relative, position_axes, names))) =
-        ModelId::from_name(name).and_then(|id| tracking_pair(id).map(|p| (id, p)))
-    else {
-        return Err(cx.err(
-            "tracking.tracker.type",
-            format!("`{name}` has no relative map to a point planner yet (supported trackers: {supported})"),
-        ));
-    };
+    let pair = tracking_pair(cx, name, t)?;
+    let relative = pair.relative;
     for key in t.tracker.keys() {
         // The Dubins car's own disturbance acts on its position rates: that is
         // tracking.disturbance. A point mass's acts on its acceleration: its own.
-        if key == "max_disturbance" && id == ModelId::DubinsCar {
+        if key == "max_disturbance" && name == "dubins_car" {
             return Err(cx.err(
                 "tracking.tracker.max_disturbance",
                 "give the disturbance of a tracking problem as tracking.disturbance (one bound per position axis)",
             ));
         }
-        if key != "type" && !names.contains(&key.as_str()) {
+        let known = pair.params.contains(&key.as_str()) || pair.accepted.contains(&key.as_str());
+        if key != "type" && key != "subsystem" && !known {
+            let all = if pair.accepted.is_empty() { pair.params } else { pair.accepted };
             return Err(cx.err(
                 format!("tracking.tracker.{key}"),
-                format!("unknown parameter of tracker {name} (expected: {})", names.join(", ")),
+                format!("unknown parameter of tracker {name} (expected: {})", all.join(", ")),
             ));
         }
     }
+    let number = |p: &str| match t.tracker.get(p) {
+        Some(toml::Value::Float(v)) => Ok(Some(*v)),
+        Some(toml::Value::Integer(v)) => Ok(Some(*v as f64)),
+        Some(_) => Err(cx.err(format!("tracking.tracker.{p}"), "must be a number")),
+        None => Ok(None),
+    };
+    for p in pair.accepted {
+        number(p)?;
+    }
     let mut params = Vec::new();
-    for p in names {
-        let v = match t.tracker.get(*p) {
-            Some(toml::Value::Float(v)) => *v,
-            Some(toml::Value::Integer(v)) => *v as f64,
-            Some(_) => return Err(cx.err(format!("tracking.tracker.{p}"), "must be a number")),
+    for p in pair.params {
+        let v = match number(p)? {
+            Some(v) => v,
             // A point mass's acceleration disturbance may be left out.
             None if *p == "max_disturbance" => 0.0,
             None => return Err(cx.err("tracking.tracker", format!("missing parameter `{p}` of tracker {name}"))),
@@ -317,16 +400,19 @@ fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Track
         params.push((p.to_string(), v));
     }
     let PlannerSpec::Point { max_speed } = &t.planner;
-    let np = position_axes.len();
-    let axis_names: Vec<&str> = position_axes.iter().map(|&k| relative.state_names()[k]).collect();
+    let np = pair.planner_dim;
     if max_speed.len() != np {
+        let coords = if pair.subsystem.is_some() {
+            "x, y, z (each subsystem spec gives the whole planner and takes its own axis)".to_string()
+        } else {
+            pair.axis_names.join(", ")
+        };
         return Err(cx.err(
             "tracking.planner.max_speed",
             format!(
-                "{} entries, but the tracker {name} has {np} position coordinates ({}): the relative state \
+                "{} entries, but the tracker {name} has {np} position coordinates ({coords}): the relative state \
                  is tracker minus planner in each, so the planner must move in the same {np}",
                 max_speed.len(),
-                axis_names.join(", ")
             ),
         ));
     }
@@ -343,17 +429,21 @@ fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Track
         }
     }
     if grid.ndim() != relative.state_dim() {
+        let what = pair
+            .subsystem
+            .as_ref()
+            .map_or_else(|| format!("a {name} tracker"), |s| format!("subsystem {s} of a {name}"));
         return Err(cx.err(
             "grid.lo",
             format!(
-                "{} axes, but the relative state of a {name} tracker has {} ({})",
+                "{} axes, but the relative state of {what} has {} ({})",
                 grid.ndim(),
                 relative.state_dim(),
                 relative.state_names().join(", ")
             ),
         ));
     }
-    for &k in &position_axes {
+    for &k in &pair.position_axes {
         let a = &grid.axes()[k];
         if a.periodic || !(a.lo < 0.0 && a.hi > 0.0) {
             return Err(cx.err(
@@ -366,18 +456,22 @@ fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Track
         }
     }
     Ok(Tracking {
-        tracker: id,
+        tracker: name.to_string(),
+        subsystem: pair.subsystem,
         relative,
         tracker_params: params,
-        planner_max_speed: max_speed.clone(),
-        disturbance,
-        position_axes,
+        planner_max_speed: pair.planner_axes.iter().map(|&i| max_speed[i]).collect(),
+        disturbance: pair.planner_axes.iter().map(|&i| disturbance[i]).collect(),
+        position_axes: pair.position_axes,
+        axis_names: pair.axis_names,
+        internal: Vec::new(),
         error: t.error,
     })
 }
 
-/// The relative dynamics as a registered model.
-fn relative_model(cx: &Ctx<'_>, t: &Tracking) -> Result<ModelSpec, SpecError> {
+/// The relative dynamics as a registered model; fills in `t.internal` (the invariant box of
+/// states the error does not drive, which the grid must hold).
+fn relative_model(cx: &Ctx<'_>, t: &mut Tracking, grid: &Grid) -> Result<ModelSpec, SpecError> {
     let b: Vec<f64> = t.planner_max_speed.iter().zip(&t.disturbance).map(|(p, d)| p + d).collect();
     // The relative models take one adversary bound for all position axes.
     if b.iter().any(|v| (v - b[0]).abs() > 1e-12 * b[0].abs().max(1.0)) {
@@ -393,6 +487,8 @@ fn relative_model(cx: &Ctx<'_>, t: &Tracking) -> Result<ModelSpec, SpecError> {
     let get = |n: &str| t.tracker_params.iter().find(|(k, _)| k == n).map_or(0.0, |(_, v)| *v);
     let params = match t.relative {
         ModelId::DubinsCar => vec![get("speed"), get("max_turn_rate"), b[0]],
+        ModelId::QuadrotorLateral => vec![get("gravity"), get("d0"), get("d1"), get("n0"), get("max_angle"), b[0]],
+        ModelId::QuadrotorVertical => vec![get("gravity"), get("thrust_gain"), get("max_thrust"), b[0]],
         _ => vec![get("max_accel"), b[0], get("max_disturbance")],
     };
     if let Err(e) = Model::from_params(t.relative as u32, &params) {
@@ -406,7 +502,41 @@ fn relative_model(cx: &Ctx<'_>, t: &Tracking) -> Result<ModelSpec, SpecError> {
             reachtab_runtime::models::ModelError::BadParam { name } => format!("tracking.tracker.{name}"),
             _ => "tracking.tracker".into(),
         };
-        return Err(cx.err(key, e.to_string()));
+        let hint = if t.relative == ModelId::QuadrotorLateral && key == "tracking.tracker.max_angle" {
+            " (a tilt in (0, pi/2) rad)"
+        } else {
+            ""
+        };
+        return Err(cx.err(key, format!("{e}{hint}")));
+    }
+    if t.relative == ModelId::QuadrotorLateral {
+        // The attitude chain is driven by the command alone: from rest it stays in a box the
+        // grid must hold with room for the stencil, and no angle may reach pi/2 (tan).
+        let (angle, rate) = crate::tracking::attitude_box(get("d0"), get("d1"), get("n0"), get("max_angle"))
+            .ok_or_else(|| {
+                cx.err("tracking.tracker.d0", "the attitude loop s^2 + d1 s + d0 must be stable (d0, d1 > 0)")
+            })?;
+        let axes = grid.axes();
+        for (k, bound, what) in [(2usize, angle, "angle"), (3, rate, "angle rate")] {
+            let a = &axes[k];
+            let need = bound + crate::tracking::MIN_CLEARANCE_CELLS as f64 * a.spacing();
+            if a.periodic || a.lo > -need || a.hi < need {
+                return Err(cx.err(
+                    format!("grid.lo[{k}]"),
+                    format!(
+                        "the {what} of the quadrotor reaches +-{bound:.4} from rest under |S| <= max_angle; the grid \
+                         must hold [-{need:.4}, {need:.4}] (that plus {} cells), got [{}, {}]",
+                        crate::tracking::MIN_CLEARANCE_CELLS,
+                        a.lo,
+                        a.hi
+                    ),
+                ));
+            }
+        }
+        if axes[2].lo.abs().max(axes[2].hi.abs()) >= std::f64::consts::FRAC_PI_2 {
+            return Err(cx.err("grid.lo[2]", "the angle axis must stay inside (-pi/2, pi/2), where tan is finite"));
+        }
+        t.internal = vec![(2, angle), (3, rate)];
     }
     Ok(ModelSpec { id: t.relative, params })
 }

@@ -13,6 +13,15 @@
 //! | `dubins_car` (speed `v`, turn rate `ω_max`) | `point` in (x, y), `\|v_i\| <= s_i` | (x_T - x_P, y_T - y_P, θ_T) | [`DubinsCar`](reachtab_runtime::models::DubinsCar) with `max_disturbance = s + d` |
 //! | `double_integrator` (`max_accel`, `max_disturbance` on the acceleration) | `point` on a line | (p_T - p_P, v_T) | [`TrackingIntegrator`](reachtab_runtime::models::TrackingIntegrator) |
 //! | `planar_point_mass` (same) | `point` in (x, y) | (x_T - x_P, vx_T, y_T - y_P, vy_T) | [`PlanarTrackingIntegrator`](reachtab_runtime::models::PlanarTrackingIntegrator) |
+//! | `near_hover_quadrotor`, `subsystem = "x"` or `"y"` | `point` in (x, y, z) | (p_T - p_P, v_T, θ_T, ω_T) of that axis | [`QuadrotorLateral`](reachtab_runtime::models::QuadrotorLateral) |
+//! | `near_hover_quadrotor`, `subsystem = "z"` | `point` in (x, y, z) | (z_T - z_P, vz_T) | [`QuadrotorVertical`](reachtab_runtime::models::QuadrotorVertical) |
+//!
+//! The 10D quadrotor is solved by decomposition: its x, y and z chains share no state, control
+//! or disturbance, and against a point planner with a box of velocities neither do the
+//! relative chains, so each is its own game with `l = |r_axis|` and the three bounds make a
+//! box that holds the whole 10D tracking error (exact for the max-axis error, and the box's
+//! half-diagonal bounds the Euclidean one). One spec per chain; each gives the whole tracker
+//! and planner and names its `subsystem`.
 //!
 //! The planner's velocity enters the relative dynamics exactly like a disturbance on the
 //! tracker's position rates, so both become one adversary bounded by their sum per axis.
@@ -33,8 +42,10 @@ pub const MIN_CLEARANCE_CELLS: usize = 3;
 /// A validated tracking problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tracking {
-    /// The tracker model.
-    pub tracker: ModelId,
+    /// The tracker's spec name (`tracking.tracker.type`).
+    pub tracker: String,
+    /// The subsystem solved, for trackers solved by decomposition (`x`, `y`, `z`).
+    pub subsystem: Option<String>,
     /// The relative model the solve uses.
     pub relative: ModelId,
     /// The tracker's parameters, by name (without the disturbance).
@@ -45,6 +56,14 @@ pub struct Tracking {
     pub disturbance: Vec<f64>,
     /// The grid axes that are position coordinates (where `l` measures distance).
     pub position_axes: Vec<usize>,
+    /// Names of the position axes (`teb_<name>`, `planner_speed_<name>`, ...).
+    pub axis_names: Vec<String>,
+    /// Axes of states the tracking error does not drive (a quadrotor's attitude): `(axis, b)`
+    /// says that from rest the state stays in `|x_axis| <= b`. The bound and its checks look
+    /// only at nodes inside that box (the grid holds it with room to spare; beyond it the
+    /// grid's edge, not the dynamics, sets the value, and no tracker starting at rest gets
+    /// there).
+    pub internal: Vec<(usize, f64)>,
     /// How `l` measures the error.
     pub error: crate::spec::ErrorNorm,
 }
@@ -53,9 +72,10 @@ impl Tracking {
     /// One line naming the model pair, for the table's notes.
     pub fn describe(&self) -> String {
         let params: Vec<String> = self.tracker_params.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let sub = self.subsystem.as_ref().map_or_else(String::new, |s| format!(" subsystem {s}"));
         format!(
-            "tracking: tracker {}({}) vs planner point(max_speed={:?}), disturbance {:?}; relative model {}, tracker - planner in position axes {:?}, error {:?}",
-            self.tracker.name(),
+            "tracking: tracker {}({}){sub} vs planner point(max_speed={:?}), disturbance {:?}; relative model {}, tracker - planner in position axes {:?}, error {:?}",
+            self.tracker,
             params.join(", "),
             self.planner_max_speed,
             self.disturbance,
@@ -173,17 +193,26 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     let grid = &problem.grid;
     let axes = grid.axes();
     let strides = grid.strides();
-    let teb = v.iter().fold(f32::INFINITY, |m, &x| m.min(x)) as f64;
+    // Nodes inside the internal box (all nodes when there is none).
+    let spacing = grid.spacing();
+    let inside = |i: usize| {
+        tracking.internal.iter().all(|&(k, b)| {
+            let j = (i / strides[k]) % axes[k].n as usize;
+            (axes[k].lo + j as f64 * spacing[k]).abs() <= b
+        })
+    };
+    let teb = v.iter().enumerate().filter(|(i, _)| inside(*i)).fold(f32::INFINITY, |m, (_, &x)| m.min(x)) as f64;
     let value_at_origin = origin_value(problem, tracking, v);
     let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
     let name = |a: usize| names.get(a).map_or_else(|| format!("x{a}"), |s| s.to_string());
 
-    // Clearance of {V <= value_at_origin} from every non-periodic boundary.
+    // Clearance of {V <= value_at_origin} from every non-periodic boundary (the internal
+    // axes: validated to hold their box with room to spare).
     let level = value_at_origin as f32;
     let mut lo_idx = vec![usize::MAX; axes.len()];
     let mut hi_idx = vec![0usize; axes.len()];
     for (i, &x) in v.iter().enumerate() {
-        if x <= level {
+        if x <= level && inside(i) {
             for (k, ax) in axes.iter().enumerate() {
                 let j = (i / strides[k]) % ax.n as usize;
                 lo_idx[k] = lo_idx[k].min(j);
@@ -193,7 +222,7 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     }
     let mut clearance = usize::MAX;
     for (k, ax) in axes.iter().enumerate() {
-        if ax.periodic {
+        if ax.periodic || tracking.internal.iter().any(|&(a, _)| a == k) {
             continue;
         }
         let (below, above) = (lo_idx[k], ax.n as usize - 1 - hi_idx[k]);
@@ -211,8 +240,41 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     // holds only the nodes next to the minimizer and its extent can fall far below what the
     // trajectories visit (measured: 0.23 m against teb 0.61 m for a double integrator). Only
     // decomposition gives honest tighter per-axis bounds (each subsystem's own teb).
-    let per_axis = tracking.position_axes.iter().map(|&k| (name(k), teb)).collect();
+    let per_axis = tracking.axis_names.iter().map(|n| (n.clone(), teb)).collect();
     Ok(Bound { teb, per_axis, value_at_origin, converged_at, residual, clearance_cells: clearance })
+}
+
+/// The box the attitude `(θ, ω)` of a near-hover quadrotor chain stays in from rest under
+/// `|S| <= s_max`: `θ' = -d1 θ + ω`, `ω' = -d0 θ + n0 S` is linear, so from rest
+/// `|θ(t)| <= n0 s_max ∫|h_θ|` and `|ω(t)| <= n0 s_max ∫|h_ω|`, with `h` the responses to a
+/// unit impulse on `ω'` (the worst input is bang-bang with the sign of `h(t - s)`). The L1
+/// norms are integrated numerically (RK4, step 1 ms, to 40 time constants) and padded by 1%.
+/// `None` for an unstable loop (`d0 <= 0` or `d1 <= 0`).
+pub fn attitude_box(d0: f64, d1: f64, n0: f64, s_max: f64) -> Option<(f64, f64)> {
+    if !(d0 > 0.0 && d1 > 0.0) {
+        return None;
+    }
+    let f = |x: [f64; 2]| [-d1 * x[0] + x[1], -d0 * x[0]];
+    // Slowest pole: Re(s) of s^2 + d1 s + d0, at most -min(d1/2, d0/d1) in magnitude terms.
+    let slow = if d1 * d1 >= 4.0 * d0 { (d1 - (d1 * d1 - 4.0 * d0).sqrt()) / 2.0 } else { d1 / 2.0 };
+    let h = 1e-3_f64.min(0.05 / d1.max(d0.sqrt()));
+    let steps = ((40.0 / slow) / h).ceil() as usize;
+    let (mut x, mut l1) = ([0.0, 1.0], [0.0f64, 0.0f64]);
+    for _ in 0..steps {
+        let a = f(x);
+        let b = f([x[0] + 0.5 * h * a[0], x[1] + 0.5 * h * a[1]]);
+        let c = f([x[0] + 0.5 * h * b[0], x[1] + 0.5 * h * b[1]]);
+        let d = f([x[0] + h * c[0], x[1] + h * c[1]]);
+        let next = [
+            x[0] + h / 6.0 * (a[0] + 2.0 * b[0] + 2.0 * c[0] + d[0]),
+            x[1] + h / 6.0 * (a[1] + 2.0 * b[1] + 2.0 * c[1] + d[1]),
+        ];
+        // Trapezoid on |h|.
+        l1[0] += 0.5 * h * (x[0].abs() + next[0].abs());
+        l1[1] += 0.5 * h * (x[1].abs() + next[1].abs());
+        x = next;
+    }
+    Some((1.01 * n0 * s_max * l1[0], 1.01 * n0 * s_max * l1[1]))
 }
 
 /// `V` at the relative state zero, multilinear in the axes interpolated at 0, maximized over

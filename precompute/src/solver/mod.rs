@@ -16,7 +16,7 @@ use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, Stage, TargetOp};
 use rayon::prelude::*;
 use reachtab_runtime::models::{
     Air3d, ControlAffine, DoubleIntegrator, DubinsCar, ModelId, Parts, PlanarPointMass, PlanarTrackingIntegrator,
-    SpatialPointMass, TrackingIntegrator, max_abs_partials_from_parts,
+    QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator, max_abs_partials_from_parts,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -217,6 +217,8 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
         ModelId::DubinsCar => go!(DubinsCar<f32>, 3, 1, 2),
         ModelId::TrackingIntegrator => go!(TrackingIntegrator<f32>, 2, 1, 2),
         ModelId::PlanarTrackingIntegrator => go!(PlanarTrackingIntegrator<f32>, 4, 2, 4),
+        ModelId::QuadrotorLateral => go!(QuadrotorLateral<f32>, 4, 1, 1),
+        ModelId::QuadrotorVertical => go!(QuadrotorVertical<f32>, 2, 1, 1),
     }
 }
 

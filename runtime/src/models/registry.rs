@@ -3,7 +3,8 @@
 
 use super::{
     Air3d, ControlAffine, DoubleIntegrator, DubinsCar, Float, PlanarPointMass, PlanarTrackingIntegrator,
-    SpatialPointMass, TrackingIntegrator, dynamics, hamiltonian, optimal_control, optimal_disturbance,
+    QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator, dynamics, hamiltonian, optimal_control,
+    optimal_disturbance,
 };
 use core::fmt;
 use reachtab_tables::Role;
@@ -29,11 +30,15 @@ pub enum ModelId {
     TrackingIntegrator = 6,
     /// [`PlanarTrackingIntegrator`] (4 states, 2 controls, 4 disturbances).
     PlanarTrackingIntegrator = 7,
+    /// [`QuadrotorLateral`] (4 states, 1 control, 1 disturbance).
+    QuadrotorLateral = 8,
+    /// [`QuadrotorVertical`] (2 states, 1 control, 1 disturbance).
+    QuadrotorVertical = 9,
 }
 
 impl ModelId {
     /// Every registered model.
-    pub const ALL: [ModelId; 7] = [
+    pub const ALL: [ModelId; 9] = [
         Self::DoubleIntegrator,
         Self::Air3d,
         Self::PlanarPointMass,
@@ -41,6 +46,8 @@ impl ModelId {
         Self::DubinsCar,
         Self::TrackingIntegrator,
         Self::PlanarTrackingIntegrator,
+        Self::QuadrotorLateral,
+        Self::QuadrotorVertical,
     ];
 
     /// Decodes a stored id.
@@ -53,6 +60,8 @@ impl ModelId {
             5 => Self::DubinsCar,
             6 => Self::TrackingIntegrator,
             7 => Self::PlanarTrackingIntegrator,
+            8 => Self::QuadrotorLateral,
+            9 => Self::QuadrotorVertical,
             _ => return None,
         })
     }
@@ -66,6 +75,8 @@ impl ModelId {
             Self::DubinsCar => "dubins_car",
             Self::TrackingIntegrator => "tracking_integrator",
             Self::PlanarTrackingIntegrator => "planar_tracking_integrator",
+            Self::QuadrotorLateral => "quadrotor_lateral",
+            Self::QuadrotorVertical => "quadrotor_vertical",
         }
     }
     /// Looks a model up by its spec name.
@@ -82,6 +93,8 @@ impl ModelId {
             Self::DubinsCar => &DubinsCar::<f32>::PARAMS,
             Self::TrackingIntegrator => &TrackingIntegrator::<f32>::PARAMS,
             Self::PlanarTrackingIntegrator => &PlanarTrackingIntegrator::<f32>::PARAMS,
+            Self::QuadrotorLateral => &QuadrotorLateral::<f32>::PARAMS,
+            Self::QuadrotorVertical => &QuadrotorVertical::<f32>::PARAMS,
         }
     }
     /// Names of the state coordinates.
@@ -94,6 +107,8 @@ impl ModelId {
             Self::DubinsCar => &DubinsCar::<f32>::STATES,
             Self::TrackingIntegrator => &TrackingIntegrator::<f32>::STATES,
             Self::PlanarTrackingIntegrator => &PlanarTrackingIntegrator::<f32>::STATES,
+            Self::QuadrotorLateral => &QuadrotorLateral::<f32>::STATES,
+            Self::QuadrotorVertical => &QuadrotorVertical::<f32>::STATES,
         }
     }
     /// Number of states.
@@ -103,7 +118,12 @@ impl ModelId {
     /// Number of controls.
     pub const fn control_dim(self) -> usize {
         match self {
-            Self::DoubleIntegrator | Self::Air3d | Self::DubinsCar | Self::TrackingIntegrator => 1,
+            Self::DoubleIntegrator
+            | Self::Air3d
+            | Self::DubinsCar
+            | Self::TrackingIntegrator
+            | Self::QuadrotorLateral
+            | Self::QuadrotorVertical => 1,
             Self::PlanarPointMass | Self::PlanarTrackingIntegrator => 2,
             Self::SpatialPointMass => 3,
         }
@@ -111,7 +131,7 @@ impl ModelId {
     /// Number of disturbances.
     pub const fn disturbance_dim(self) -> usize {
         match self {
-            Self::DoubleIntegrator | Self::Air3d => 1,
+            Self::DoubleIntegrator | Self::Air3d | Self::QuadrotorLateral | Self::QuadrotorVertical => 1,
             Self::PlanarPointMass | Self::DubinsCar | Self::TrackingIntegrator => 2,
             Self::SpatialPointMass => 3,
             Self::PlanarTrackingIntegrator => 4,
@@ -236,6 +256,10 @@ pub enum Model {
     TrackingIntegrator(TrackingIntegrator<f32>),
     /// See [`PlanarTrackingIntegrator`].
     PlanarTrackingIntegrator(PlanarTrackingIntegrator<f32>),
+    /// See [`QuadrotorLateral`].
+    QuadrotorLateral(QuadrotorLateral<f32>),
+    /// See [`QuadrotorVertical`].
+    QuadrotorVertical(QuadrotorVertical<f32>),
 }
 
 fn arr<const N: usize>(v: &[f32]) -> Result<&[f32; N], ModelError> {
@@ -307,6 +331,8 @@ macro_rules! each_model {
             Model::DubinsCar($m) => $body,
             Model::TrackingIntegrator($m) => $body,
             Model::PlanarTrackingIntegrator($m) => $body,
+            Model::QuadrotorLateral($m) => $body,
+            Model::QuadrotorVertical($m) => $body,
         }
     };
 }
@@ -333,6 +359,10 @@ impl Model {
             ModelId::PlanarTrackingIntegrator => {
                 Model::PlanarTrackingIntegrator(PlanarTrackingIntegrator::from_params(params).map_err(named)?)
             }
+            ModelId::QuadrotorLateral => Model::QuadrotorLateral(QuadrotorLateral::from_params(params).map_err(named)?),
+            ModelId::QuadrotorVertical => {
+                Model::QuadrotorVertical(QuadrotorVertical::from_params(params).map_err(named)?)
+            }
         })
     }
 
@@ -346,6 +376,8 @@ impl Model {
             Model::DubinsCar(_) => ModelId::DubinsCar,
             Model::TrackingIntegrator(_) => ModelId::TrackingIntegrator,
             Model::PlanarTrackingIntegrator(_) => ModelId::PlanarTrackingIntegrator,
+            Model::QuadrotorLateral(_) => ModelId::QuadrotorLateral,
+            Model::QuadrotorVertical(_) => ModelId::QuadrotorVertical,
         }
     }
 

@@ -155,3 +155,59 @@ fn planar_tracking_integrator_matches_brute_force_over_the_input_vertices() {
         assert_eq!(f, [-0.2 + 0.1, 1.02, 0.7 - 0.2, -0.95]);
     }
 }
+
+/// `H` over one control and one disturbance by enumerating both boxes' vertices (the model
+/// is affine in each, so the optimum sits at one).
+fn vertex_h<S: ControlAffine<f64, N, 1, 1>, const N: usize>(m: &S, x: &[f64; N], p: &[f64; N]) -> f64 {
+    let (ub, db) = (m.control_bounds(), m.disturbance_bounds());
+    let mut best = f64::INFINITY;
+    for u in [ub.lo[0], ub.hi[0]] {
+        let mut worst = f64::NEG_INFINITY;
+        for d in [db.lo[0], db.hi[0]] {
+            let f = dynamics(m, x, &[u], &[d]);
+            worst = worst.max(f.iter().zip(p).map(|(a, b)| a * b).sum());
+        }
+        best = best.min(worst);
+    }
+    best
+}
+
+#[test]
+fn quadrotor_chains_are_the_near_hover_dynamics_and_match_vertex_enumeration() {
+    let lat = QuadrotorLateral {
+        gravity: 9.81f64,
+        d0: 10.0,
+        d1: 8.0,
+        n0: 10.0,
+        max_angle: 20f64.to_radians(),
+        max_rate_disturbance: 0.6,
+    };
+    let x = [0.3, -0.5, 0.1, 1.2];
+    let f = dynamics(&lat, &x, &[0.2], &[-0.4]);
+    let want = [-0.5 - 0.4, 9.81 * 0.1f64.tan(), -8.0 * 0.1 + 1.2, -10.0 * 0.1 + 10.0 * 0.2];
+    for (a, b) in f.iter().zip(&want) {
+        assert!((a - b).abs() < 1e-12, "{f:?} vs {want:?}");
+    }
+    let ver =
+        QuadrotorVertical { gravity: 9.81f64, thrust_gain: 0.91, max_thrust: 1.5 * 9.81, max_rate_disturbance: 0.6 };
+    let f = dynamics(&ver, &[0.2, 0.4], &[9.81], &[0.1]);
+    assert!((f[0] - 0.5).abs() < 1e-12 && (f[1] - (0.91 * 9.81 - 9.81)).abs() < 1e-12, "{f:?}");
+    for p in [[1.0, -0.5, 0.25, 2.0], [-0.3, 0.8, -1.5, -0.1], [0.0, 0.0, 0.0, -1.0]] {
+        let h = hamiltonian(&lat, &x, &p, Role::Minimize, Role::Maximize);
+        assert!((h - vertex_h(&lat, &x, &p)).abs() < TOL, "lateral p = {p:?}");
+        let q = [p[0], p[1]];
+        let h = hamiltonian(&ver, &[0.2, 0.4], &q, Role::Minimize, Role::Maximize);
+        assert!((h - vertex_h(&ver, &[0.2, 0.4], &q)).abs() < TOL, "vertical p = {q:?}");
+    }
+    // The thrust box is [0, T_max]: a tracker that wants to climb (p_v < 0 when minimizing)
+    // takes full thrust, one that wants to sink takes none.
+    assert_eq!(optimal_control(&ver, &[0.0, 0.0], &[0.0, -1.0], Role::Minimize), [1.5 * 9.81]);
+    assert_eq!(optimal_control(&ver, &[0.0, 0.0], &[0.0, 1.0], Role::Minimize), [0.0]);
+    // tan is finite only below pi/2.
+    assert_eq!(
+        Model::from_params(8, &[9.81, 10.0, 8.0, 10.0, 1.6, 0.6]),
+        Err(ModelError::BadParam { name: "max_angle" })
+    );
+    assert!(Model::from_params(8, &lat.to_params()).is_ok());
+    assert_eq!(Model::from_params(9, &ver.to_params()).map(|m| m.id()), Ok(ModelId::QuadrotorVertical));
+}
