@@ -149,7 +149,7 @@ fn supervisor(c: &mut Criterion) {
 /// priority band.
 fn tracker(c: &mut Criterion) {
     use reachtab_runtime::models::InputVec;
-    use reachtab_runtime::tracker::Tracker;
+    use reachtab_runtime::tracker::{QuadrotorTracker, Tracker};
     let tau = std::f64::consts::TAU;
     let axes = [Axis::bounded(-2.5, 2.5, 81), Axis::bounded(-2.5, 2.5, 81), Axis::periodic(0.0, tau, 61)];
     let h = 5.0 / 80.0;
@@ -210,6 +210,50 @@ fn tracker(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % STATES;
             black_box(tracker4.control(black_box(&xs4[i])))
+        })
+    });
+    // The 10D near-hover quadrotor on its chain tables (the shipped grids): x = y 41^2 x 23^2,
+    // z 121^2; one command is three value-and-gradient reads.
+    let axes_x = [
+        Axis::bounded(-1.5, 1.5, 41),
+        Axis::bounded(-2.0, 2.0, 41),
+        Axis::bounded(-0.55, 0.55, 23),
+        Axis::bounded(-4.0, 4.0, 23),
+    ];
+    let values_x: Vec<f32> = (0..41 * 41 * 23 * 23).map(|f| 0.6 + ((f as f32) * 0.618).sin().abs()).collect();
+    let bytes_x = TableBuilder::new(TableKind::TrackingErrorBound, &axes_x)
+        .model(ModelId::QuadrotorLateral as u32, &[9.81, 10.0, 8.0, 10.0, 0.349, 0.6])
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 0.6)
+        .scalar("value_at_origin", 0.6)
+        .section_f32(SectionKind::Value, &[41, 41, 23, 23], &values_x)
+        .build()
+        .expect("bench table");
+    let axes_z = [Axis::bounded(-1.5, 1.5, 121), Axis::bounded(-2.0, 2.0, 121)];
+    let values_z: Vec<f32> = (0..121 * 121).map(|f| 0.13 + ((f as f32) * 0.618).sin().abs()).collect();
+    let bytes_z = TableBuilder::new(TableKind::TrackingErrorBound, &axes_z)
+        .model(ModelId::QuadrotorVertical as u32, &[9.81, 0.91, 14.715, 0.6])
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 0.13)
+        .scalar("value_at_origin", 0.13)
+        .section_f32(SectionKind::Value, &[121, 121], &values_z)
+        .build()
+        .expect("bench table");
+    let (tx, tz) = (Table::from_bytes(&bytes_x).expect("valid"), Table::from_bytes(&bytes_z).expect("valid"));
+    let lat = Tracker::<4>::new(&tx).expect("tracker");
+    let quad = QuadrotorTracker::new(lat, lat, Tracker::<2>::new(&tz).expect("tracker")).expect("quadrotor");
+    let xs_x = states::<4>(&axes_x);
+    let xs_z = states::<2>(&axes_z);
+    let quad_states: Vec<[f32; 10]> = (0..STATES)
+        .map(|k| {
+            let (a, b, c) = (xs_x[k], xs_x[(k * 7 + 3) % STATES], xs_z[k]);
+            [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], c[0], c[1]]
+        })
+        .collect();
+    g.bench_function("control, 10D quadrotor (x, y 41^2x23^2 + z 121^2)", |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            black_box(quad.control(black_box(&quad_states[i]), &[0.0, 0.0, 0.0]))
         })
     });
     g.finish();

@@ -22,8 +22,11 @@ enum Study {
     /// trial collides.
     PursuitEvasion(PeArgs),
     /// FaSTrack planning with the bound: a Dubins car tracks an A* planner through random box
-    /// worlds, obstacles inflated by the table's bound (needs a table from
-    /// specs/fastrack_dubins*.toml). Exit code 1 if any run collides.
+    /// worlds, obstacles inflated by the table's bound (a table from
+    /// specs/fastrack_dubins*.toml); or the 10D near-hover quadrotor through random 3D rooms,
+    /// obstacles inflated by the box of its chain bounds (`--table` from
+    /// specs/fastrack_quad10d_x.toml, `--table-z` from specs/fastrack_quad10d_z.toml). Exit
+    /// code 1 if any run collides or leaves a table.
     Fastrack(FtArgs),
 }
 
@@ -37,9 +40,15 @@ enum AdversaryArg {
 
 #[derive(clap::Args)]
 struct FtArgs {
-    /// The tracking-error-bound table (.rtab).
+    /// The tracking-error-bound table (.rtab); for the quadrotor, its x chain.
     #[arg(long)]
     table: PathBuf,
+    /// The quadrotor's y chain [default: the x chain's table, when both have one bound].
+    #[arg(long)]
+    table_y: Option<PathBuf>,
+    /// The quadrotor's z chain (a quadrotor_vertical table).
+    #[arg(long)]
+    table_z: Option<PathBuf>,
     /// Number of runs (one random world each).
     #[arg(long, default_value_t = 100)]
     runs: usize,
@@ -49,10 +58,12 @@ struct FtArgs {
     /// The disturbance on the car (only where the table was solved with one).
     #[arg(long, value_enum, default_value = "optimal")]
     adversary: AdversaryArg,
-    /// Obstacles per world.
-    #[arg(long, default_value_t = 8)]
-    obstacles: usize,
-    /// The tracker keeps V <= teb + MARGIN, and obstacles are inflated by that (m).
+    /// Obstacles per world [default: 8 in 2D, 12 in 3D].
+    #[arg(long)]
+    obstacles: Option<usize>,
+    /// The tracker keeps V <= teb + MARGIN, and obstacles are inflated by that (m); the
+    /// quadrotor keeps each chain's value_at_origin (it starts at rest at the planner) and
+    /// obstacles are inflated by that plus MARGIN.
     #[arg(long, default_value_t = 0.05)]
     margin: f64,
     /// Output format.
@@ -195,6 +206,13 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
     anyhow::ensure!(a.png.is_none() || a.png_run < a.runs, "--png-run {} but only {} runs", a.png_run, a.runs);
     let file = TableFile::open(&a.table)?;
     let table = file.table();
+    let lateral = matches!(
+        reachtab_runtime::models::Model::from_params(table.model_id(), table.params()),
+        Ok(reachtab_runtime::models::Model::QuadrotorLateral(_))
+    );
+    if lateral || a.table_z.is_some() || a.table_y.is_some() {
+        return fastrack_quad(&a, &file);
+    }
     let cfg = WorldConfig {
         runs: a.runs,
         seed: a.seed,
@@ -202,7 +220,7 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
             AdversaryArg::Optimal => Disturbance::Optimal,
             AdversaryArg::Random => Disturbance::Random,
         },
-        obstacles: a.obstacles,
+        obstacles: a.obstacles.unwrap_or(8),
         margin: a.margin,
         ..WorldConfig::default()
     };
@@ -254,6 +272,143 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
         }
     }
     Ok(if report.collisions == 0 && report.left_table == 0 { Outcome::Success } else { Outcome::Shortfall })
+}
+
+fn fastrack_quad(a: &FtArgs, x: &TableFile) -> anyhow::Result<Outcome> {
+    use reachtab_precompute::fastrack_world::Disturbance;
+    use reachtab_precompute::quad_world::{QuadConfig, QuadTrace, run_quad_worlds};
+    let z_path = a.table_z.as_ref().context(
+        "the quadrotor needs its z chain: --table-z TABLE (from specs/fastrack_quad10d_z.toml), with --table the x chain",
+    )?;
+    let y = a.table_y.as_ref().map(TableFile::open).transpose()?;
+    let z = TableFile::open(z_path)?;
+    let (tx, tz) = (x.table(), z.table());
+    let ty = y.as_ref().map_or(tx, |f| f.table());
+    let cfg = QuadConfig {
+        runs: a.runs,
+        seed: a.seed,
+        disturbance: match a.adversary {
+            AdversaryArg::Optimal => Disturbance::Optimal,
+            AdversaryArg::Random => Disturbance::Random,
+        },
+        obstacles: a.obstacles.unwrap_or(12),
+        margin: a.margin,
+        ..QuadConfig::default()
+    };
+    let mut trace = QuadTrace::default();
+    let t0 = Instant::now();
+    let report = run_quad_worlds([&tx, &ty, &tz], &cfg, a.png.as_ref().map(|_| (a.png_run, &mut trace)))
+        .with_context(|| format!("{} / {}", a.table.display(), z_path.display()))?;
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(png) = &a.png {
+        draw_room(&trace, report.level.map(|l| l + cfg.margin), png)?;
+    }
+    let norm = |v: [f64; 3]| v[0].hypot(v[1]).hypot(v[2]);
+    match a.format {
+        Format::Json => println!(
+            "{}",
+            serde_json::json!({
+                "runs": report.runs,
+                "collisions": report.collisions,
+                "max_tracking_error": report.max_tracking_error,
+                "max_error_x": report.max_error_axis[0],
+                "max_error_y": report.max_error_axis[1],
+                "max_error_z": report.max_error_axis[2],
+                "teb": norm(report.teb),
+                "teb_x": report.teb[0],
+                "teb_y": report.teb[1],
+                "teb_z": report.teb[2],
+                "level": norm(report.level),
+                "level_x": report.level[0],
+                "level_y": report.level[1],
+                "level_z": report.level[2],
+                "replan_ms_median": report.replan_ms_median,
+                "replan_ms_max": report.replan_ms_max,
+                "replans": report.replans,
+                "goals_reached": report.goals_reached,
+                "left_table": report.left_table,
+                "mean_time_to_goal": report.mean_time_to_goal,
+            })
+        ),
+        Format::Text => {
+            let s = cfg.size;
+            println!(
+                "fastrack (10D quadrotor): {} runs in {:.0} x {:.0} x {:.0} m rooms with {} boxes, {:?} disturbance",
+                report.runs, s[0], s[1], s[2], cfg.obstacles, cfg.disturbance
+            );
+            println!("  collisions           {}", report.collisions);
+            println!("  goals reached        {} (mean {:.1} s)", report.goals_reached, report.mean_time_to_goal);
+            let (e, l, t) = (report.max_error_axis, report.level, report.teb);
+            println!("  max error x / y / z  {:.4} / {:.4} / {:.4} m", e[0], e[1], e[2]);
+            println!(
+                "  level kept x / y / z {:.4} / {:.4} / {:.4} m (teb {:.4} / {:.4} / {:.4})",
+                l[0], l[1], l[2], t[0], t[1], t[2]
+            );
+            println!(
+                "  max tracking error   {:.4} m (the box's half-diagonal: {:.4} m)",
+                report.max_tracking_error,
+                norm(report.level)
+            );
+            println!(
+                "  replans              {} (median {:.2} ms, max {:.2} ms)",
+                report.replans, report.replan_ms_median, report.replan_ms_max
+            );
+            if report.left_table > 0 {
+                println!("  left the table       {}", report.left_table);
+            }
+            println!("  {:.2} s wall", wall);
+        }
+    }
+    Ok(if report.collisions == 0 && report.left_table == 0 { Outcome::Success } else { Outcome::Shortfall })
+}
+
+/// One quadrotor run: the room from above (x, y) over the room from the side (x, z); boxes
+/// dark, their inflation light grey, the planner black, the quadrotor blue.
+fn draw_room(trace: &reachtab_precompute::quad_world::QuadTrace, inflate: [f64; 3], path: &Path) -> anyhow::Result<()> {
+    let world = trace.world.as_ref().context("no run traced")?;
+    let w = 1000usize;
+    let scale = w as f64 / world.size[0];
+    let views = [(1usize, "top"), (2usize, "side")];
+    let heights: Vec<usize> = views.iter().map(|(k, _)| (world.size[*k] * scale).ceil() as usize).collect();
+    let gap = 12usize;
+    let mut rgb = Vec::new();
+    for (v, (k, _)) in views.iter().enumerate() {
+        let h = heights[v];
+        let mut c = Canvas { w, h, rgb: vec![255; w * h * 3], lo: [0.0, 0.0], scale };
+        let pick = |p: [f64; 3]| [p[0], p[*k]];
+        // Deeper boxes first, so nearer ones (higher from above, in front from the side) cover them.
+        let mut order: Vec<_> = world.obstacles.iter().collect();
+        let depth = if *k == 1 { 2 } else { 1 };
+        order.sort_by(|a, b| a.hi[depth].total_cmp(&b.hi[depth]));
+        for o in &order {
+            let g = o.inflated(inflate);
+            c.rect(pick(g.lo), pick(g.hi), [215, 215, 215]);
+        }
+        for o in &order {
+            // Shade by depth: nearer boxes darker.
+            let t = o.hi[depth] / world.size[depth];
+            let grey = (150.0 - 90.0 * t).round() as u8;
+            c.rect(pick(o.lo), pick(o.hi), [grey, grey, grey]);
+        }
+        for win in trace.planner.windows(2) {
+            c.line(pick(win[0]), pick(win[1]), 2.0, [30, 30, 30]);
+        }
+        for win in trace.quad.windows(2) {
+            c.line(pick(win[0]), pick(win[1]), 2.5, [33, 102, 172]);
+        }
+        c.ring(pick(world.start), 6.0, [30, 30, 30]);
+        c.ring(pick(world.goal), 6.0, [0, 140, 0]);
+        if let Some(q) = trace.collision {
+            let (x, y) = c.px(pick(q));
+            c.dot(x, y, 8.0, [215, 48, 39]);
+        }
+        rgb.extend_from_slice(&c.rgb);
+        if v + 1 < views.len() {
+            rgb.extend(std::iter::repeat_n(200u8, w * gap * 3));
+        }
+    }
+    let h = heights.iter().sum::<usize>() + gap;
+    Canvas { w, h, rgb, lo: [0.0, 0.0], scale }.save(path)
 }
 
 fn draw_world(

@@ -14,33 +14,40 @@ use reachtab_runtime::{QueryError, Table};
 use std::collections::BinaryHeap;
 use std::time::Instant;
 
-/// An axis-aligned box.
+/// An axis-aligned box in `D` dimensions.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Rect {
+pub struct Aabb<const D: usize> {
     /// Lower corner.
-    pub lo: [f64; 2],
+    pub lo: [f64; D],
     /// Upper corner.
-    pub hi: [f64; 2],
+    pub hi: [f64; D],
 }
 
-impl Rect {
+/// A box in the plane.
+pub type Rect = Aabb<2>;
+
+/// Euclidean length of `v` (by repeated `hypot`, exact for one axis).
+fn norm<const D: usize>(v: [f64; D]) -> f64 {
+    v.iter().fold(0.0f64, |a, b| a.hypot(*b))
+}
+
+impl<const D: usize> Aabb<D> {
     /// Whether `p` is inside (closed).
-    pub fn contains(&self, p: [f64; 2]) -> bool {
-        (0..2).all(|k| p[k] >= self.lo[k] && p[k] <= self.hi[k])
+    pub fn contains(&self, p: [f64; D]) -> bool {
+        (0..D).all(|k| p[k] >= self.lo[k] && p[k] <= self.hi[k])
     }
     /// Grown by `m[k]` along each axis.
-    pub fn inflated(&self, m: [f64; 2]) -> Rect {
-        Rect { lo: [self.lo[0] - m[0], self.lo[1] - m[1]], hi: [self.hi[0] + m[0], self.hi[1] + m[1]] }
+    pub fn inflated(&self, m: [f64; D]) -> Self {
+        Self { lo: std::array::from_fn(|k| self.lo[k] - m[k]), hi: std::array::from_fn(|k| self.hi[k] + m[k]) }
     }
     /// Euclidean distance from `p` (0 inside).
-    pub fn distance(&self, p: [f64; 2]) -> f64 {
-        let d = |k: usize| (self.lo[k] - p[k]).max(p[k] - self.hi[k]).max(0.0);
-        d(0).hypot(d(1))
+    pub fn distance(&self, p: [f64; D]) -> f64 {
+        norm::<D>(std::array::from_fn(|k| (self.lo[k] - p[k]).max(p[k] - self.hi[k]).max(0.0)))
     }
     /// Whether the segment `a`-`b` meets the box (slab test).
-    pub fn hits_segment(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+    pub fn hits_segment(&self, a: [f64; D], b: [f64; D]) -> bool {
         let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        for k in 0..2 {
+        for k in 0..D {
             let d = b[k] - a[k];
             if d.abs() < 1e-12 {
                 if a[k] < self.lo[k] || a[k] > self.hi[k] {
@@ -62,45 +69,57 @@ impl Rect {
     }
 }
 
-/// The world: a walled rectangle `[0, size]` with box obstacles, a start and a goal.
+/// The world: a walled box `[0, size]` with box obstacles, a start and a goal.
 #[derive(Clone, Debug, PartialEq)]
-pub struct World {
+pub struct World<const D: usize = 2> {
     /// Extent (m).
-    pub size: [f64; 2],
+    pub size: [f64; D],
     /// The obstacles.
-    pub obstacles: Vec<Rect>,
+    pub obstacles: Vec<Aabb<D>>,
     /// The planner's start.
-    pub start: [f64; 2],
+    pub start: [f64; D],
     /// The planner's goal.
-    pub goal: [f64; 2],
+    pub goal: [f64; D],
 }
 
-impl World {
-    /// A seeded random world: `count` boxes of 0.8-3 m sides, a start near the left wall and
-    /// a goal near the right one, both at least `clearance` from every box and wall, and a path
-    /// between them for a planner that knew every box (inflated by `clearance - 0.5`, on a
-    /// 0.2 m lattice). `None` if 1000 draws found none (the world is too small or crowded).
-    pub fn random(seed: u64, count: usize, size: [f64; 2], clearance: f64) -> Option<World> {
+impl<const D: usize> World<D> {
+    /// A seeded random world: `count` boxes of 0.8-3 m sides (at most the world's extent)
+    /// between 15% and 85% of the first axis, a start near the `lo` end of the first axis and
+    /// a goal near its `hi` end, both clear of every box and wall by `clearance`
+    /// ([`World::is_clear`]), and a path between them for a planner that knew every box
+    /// (inflated by `clearance - 0.5`, on a 0.2 m lattice). `None` if 1000 draws found none
+    /// (the world is too small or crowded).
+    pub fn random(seed: u64, count: usize, size: [f64; D], clearance: [f64; D]) -> Option<Self> {
         let mut rng = SplitMix64::new(seed);
         let mut u = |a: f64, b: f64| a + (b - a) * rng.next_f64();
-        if size[0] < 4.0 * clearance || size[1] < 2.0 * clearance {
+        if size[0] < 4.0 * clearance[0] || (1..D).any(|k| size[k] < 2.0 * clearance[k]) {
             return None;
         }
         for _ in 0..1000 {
-            let obstacles: Vec<Rect> = (0..count)
+            let obstacles: Vec<Aabb<D>> = (0..count)
                 .map(|_| {
-                    let (w, h) = (u(0.8, 3.0), u(0.8, 3.0));
-                    let (x, y) = (u(0.15 * size[0], 0.85 * size[0] - w), u(0.0, size[1] - h));
-                    Rect { lo: [x, y], hi: [x + w, y + h] }
+                    let w: [f64; D] = std::array::from_fn(|k| u(0.8, 3.0f64.min(size[k])));
+                    let lo: [f64; D] = std::array::from_fn(|k| {
+                        if k == 0 { u(0.15 * size[0], 0.85 * size[0] - w[0]) } else { u(0.0, size[k] - w[k]) }
+                    });
+                    Aabb { lo, hi: std::array::from_fn(|k| lo[k] + w[k]) }
                 })
                 .collect();
-            let start = [clearance + u(0.0, 0.05) * size[0], u(clearance, size[1] - clearance)];
-            let goal = [size[0] - clearance - u(0.0, 0.05) * size[0], u(clearance, size[1] - clearance)];
+            let start: [f64; D] = std::array::from_fn(|k| {
+                if k == 0 { clearance[0] + u(0.0, 0.05) * size[0] } else { u(clearance[k], size[k] - clearance[k]) }
+            });
+            let goal: [f64; D] = std::array::from_fn(|k| {
+                if k == 0 {
+                    size[0] - clearance[0] - u(0.0, 0.05) * size[0]
+                } else {
+                    u(clearance[k], size[k] - clearance[k])
+                }
+            });
             let w = World { size, obstacles, start, goal };
-            let inflate = (clearance - 0.5).max(0.0);
-            if w.clearance(start) >= clearance
-                && w.clearance(goal) >= clearance
-                && plan(&w, &w.obstacles, [inflate, inflate], 0.2, start).is_some()
+            let inflate: [f64; D] = std::array::from_fn(|k| (clearance[k] - 0.5).max(0.0));
+            if w.is_clear(start, clearance)
+                && w.is_clear(goal, clearance)
+                && plan(&w, &w.obstacles, inflate, 0.2, start).is_some()
             {
                 return Some(w);
             }
@@ -108,64 +127,110 @@ impl World {
         None
     }
 
+    /// Whether `p` keeps `m[k] > 0` from every wall along axis `k` and from every box in the
+    /// metric scaled by `m` (the gaps `g_k` to it have `|g / m| >= 1`: for equal `m` the
+    /// Euclidean distance). The path check of [`World::random`] adds the box metric: its
+    /// planner finds no start node inside a box inflated by `m - 0.5`.
+    pub fn is_clear(&self, p: [f64; D], m: [f64; D]) -> bool {
+        (0..D).all(|k| p[k] >= m[k] && p[k] <= self.size[k] - m[k])
+            && self.obstacles.iter().all(|o| {
+                let gap = |k: usize| (o.lo[k] - p[k]).max(p[k] - o.hi[k]).max(0.0) / m[k];
+                norm::<D>(std::array::from_fn(gap)) >= 1.0
+            })
+    }
+
     /// Distance from `p` to the nearest obstacle or wall.
-    pub fn clearance(&self, p: [f64; 2]) -> f64 {
-        let walls = p[0].min(self.size[0] - p[0]).min(p[1]).min(self.size[1] - p[1]);
+    pub fn clearance(&self, p: [f64; D]) -> f64 {
+        let walls = (0..D).map(|k| p[k].min(self.size[k] - p[k])).fold(f64::INFINITY, f64::min);
         self.obstacles.iter().map(|o| o.distance(p)).fold(walls, f64::min)
     }
 
     /// Whether `p` collides (inside an obstacle or beyond a wall).
-    pub fn collides(&self, p: [f64; 2]) -> bool {
-        p[0] < 0.0
-            || p[1] < 0.0
-            || p[0] > self.size[0]
-            || p[1] > self.size[1]
-            || self.obstacles.iter().any(|o| o.contains(p))
+    pub fn collides(&self, p: [f64; D]) -> bool {
+        (0..D).any(|k| p[k] < 0.0 || p[k] > self.size[k]) || self.obstacles.iter().any(|o| o.contains(p))
     }
 }
 
-/// A* on a square lattice of spacing `h` over `world`, avoiding `known` obstacles inflated by
+/// A* on a cubic lattice of spacing `h` over `world`, avoiding `known` obstacles inflated by
 /// `inflate` and the walls moved in by it; then shortcut by line of sight. A lattice node is
-/// usable when its distance to every inflated box is above `h / sqrt 2`, so the straight
-/// segment to any usable neighbour stays outside them. `None` when no path exists.
-pub fn plan(world: &World, known: &[Rect], inflate: [f64; 2], h: f64, from: [f64; 2]) -> Option<Vec<[f64; 2]>> {
-    let boxes: Vec<Rect> = known.iter().map(|o| o.inflated(inflate)).collect();
-    let inner = Rect { lo: inflate, hi: [world.size[0] - inflate[0], world.size[1] - inflate[1]] };
-    let (nx, ny) = ((world.size[0] / h).floor() as usize + 1, (world.size[1] / h).floor() as usize + 1);
-    let node = |i: usize, j: usize| [i as f64 * h, j as f64 * h];
-    let margin = h / std::f64::consts::SQRT_2;
-    let free: Vec<bool> = (0..nx * ny)
+/// usable when its distance to every inflated box is above half the longest lattice step
+/// (`h sqrt(D) / 2`), so the straight segment to any usable neighbour stays outside them (a
+/// segment that met a convex set would have an end within half its length of it). `None`
+/// when no path exists.
+pub fn plan<const D: usize>(
+    world: &World<D>,
+    known: &[Aabb<D>],
+    inflate: [f64; D],
+    h: f64,
+    from: [f64; D],
+) -> Option<Vec<[f64; D]>> {
+    let boxes: Vec<Aabb<D>> = known.iter().map(|o| o.inflated(inflate)).collect();
+    let inner = Aabb { lo: inflate, hi: std::array::from_fn(|k| world.size[k] - inflate[k]) };
+    let n: [usize; D] = std::array::from_fn(|k| (world.size[k] / h).floor() as usize + 1);
+    let total: usize = n.iter().product();
+    let index = |i: [isize; D]| -> Option<usize> {
+        let mut f = 0usize;
+        for k in 0..D {
+            if i[k] < 0 || i[k] >= n[k] as isize {
+                return None;
+            }
+            f = f * n[k] + i[k] as usize;
+        }
+        Some(f)
+    };
+    let cell = |mut f: usize| -> [isize; D] {
+        let mut i = [0isize; D];
+        for k in (0..D).rev() {
+            i[k] = (f % n[k]) as isize;
+            f /= n[k];
+        }
+        i
+    };
+    let pos = |f: usize| -> [f64; D] {
+        let i = cell(f);
+        std::array::from_fn(|k| i[k] as f64 * h)
+    };
+    let margin = h * (D as f64).sqrt() / 2.0;
+    let free: Vec<bool> = (0..total)
         .map(|f| {
-            let p = node(f / ny, f % ny);
-            let wall = (p[0] - inner.lo[0]).min(inner.hi[0] - p[0]).min(p[1] - inner.lo[1]).min(inner.hi[1] - p[1]);
+            let p = pos(f);
+            let wall = (0..D).map(|k| (p[k] - inner.lo[k]).min(inner.hi[k] - p[k])).fold(f64::INFINITY, f64::min);
             wall > margin && boxes.iter().all(|b| b.distance(p) > margin)
         })
         .collect();
-    let nearest = |p: [f64; 2]| {
-        let (i, j) = ((p[0] / h).round() as isize, (p[1] / h).round() as isize);
+    // Offsets in {-r..r}^D, first axis outermost.
+    let offsets = |r: isize| -> Vec<[isize; D]> {
+        let side = (2 * r + 1) as usize;
+        (0..side.pow(D as u32))
+            .map(|mut m| {
+                let mut o = [0isize; D];
+                for k in (0..D).rev() {
+                    o[k] = (m % side) as isize - r;
+                    m /= side;
+                }
+                o
+            })
+            .collect()
+    };
+    let nearest = |p: [f64; D]| {
+        let c: [isize; D] = std::array::from_fn(|k| (p[k] / h).round() as isize);
         // The closest usable node within two cells, reachable in a straight line.
         let mut best: Option<(f64, usize)> = None;
-        for di in -2..=2 {
-            for dj in -2..=2 {
-                let (a, b) = (i + di, j + dj);
-                if a < 0 || b < 0 || a >= nx as isize || b >= ny as isize {
-                    continue;
-                }
-                let f = a as usize * ny + b as usize;
-                let q = node(a as usize, b as usize);
-                let d = (q[0] - p[0]).hypot(q[1] - p[1]);
-                if free[f] && !boxes.iter().any(|x| x.hits_segment(p, q)) && best.is_none_or(|(bd, _)| d < bd) {
-                    best = Some((d, f));
-                }
+        for o in offsets(2) {
+            let Some(f) = index(std::array::from_fn(|k| c[k] + o[k])) else { continue };
+            let q = pos(f);
+            let d = norm::<D>(std::array::from_fn(|k| q[k] - p[k]));
+            if free[f] && !boxes.iter().any(|x| x.hits_segment(p, q)) && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, f));
             }
         }
         best.map(|(_, f)| f)
     };
     let (s, g) = (nearest(from)?, nearest(world.goal)?);
-    let pos = |f: usize| node(f / ny, f % ny);
+    let goal_pos = pos(g);
     let heur = |f: usize| {
-        let (p, q) = (pos(f), pos(g));
-        (p[0] - q[0]).hypot(p[1] - q[1])
+        let p = pos(f);
+        norm::<D>(std::array::from_fn(|k| p[k] - goal_pos[k]))
     };
     #[derive(PartialEq)]
     struct Item(f64, usize);
@@ -180,8 +245,13 @@ pub fn plan(world: &World, known: &[Rect], inflate: [f64; 2], h: f64, from: [f64
             o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
         }
     }
-    let mut cost = vec![f64::INFINITY; nx * ny];
-    let mut prev = vec![usize::MAX; nx * ny];
+    let steps: Vec<([isize; D], f64)> = offsets(1)
+        .into_iter()
+        .filter(|o| o.iter().any(|v| *v != 0))
+        .map(|o| (o, h * (o.iter().filter(|v| **v != 0).count() as f64).sqrt()))
+        .collect();
+    let mut cost = vec![f64::INFINITY; total];
+    let mut prev = vec![usize::MAX; total];
     let mut open = BinaryHeap::new();
     cost[s] = 0.0;
     open.push(Item(heur(s), s));
@@ -189,21 +259,17 @@ pub fn plan(world: &World, known: &[Rect], inflate: [f64; 2], h: f64, from: [f64
         if f == g {
             break;
         }
-        let (i, j) = ((f / ny) as isize, (f % ny) as isize);
-        for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
-            let (a, b) = (i + di, j + dj);
-            if a < 0 || b < 0 || a >= nx as isize || b >= ny as isize {
+        let i = cell(f);
+        for (o, len) in &steps {
+            let Some(m) = index(std::array::from_fn(|k| i[k] + o[k])) else { continue };
+            if !free[m] {
                 continue;
             }
-            let n = a as usize * ny + b as usize;
-            if !free[n] {
-                continue;
-            }
-            let c = cost[f] + h * if di != 0 && dj != 0 { std::f64::consts::SQRT_2 } else { 1.0 };
-            if c < cost[n] {
-                cost[n] = c;
-                prev[n] = f;
-                open.push(Item(c + heur(n), n));
+            let c = cost[f] + len;
+            if c < cost[m] {
+                cost[m] = c;
+                prev[m] = f;
+                open.push(Item(c + heur(m), m));
             }
         }
     }
@@ -215,11 +281,11 @@ pub fn plan(world: &World, known: &[Rect], inflate: [f64; 2], h: f64, from: [f64
         cells.push(prev[*cells.last()?]);
     }
     cells.reverse();
-    let mut raw: Vec<[f64; 2]> = vec![from];
+    let mut raw: Vec<[f64; D]> = vec![from];
     raw.extend(cells.iter().map(|&f| pos(f)));
     raw.push(world.goal);
     // Shortcut: from each kept point, jump to the farthest later point in line of sight.
-    let clear = |a: [f64; 2], b: [f64; 2]| {
+    let clear = |a: [f64; D], b: [f64; D]| {
         !boxes.iter().any(|x| x.hits_segment(a, b))
             && [a, b].iter().all(|p| inner.contains(*p) || (*p == from) || (*p == world.goal))
     };
@@ -349,7 +415,7 @@ pub enum WorldError {
     )]
     NoWorld {
         /// World size.
-        size: [f64; 2],
+        size: Vec<f64>,
         /// Boxes asked for.
         obstacles: usize,
         /// Clearance needed (level + 0.5 m).
@@ -388,9 +454,9 @@ pub fn run_worlds(
             cfg.seed.wrapping_mul(1_000_003).wrapping_add(run as u64),
             cfg.obstacles,
             cfg.size,
-            clearance,
+            [clearance; 2],
         ) else {
-            return Err(WorldError::NoWorld { size: cfg.size, obstacles: cfg.obstacles, clearance });
+            return Err(WorldError::NoWorld { size: cfg.size.to_vec(), obstacles: cfg.obstacles, clearance });
         };
         // The car starts inside {V <= level} relative to the planner's start.
         let Some((r0, _)) = crate::tracking_study::sample_start(&view, axes, level, &mut rng) else {
@@ -551,15 +617,15 @@ mod tests {
 
     #[test]
     fn worlds_too_small_for_the_clearance_are_refused() {
-        assert!(World::random(1, 0, [6.0, 6.0], 2.0).is_none());
-        let w = World::random(1, 3, [24.0, 16.0], 2.0).unwrap();
+        assert!(World::random(1, 0, [6.0, 6.0], [2.0; 2]).is_none());
+        let w = World::random(1, 3, [24.0, 16.0], [2.0; 2]).unwrap();
         assert!(w.clearance(w.start) >= 2.0 && w.clearance(w.goal) >= 2.0);
     }
 
     #[test]
     fn planned_paths_keep_the_inflation_clear_of_every_box() {
         for seed in 0..20 {
-            let w = World::random(seed, 8, [24.0, 16.0], 2.0).unwrap();
+            let w = World::random(seed, 8, [24.0, 16.0], [2.0; 2]).unwrap();
             let inflate = [1.5, 1.5];
             let Some(path) = plan(&w, &w.obstacles, inflate, 0.2, w.start) else { continue };
             assert_eq!((path[0], *path.last().unwrap()), (w.start, w.goal));

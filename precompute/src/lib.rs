@@ -9,6 +9,7 @@ pub mod fastrack_world;
 pub mod grid;
 pub mod problem;
 pub mod pursuit_evasion;
+pub mod quad_world;
 pub mod rng;
 pub mod shapes;
 pub mod solver;

@@ -39,6 +39,9 @@ use reachtab_runtime::models::ModelId;
 /// (the WENO5 stencil reaches three nodes), not from the dynamics.
 pub const MIN_CLEARANCE_CELLS: usize = 3;
 
+/// See [`Tracking::converge_cap`].
+pub const CONVERGE_REGION_FACTOR: f64 = 1.5;
+
 /// A validated tracking problem.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tracking {
@@ -69,6 +72,28 @@ pub struct Tracking {
 }
 
 impl Tracking {
+    /// Whether grid node `i` lies in the internal box (always, when there is none).
+    pub fn in_internal_box(&self, grid: &crate::grid::Grid, i: usize) -> bool {
+        let (axes, strides) = (grid.axes(), grid.strides());
+        self.internal.iter().all(|&(k, b)| {
+            let j = (i / strides[k]) % axes[k].n as usize;
+            (axes[k].lo + j as f64 * axes[k].spacing()).abs() <= b
+        })
+    }
+
+    /// The part of the grid whose change the convergence test of a tracking solve measures:
+    /// nodes in the internal box whose value at the window's start is at most
+    /// [`CONVERGE_REGION_FACTOR`] times the current `V(0)`. The bound reads only the set
+    /// `V <= V(0)` (and the tracker the gradient just above it); V never decreases in a
+    /// max-over-time solve, so no node above the cap can fall into that set later. Far from
+    /// it, along the grid's edges, the extrapolated values keep creeping for long after the
+    /// bound has settled (measured on the quadrotor's chains: the edge moved 0.05-0.13 per
+    /// second at V ~ 13 while the set V <= 1 moved under 0.01). `None` (measure every node)
+    /// when `V(0)` is not finite, so a divergence is still seen.
+    pub fn converge_cap(&self, problem: &Problem, v: &[f32]) -> Option<f32> {
+        let v0 = origin_value(problem, self, v);
+        v0.is_finite().then_some((CONVERGE_REGION_FACTOR * v0) as f32)
+    }
     /// One line naming the model pair, for the table's notes.
     pub fn describe(&self) -> String {
         let params: Vec<String> = self.tracker_params.iter().map(|(k, v)| format!("{k}={v}")).collect();
@@ -194,13 +219,7 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     let axes = grid.axes();
     let strides = grid.strides();
     // Nodes inside the internal box (all nodes when there is none).
-    let spacing = grid.spacing();
-    let inside = |i: usize| {
-        tracking.internal.iter().all(|&(k, b)| {
-            let j = (i / strides[k]) % axes[k].n as usize;
-            (axes[k].lo + j as f64 * spacing[k]).abs() <= b
-        })
-    };
+    let inside = |i: usize| tracking.in_internal_box(grid, i);
     let teb = v.iter().enumerate().filter(|(i, _)| inside(*i)).fold(f32::INFINITY, |m, (_, &x)| m.min(x)) as f64;
     let value_at_origin = origin_value(problem, tracking, v);
     let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
@@ -279,7 +298,7 @@ pub fn attitude_box(d0: f64, d1: f64, n0: f64, s_max: f64) -> Option<(f64, f64)>
 
 /// `V` at the relative state zero, multilinear in the axes interpolated at 0, maximized over
 /// the nodes of periodic axes and axes that do not contain 0.
-fn origin_value(problem: &Problem, tracking: &Tracking, v: &[f32]) -> f64 {
+pub fn origin_value(problem: &Problem, tracking: &Tracking, v: &[f32]) -> f64 {
     let grid = &problem.grid;
     let axes = grid.axes();
     let strides = grid.strides();

@@ -69,6 +69,13 @@ pub enum TrackerError {
         /// The table's `value_at_origin`.
         checked: f32,
     },
+    /// A decomposed tracker's subsystem table has the wrong model.
+    Subsystem {
+        /// Which subsystem (`x`, `y`, `z`).
+        axis: &'static str,
+        /// The model it needs.
+        expected: &'static str,
+    },
     /// The band must be finite, non-negative and leave `level - band >= teb`.
     Band {
         /// Band asked for.
@@ -95,6 +102,9 @@ impl fmt::Display for TrackerError {
                 "level {level} is outside [{teb}, {checked}]: below the tracking-error bound no state is that close; \
                  above value_at_origin the solve did not check that the set stays clear of the grid's edge"
             ),
+            Self::Subsystem { axis, expected } => {
+                write!(f, "the {axis} subsystem's table must be a tracking table of model {expected}")
+            }
             Self::Band { band, level, teb } => write!(
                 f,
                 "band {band} below level {level} reaches under the tracking-error bound {teb}; use 0 <= band <= level - teb"
@@ -234,5 +244,76 @@ impl<'a, const D: usize> Tracker<'a, D> {
         }
         let control = InputVec::from_slice(mixed.get(..o.len()).unwrap_or(&[])).unwrap_or(optimal);
         Ok(TrackStep { control, value: s.value, inside, weight })
+    }
+}
+
+/// One tick of the [`QuadrotorTracker`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QuadrotorStep {
+    /// Pitch command `S_x`, roll command `S_y` (rad) and thrust `T_z`.
+    pub control: [f32; 3],
+    /// `V` of the x, y and z chains: the largest error per axis that can still be forced.
+    pub values: [f32; 3],
+    /// Whether every chain is inside its invariant set, so the error stays in the box.
+    pub inside: bool,
+}
+
+/// FaSTrack's 10D near-hover quadrotor on three chain tables (decomposition): the x and y
+/// chains on `quadrotor_lateral` tables, the z chain on a `quadrotor_vertical` one (the y
+/// table may be the x one when their bounds agree). Each chain's [`Tracker`] keeps its own
+/// level; together they keep the position error in the box `|r_i| <= level_i`.
+///
+/// State order (as in FaSTrack): `[x, vx, θx, ωx, y, vy, θy, ωy, z, vz]`; the planner is a
+/// point `[px, py, pz]`.
+#[derive(Clone, Copy, Debug)]
+pub struct QuadrotorTracker<'a> {
+    chains: (Tracker<'a, 4>, Tracker<'a, 4>, Tracker<'a, 2>),
+}
+
+impl<'a> QuadrotorTracker<'a> {
+    /// From the three chain trackers (levels and bands as each was built).
+    pub fn new(x: Tracker<'a, 4>, y: Tracker<'a, 4>, z: Tracker<'a, 2>) -> Result<Self, TrackerError> {
+        use crate::models::Model;
+        for (axis, t) in [("x", &x), ("y", &y)] {
+            if !matches!(t.table().model(), Some(Model::QuadrotorLateral(_))) {
+                return Err(TrackerError::Subsystem { axis, expected: "quadrotor_lateral" });
+            }
+        }
+        if !matches!(z.table().model(), Some(Model::QuadrotorVertical(_))) {
+            return Err(TrackerError::Subsystem { axis: "z", expected: "quadrotor_vertical" });
+        }
+        Ok(Self { chains: (x, y, z) })
+    }
+
+    /// The chain trackers (x, y, z).
+    pub fn chains(&self) -> &(Tracker<'a, 4>, Tracker<'a, 4>, Tracker<'a, 2>) {
+        &self.chains
+    }
+
+    /// The box of position errors kept: each chain's level.
+    pub fn bound_box(&self) -> [f32; 3] {
+        [self.chains.0.level(), self.chains.1.level(), self.chains.2.level()]
+    }
+
+    /// The chains' relative states.
+    pub fn relative(state: &[f32; 10], planner: &[f32; 3]) -> ([f32; 4], [f32; 4], [f32; 2]) {
+        (
+            [state[0] - planner[0], state[1], state[2], state[3]],
+            [state[4] - planner[1], state[5], state[6], state[7]],
+            [state[8] - planner[2], state[9]],
+        )
+    }
+
+    /// The optimal commands for the quadrotor at `state` tracking the planner at `planner`
+    /// (three value-and-gradient reads). A chain state outside its table's grid is an error.
+    pub fn control(&self, state: &[f32; 10], planner: &[f32; 3]) -> Result<QuadrotorStep, QueryError> {
+        let (rx, ry, rz) = Self::relative(state, planner);
+        let (x, y, z) = (self.chains.0.control(&rx)?, self.chains.1.control(&ry)?, self.chains.2.control(&rz)?);
+        let first = |s: &TrackStep| s.control.as_slice().first().copied().unwrap_or(0.0);
+        Ok(QuadrotorStep {
+            control: [first(&x), first(&y), first(&z)],
+            values: [x.value, y.value, z.value],
+            inside: x.inside && y.inside && z.inside,
+        })
     }
 }

@@ -204,3 +204,54 @@ fn the_tracker_allocates_nothing() {
     assert!(inside > 1000 && inside < 99_000, "both sides exercised: {inside}");
     std::hint::black_box(checksum);
 }
+
+#[test]
+fn the_quadrotor_tracker_allocates_nothing() {
+    use reachtab_runtime::tracker::{QuadrotorTracker, Tracker};
+    COUNTED.with(|c| c.set(true));
+    let axes_x = [
+        Axis::bounded(-1.5, 1.5, 13),
+        Axis::bounded(-2.0, 2.0, 13),
+        Axis::bounded(-0.55, 0.55, 9),
+        Axis::bounded(-4.0, 4.0, 9),
+    ];
+    let values_x: Vec<f32> = (0..13 * 13 * 9 * 9).map(|f| 0.6 + 0.01 * (f % 97) as f32).collect();
+    let bytes_x = TableBuilder::new(TableKind::TrackingErrorBound, &axes_x)
+        .model(8, &[9.81, 10.0, 8.0, 10.0, 0.349, 0.6])
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 0.6)
+        .scalar("value_at_origin", 1.0)
+        .section_f32(SectionKind::Value, &[13, 13, 9, 9], &values_x)
+        .build()
+        .unwrap();
+    let axes_z = [Axis::bounded(-1.5, 1.5, 31), Axis::bounded(-2.0, 2.0, 31)];
+    let values_z: Vec<f32> = (0..31 * 31).map(|f| 0.13 + 0.01 * (f % 53) as f32).collect();
+    let bytes_z = TableBuilder::new(TableKind::TrackingErrorBound, &axes_z)
+        .model(9, &[9.81, 0.91, 14.715, 0.6])
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 0.13)
+        .scalar("value_at_origin", 0.4)
+        .section_f32(SectionKind::Value, &[31, 31], &values_z)
+        .build()
+        .unwrap();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let (tx, tz) = (Table::from_bytes(&bytes_x).unwrap(), Table::from_bytes(&bytes_z).unwrap());
+    let lat = Tracker::<4>::new(&tx).unwrap().with_level(0.9).unwrap();
+    let quad = QuadrotorTracker::new(lat, lat, Tracker::<2>::new(&tz).unwrap().with_level(0.3).unwrap()).unwrap();
+    let (mut ok, mut checksum) = (0usize, 0.0f32);
+    for i in 0..50_000u32 {
+        let t = i as f32 * 1e-3;
+        let s = 1.0 + 0.8 * (t * 0.3).sin(); // sometimes beyond the grids
+        let state = [s * t.cos(), 0.5 * t.sin(), 0.1, 0.2, -s * t.sin(), 0.3, -0.1, 0.0, 0.5 * s, -0.2];
+        match quad.control(&state, &[0.0, 0.0, 0.0]) {
+            Ok(q) => {
+                ok += 1;
+                checksum += q.control.iter().sum::<f32>() + q.values[2];
+            }
+            Err(_) => checksum += 1.0,
+        }
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "the quadrotor tracker allocated");
+    assert!(ok > 1000 && ok < 49_000, "inside and outside the grids exercised: {ok}");
+    std::hint::black_box(checksum);
+}

@@ -119,3 +119,74 @@ fn unusable_tables_levels_and_bands_are_refused() {
         assert!(!e.to_string().is_empty());
     }
 }
+
+/// A quadrotor chain table whose value is linear, `V = a + g · r`, so its gradient is `g`.
+fn chain(model: u32, params: &[f64], axes: &[Axis], g: &[f64]) -> AlignedBytes {
+    let shape: Vec<u64> = axes.iter().map(|a| a.n).collect();
+    let total: u64 = shape.iter().product();
+    let values: Vec<f32> = (0..total)
+        .map(|mut f| {
+            let mut v = 1.0;
+            for (k, a) in axes.iter().enumerate().rev() {
+                let i = f % a.n;
+                f /= a.n;
+                v += g[k] * (a.lo + i as f64 * (a.hi - a.lo) / (a.n - 1) as f64);
+            }
+            v as f32
+        })
+        .collect();
+    TableBuilder::new(TableKind::TrackingErrorBound, axes)
+        .model(model, params)
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 0.1)
+        .scalar("value_at_origin", 1.0)
+        .section_f32(SectionKind::Value, &shape, &values)
+        .build()
+        .unwrap()
+}
+
+#[test]
+fn the_quadrotor_tracker_maps_the_10d_state_to_its_chains() {
+    use reachtab_runtime::tracker::QuadrotorTracker;
+    let lat_axes = [
+        Axis::bounded(-1.0, 1.0, 11),
+        Axis::bounded(-1.0, 1.0, 11),
+        Axis::bounded(-0.5, 0.5, 11),
+        Axis::bounded(-3.0, 3.0, 11),
+    ];
+    let lat = [9.81, 10.0, 8.0, 10.0, 0.349, 0.6];
+    // dV/dω > 0 for x (so the minimizing tracker commands -S_max), < 0 for y (+S_max).
+    let (bx, by) = (chain(8, &lat, &lat_axes, &[0.1, 0.0, 0.0, 0.2]), chain(8, &lat, &lat_axes, &[0.1, 0.0, 0.0, -0.2]));
+    // dV/dv_z < 0: climb, full thrust.
+    let bz = chain(9, &[9.81, 0.91, 14.715, 0.6], &[Axis::bounded(-1.0, 1.0, 11), Axis::bounded(-1.0, 1.0, 11)], &[0.0, -0.3]);
+    let (tx, ty, tz) = (Table::from_bytes(&bx).unwrap(), Table::from_bytes(&by).unwrap(), Table::from_bytes(&bz).unwrap());
+    let (x, y, z) = (Tracker::<4>::new(&tx).unwrap(), Tracker::<4>::new(&ty).unwrap(), Tracker::<2>::new(&tz).unwrap());
+    let q = QuadrotorTracker::new(x, y, z).unwrap();
+    let state = [5.3, 0.1, 0.0, 0.0, -2.0, 0.2, 0.1, 0.0, 1.4, 0.0];
+    let s = q.control(&state, &[5.0, -2.5, 1.0]).unwrap();
+    assert_eq!(s.control, [-0.349, 0.349, 14.715]);
+    // V = 1 + g · r at the chains' relative states (x: r = 0.3, y: r = 0.5, ω = 0; z: v = 0).
+    let want = [1.0 + 0.1 * 0.3, 1.0 + 0.1 * 0.5, 1.0];
+    for (v, w) in s.values.iter().zip(want) {
+        assert!((f64::from(*v) - w).abs() < 1e-5, "{:?} vs {want:?}", s.values);
+    }
+    assert!(!s.inside, "levels are the tebs (0.1)");
+    assert_eq!(q.bound_box(), [0.1, 0.1, 0.1]);
+    // The chains must be the right models, in the right places.
+    assert_eq!(
+        QuadrotorTracker::new(x, y, Tracker::<2>::new(&tz).unwrap()).map(|_| ()),
+        Ok(())
+    );
+    let dub = tracking();
+    let d = Table::from_bytes(&dub).unwrap();
+    assert!(Tracker::<4>::new(&d).is_err(), "a 3-axis table is no 4D chain");
+    let zz = QuadrotorTracker::new(x, x, Tracker::<2>::new(&tz).unwrap());
+    assert!(zz.is_ok(), "the x table may serve as the y chain");
+    // A lateral table in the z slot is refused by dimension; a wrong model by name.
+    let bad = chain(1, &[1.0, 0.0], &[Axis::bounded(-1.0, 1.0, 11), Axis::bounded(-1.0, 1.0, 11)], &[0.0, 0.1]);
+    let tb = Table::from_bytes(&bad).unwrap();
+    let e = QuadrotorTracker::new(x, y, Tracker::<2>::new(&tb).unwrap()).unwrap_err();
+    assert_eq!(e, TrackerError::Subsystem { axis: "z", expected: "quadrotor_vertical" });
+    // Beyond a chain's grid: an error.
+    assert!(q.control(&[9.0, 0.0, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0, 1.0, 0.0], &[5.0, -2.5, 1.0]).is_err());
+}

@@ -442,11 +442,22 @@ where
                 state.window_start = state.tau;
                 continue;
             };
+            // A tracking solve measures only the region its bound reads (see
+            // `Tracking::converge_cap`); NaN is always counted.
+            let region = problem.tracking.as_ref().and_then(|t| t.converge_cap(problem, &state.value).map(|c| (t, c)));
             let moved = state
                 .value
                 .par_chunks(chunk)
                 .zip(window.par_chunks(chunk))
-                .map(|(v, w)| v.iter().zip(w).fold(0.0f32, |m, (a, b)| nan_max(m, (a - b).abs())))
+                .enumerate()
+                .map(|(c, (v, w))| {
+                    v.iter().zip(w).enumerate().fold(0.0f32, |m, (j, (a, b))| {
+                        let counted = region.is_none_or(|(t, cap)| {
+                            a.is_nan() || b.is_nan() || (*b <= cap && t.in_internal_box(grid, c * chunk + j))
+                        });
+                        if counted { nan_max(m, (a - b).abs()) } else { m }
+                    })
+                })
                 .reduce(|| 0.0, nan_max);
             if f64::from(moved) < tol {
                 converged = Some((state.tau, f64::from(moved)));

@@ -1,0 +1,247 @@
+//! FaSTrack's 10D near-hover quadrotor by decomposition, end to end: each chain's bound holds
+//! in 1000 closed-loop runs against the table's worst-case adversary, the vertical bound moves
+//! the right way with the thrust and the planner's speed, the 10D
+//! quadrotor flies 3D rooms on the three chain tables without a collision, and specs that do
+//! not fit are refused at the key.
+
+use reachtab_precompute::quad_world::{QuadConfig, run_quad_worlds};
+use reachtab_precompute::rng::SplitMix64;
+use reachtab_precompute::tracking::{Bound, attitude_box};
+use reachtab_precompute::{Problem, SolveOptions, solve, table_builder, tracking};
+use reachtab_runtime::Table;
+use reachtab_runtime::tracker::Tracker;
+use std::sync::OnceLock;
+
+/// The near-hover quadrotor block (FaSTrack's published parameters unless overridden).
+fn tracker_block(sub: &str, max_angle: f64, max_thrust: f64) -> String {
+    format!(
+        r#"
+[tracking.tracker]
+type = "near_hover_quadrotor"
+subsystem = "{sub}"
+gravity = 9.81
+d0 = 10.0
+d1 = 8.0
+n0 = 10.0
+max_angle = {max_angle}
+thrust_gain = 0.91
+max_thrust = {max_thrust}
+"#
+    )
+}
+
+const ANGLE: f64 = 0.3490658503988659;
+const THRUST: f64 = 14.715;
+
+/// A lateral (x) chain spec on the shipped spacing (smaller box). The attitude axes need
+/// about the shipped resolution (23 nodes each): with 15-17 nodes the closed loop ran 0.17 m
+/// past V(0), and the bound moved by 0.2 m between two such grids (docs/fastrack.md).
+fn lateral(max_angle: f64, planner: f64) -> String {
+    format!(
+        r#"
+[grid]
+lo = [-1.125, -1.5, -0.55, -4.0]
+hi = [1.125, 1.5, 0.55, 4.0]
+n = [31, 31, 23, 23]
+[tracking]
+disturbance = [0.1, 0.1, 0.1]
+{}
+[tracking.planner]
+type = "point"
+max_speed = [{planner}, {planner}, {planner}]
+[solve]
+horizon = 15.0
+dissipation = "local"
+converge_tol = 0.01
+converge_window = 0.5
+"#,
+        tracker_block("x", max_angle, 14.715)
+    )
+}
+
+/// A vertical (z) chain spec.
+fn vertical(max_thrust: f64, planner: f64) -> String {
+    format!(
+        r#"
+[grid]
+lo = [-1.5, -2.0]
+hi = [1.5, 2.0]
+n = [61, 61]
+[tracking]
+disturbance = [0.1, 0.1, 0.1]
+{}
+[tracking.planner]
+type = "point"
+max_speed = [{planner}, {planner}, {planner}]
+[solve]
+horizon = 15.0
+dissipation = "local"
+converge_tol = 0.005
+converge_window = 0.5
+"#,
+        tracker_block("z", ANGLE, max_thrust)
+    )
+}
+
+fn solved(text: &str) -> (reachtab_tables::AlignedBytes, Bound) {
+    let p = Problem::from_str(text, None).unwrap();
+    let sol = solve(&p, &SolveOptions::default()).unwrap();
+    let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();
+    (table_builder(&p, &sol).unwrap().build().unwrap(), b)
+}
+
+/// The base x and z chains, solved once per test binary.
+fn base() -> &'static ((reachtab_tables::AlignedBytes, Bound), (reachtab_tables::AlignedBytes, Bound)) {
+    static T: OnceLock<((reachtab_tables::AlignedBytes, Bound), (reachtab_tables::AlignedBytes, Bound))> =
+        OnceLock::new();
+    T.get_or_init(|| (solved(&lateral(ANGLE, 0.5)), solved(&vertical(THRUST, 0.5))))
+}
+
+/// Closed loop of one chain in relative coordinates: the tracker's optimal control against
+/// the table's worst-case adversary (planner plus disturbance at their bound), from `runs`
+/// random starts with `V <= level` (inside the attitude box where there is one), 6 s each at
+/// a 10 ms hold (RK4, 8 substeps). Returns the largest `|r|` seen and the largest rise of
+/// `V` along the runs.
+fn chain_loop<const D: usize>(
+    table: &Table<'_>,
+    runs: usize,
+    seed: u64,
+    attitude: Option<(f64, f64)>,
+) -> (f64, f64, f32) {
+    let tracker = Tracker::<D>::new(table).unwrap();
+    let level = tracker.value_at_origin();
+    let tracker = tracker.with_level(level).unwrap();
+    let view = *tracker.table();
+    let model = *view.model().unwrap();
+    let axes = table.axes();
+    let mut rng = SplitMix64::new(seed);
+    let (mut worst, mut rise) = (0.0f64, 0.0f64);
+    for run in 0..runs {
+        // Run 0 starts at rest at the planner; the others anywhere in {V <= level}.
+        let mut r = [0f32; D];
+        if run > 0 {
+            // {V <= level} may be a thin shell when teb is close to V(0): give up after a
+            // while and start at rest.
+            for _ in 0..20_000 {
+                for (k, a) in axes.iter().enumerate() {
+                    let (mut lo, mut hi) = (a.lo, a.hi);
+                    if let (Some((th, om)), 2 | 3) = (attitude, k) {
+                        let b = if k == 2 { th } else { om };
+                        (lo, hi) = (-b, b);
+                    }
+                    r[k] = (lo + (hi - lo) * rng.next_f64()) as f32;
+                }
+                if view.value(&r).is_ok_and(|v| v <= level) {
+                    break;
+                }
+                r = [0f32; D];
+            }
+        }
+        let v0 = view.value(&r).unwrap();
+        for _ in 0..600 {
+            let u = tracker.control(&r).unwrap().control;
+            let d = view.optimal_disturbance(&r).unwrap();
+            let f = |x: &[f32; D]| {
+                let mut out = [0f32; D];
+                model.dynamics(x, u.as_slice(), d.as_slice(), &mut out).unwrap();
+                out
+            };
+            let h = 0.01 / 8.0;
+            for _ in 0..8 {
+                let k1 = f(&r);
+                let k2 = f(&std::array::from_fn(|i| r[i] + h / 2.0 * k1[i]));
+                let k3 = f(&std::array::from_fn(|i| r[i] + h / 2.0 * k2[i]));
+                let k4 = f(&std::array::from_fn(|i| r[i] + h * k3[i]));
+                r = std::array::from_fn(|i| r[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+                worst = worst.max(f64::from(r[0].abs()));
+            }
+            let v = view.value(&r).expect("the relative state stays on the grid");
+            rise = rise.max(f64::from(v - v0));
+        }
+    }
+    (worst, rise, level)
+}
+
+#[test]
+fn each_chain_bound_holds_in_1000_runs_against_the_worst_case_adversary() {
+    let ((xb, x), (zb, z)) = base();
+    let (tx, tz) = (Table::from_bytes(xb).unwrap(), Table::from_bytes(zb).unwrap());
+    let att = attitude_box(10.0, 8.0, 10.0, ANGLE);
+    let (wx, rx, lx) = chain_loop::<4>(&tx, 1000, 7, att);
+    let (wz, rz, lz) = chain_loop::<2>(&tz, 1000, 8, None);
+    // The error stays within the level kept plus an interpolation tolerance of a third of a
+    // position cell (x: 0.075 m cells, z: 0.05 m). Measured: x 0.6050 against 0.6083, z
+    // 0.1023 against 0.1319; V rose by at most 0.027 (x) and 0.005 (z) along a run.
+    let (tol_x, tol_z) = (0.075 / 3.0, 0.05 / 3.0);
+    assert!(wx <= f64::from(lx) + tol_x, "x: max |r| {wx} vs level {lx} ({x:?})");
+    assert!(wz <= f64::from(lz) + tol_z, "z: max |r| {wz} vs level {lz} ({z:?})");
+    // V itself rises by no more than half a cell along the way.
+    assert!(rx <= 0.075 / 2.0 && rz <= 0.05 / 2.0, "V rose by {rx} (x) / {rz} (z)");
+    // The worst case is felt: the error comes close to the level, not far below it.
+    assert!(wx >= 0.7 * f64::from(lx) && wz >= 0.7 * f64::from(lz), "x {wx}/{lx}, z {wz}/{lz}");
+}
+
+#[test]
+fn more_thrust_or_a_slower_planner_gives_a_smaller_vertical_bound() {
+    // The z chain (cheap); the lateral chain's 4D solves are too slow for the suite at the
+    // resolution its bound needs (measured by hand: docs/fastrack.md).
+    let (_, z) = &base().1;
+    let thrust = solved(&vertical(1.8 * 9.81, 0.5)).1;
+    let slow = solved(&vertical(THRUST, 0.3)).1;
+    assert!(thrust.teb < z.teb - 0.005 && slow.teb < z.teb - 0.02, "base {z:?}, thrust {thrust:?}, slow {slow:?}");
+}
+
+#[test]
+fn the_quadrotor_flies_3d_rooms_on_its_chain_tables_without_collisions() {
+    let ((xb, _), (zb, _)) = base();
+    let (tx, tz) = (Table::from_bytes(xb).unwrap(), Table::from_bytes(zb).unwrap());
+    let cfg = QuadConfig { runs: 40, seed: 3, ..QuadConfig::default() };
+    let r = run_quad_worlds([&tx, &tx, &tz], &cfg, None).unwrap();
+    assert_eq!((r.runs, r.collisions, r.left_table), (40, 0, 0), "{r:?}");
+    assert!(r.goals_reached >= 36, "{r:?}");
+    for k in 0..3 {
+        // Per axis within the level kept (plus the margin the obstacles are inflated by).
+        assert!(r.max_error_axis[k] <= r.level[k] + cfg.margin, "axis {k}: {r:?}");
+    }
+    assert!(r.replans > 0 && r.replan_ms_median > 0.0, "{r:?}");
+}
+
+#[test]
+fn the_attitude_box_is_the_impulse_response_bound() {
+    // Overdamped loop s^2 + 8 s + 10: the angle's impulse response is positive, so its L1
+    // norm is its integral, 1/d0; from rest |θ| <= n0 s_max / d0 (padded by 1%).
+    let (th, om) = attitude_box(10.0, 8.0, 10.0, ANGLE).unwrap();
+    assert!((th / 1.01 - ANGLE).abs() < 1e-4, "{th}");
+    // ω = θ' + d1 θ has the response 10 (s + 8) / ((s + p1)(s + p2)) = A e^(-p1 t) + B e^(-p2 t)
+    // with A = 10 (8 - p1) / (p2 - p1) > |B|, positive for all t: its L1 norm is its DC gain
+    // n0 d1 / d0 = 8.
+    assert!((om / 1.01 - 8.0 * ANGLE).abs() < 1e-3, "{om} vs {}", 1.01 * 8.0 * ANGLE);
+    // An underdamped loop rings: the L1 norm exceeds the DC gain.
+    let (th_u, _) = attitude_box(10.0, 1.0, 10.0, ANGLE).unwrap();
+    assert!(th_u / 1.01 > 1.5 * ANGLE, "{th_u}");
+    assert!(attitude_box(-1.0, 8.0, 10.0, ANGLE).is_none());
+}
+
+#[test]
+fn quadrotor_specs_that_do_not_fit_are_refused_at_the_key() {
+    let err = |text: &str| Problem::from_str(text, None).unwrap_err().to_string();
+    let base = lateral(ANGLE, 0.5);
+    let e = err(&base.replace("subsystem = \"x\"\n", ""));
+    assert!(e.contains("tracking.tracker") && e.contains("subsystem"), "{e}");
+    let e = err(&base.replace("subsystem = \"x\"", "subsystem = \"w\""));
+    assert!(e.contains("tracking.tracker.subsystem") && e.contains("x, y or z"), "{e}");
+    let e = err(&base.replace("max_speed = [0.5, 0.5, 0.5]", "max_speed = [0.5, 0.5]"));
+    assert!(e.contains("tracking.planner.max_speed") && e.contains("3 position coordinates"), "{e}");
+    // The attitude box (|θ| <= 0.353) does not fit with 3 cells to spare.
+    let e = err(&base.replace("lo = [-1.125, -1.5, -0.55, -4.0]", "lo = [-1.125, -1.5, -0.4, -4.0]"));
+    assert!(e.contains("grid.lo[2]") && e.contains("angle"), "{e}");
+    let e = err(&base.replace("max_angle = 0.3490658503988659", "max_angle = 1.7"));
+    assert!(e.contains("tracking.tracker.max_angle"), "{e}");
+    let e = err(&base.replace("n = [31, 31, 23, 23]", "n = [31, 31, 23]"));
+    assert!(e.contains("grid"), "{e}");
+    // The z chain on a 4D grid.
+    let e = err(&base.replace("subsystem = \"x\"", "subsystem = \"z\""));
+    assert!(e.contains("grid.lo") && e.contains("subsystem z"), "{e}");
+    let e = err(&vertical(THRUST, 0.5).replace("d0 = 10.0", "d0 = 10.0\nmass = 1.3"));
+    assert!(e.contains("tracking.tracker.mass"), "{e}");
+}
