@@ -156,10 +156,17 @@ fn the_quadrotor_tracker_maps_the_10d_state_to_its_chains() {
     ];
     let lat = [9.81, 10.0, 8.0, 10.0, 0.349, 0.6];
     // dV/dω > 0 for x (so the minimizing tracker commands -S_max), < 0 for y (+S_max).
-    let (bx, by) = (chain(8, &lat, &lat_axes, &[0.1, 0.0, 0.0, 0.2]), chain(8, &lat, &lat_axes, &[0.1, 0.0, 0.0, -0.2]));
+    let (bx, by) =
+        (chain(8, &lat, &lat_axes, &[0.1, 0.0, 0.0, 0.2]), chain(8, &lat, &lat_axes, &[0.1, 0.0, 0.0, -0.2]));
     // dV/dv_z < 0: climb, full thrust.
-    let bz = chain(9, &[9.81, 0.91, 14.715, 0.6], &[Axis::bounded(-1.0, 1.0, 11), Axis::bounded(-1.0, 1.0, 11)], &[0.0, -0.3]);
-    let (tx, ty, tz) = (Table::from_bytes(&bx).unwrap(), Table::from_bytes(&by).unwrap(), Table::from_bytes(&bz).unwrap());
+    let bz = chain(
+        9,
+        &[9.81, 0.91, 14.715, 0.6],
+        &[Axis::bounded(-1.0, 1.0, 11), Axis::bounded(-1.0, 1.0, 11)],
+        &[0.0, -0.3],
+    );
+    let (tx, ty, tz) =
+        (Table::from_bytes(&bx).unwrap(), Table::from_bytes(&by).unwrap(), Table::from_bytes(&bz).unwrap());
     let (x, y, z) = (Tracker::<4>::new(&tx).unwrap(), Tracker::<4>::new(&ty).unwrap(), Tracker::<2>::new(&tz).unwrap());
     let q = QuadrotorTracker::new(x, y, z).unwrap();
     let state = [5.3, 0.1, 0.0, 0.0, -2.0, 0.2, 0.1, 0.0, 1.4, 0.0];
@@ -173,10 +180,7 @@ fn the_quadrotor_tracker_maps_the_10d_state_to_its_chains() {
     assert!(!s.inside, "levels are the tebs (0.1)");
     assert_eq!(q.bound_box(), [0.1, 0.1, 0.1]);
     // The chains must be the right models, in the right places.
-    assert_eq!(
-        QuadrotorTracker::new(x, y, Tracker::<2>::new(&tz).unwrap()).map(|_| ()),
-        Ok(())
-    );
+    assert_eq!(QuadrotorTracker::new(x, y, Tracker::<2>::new(&tz).unwrap()).map(|_| ()), Ok(()));
     let dub = tracking();
     let d = Table::from_bytes(&dub).unwrap();
     assert!(Tracker::<4>::new(&d).is_err(), "a 3-axis table is no 4D chain");
