@@ -210,6 +210,12 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
         reachtab_runtime::models::Model::from_params(table.model_id(), table.params()),
         Ok(reachtab_runtime::models::Model::QuadrotorLateral(_))
     );
+    if matches!(
+        reachtab_runtime::models::Model::from_params(table.model_id(), table.params()),
+        Ok(reachtab_runtime::models::Model::QuadrotorVertical(_))
+    ) {
+        anyhow::bail!("{} is a quadrotor's z chain: pass it as --table-z, with --table the x chain", a.table.display());
+    }
     if lateral || a.table_z.is_some() || a.table_y.is_some() {
         return fastrack_quad(&a, &file);
     }

@@ -87,7 +87,8 @@ impl<const D: usize> World<D> {
     /// between 15% and 85% of the first axis, a start near the `lo` end of the first axis and
     /// a goal near its `hi` end, both clear of every box and wall by `clearance`
     /// ([`World::is_clear`]), and a path between them for a planner that knew every box
-    /// (inflated by `clearance - 0.5`, on a 0.2 m lattice). `None` if 1000 draws found none
+    /// (inflated by `clearance - 0.5`, on one 0.2 m lattice, no finer fallback). `None` if 1000
+    /// draws found none
     /// (the world is too small or crowded).
     pub fn random(seed: u64, count: usize, size: [f64; D], clearance: [f64; D]) -> Option<Self> {
         let mut rng = SplitMix64::new(seed);
@@ -119,7 +120,7 @@ impl<const D: usize> World<D> {
             let inflate: [f64; D] = std::array::from_fn(|k| (clearance[k] - 0.5).max(0.0));
             if w.is_clear(start, clearance)
                 && w.is_clear(goal, clearance)
-                && plan(&w, &w.obstacles, inflate, 0.2, start).is_some()
+                && plan_on_lattice(&w, &w.obstacles, inflate, 0.2, start).is_some()
             {
                 return Some(w);
             }
@@ -157,7 +158,22 @@ impl<const D: usize> World<D> {
 /// (`h sqrt(D) / 2`), so the straight segment to any usable neighbour stays outside them (a
 /// segment that met a convex set would have an end within half its length of it). `None`
 /// when no path exists.
+///
+/// Where the lattice finds no way (a shortcut path may pass closer to a box corner, or through
+/// a narrower gap, than the lattice's margin lets a node sit), the search is repeated on
+/// lattices of spacing `h / 2` and `h / 4` before giving up: in the quadrotor's rooms 5 of
+/// the first 24 planners stopped for good on a 0.25 m lattice, each with a path on 0.125 m.
 pub fn plan<const D: usize>(
+    world: &World<D>,
+    known: &[Aabb<D>],
+    inflate: [f64; D],
+    h: f64,
+    from: [f64; D],
+) -> Option<Vec<[f64; D]>> {
+    [h, h / 2.0, h / 4.0].into_iter().find_map(|s| plan_on_lattice(world, known, inflate, s, from))
+}
+
+fn plan_on_lattice<const D: usize>(
     world: &World<D>,
     known: &[Aabb<D>],
     inflate: [f64; D],

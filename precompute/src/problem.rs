@@ -509,14 +509,48 @@ fn relative_model(cx: &Ctx<'_>, t: &mut Tracking, grid: &Grid) -> Result<ModelSp
         };
         return Err(cx.err(key, format!("{e}{hint}")));
     }
+    if t.relative == ModelId::QuadrotorVertical && get("thrust_gain") * get("max_thrust") <= get("gravity") {
+        return Err(cx.err(
+            "tracking.tracker.max_thrust",
+            format!(
+                "thrust_gain * max_thrust = {} does not exceed gravity {}: the quadrotor cannot hover, let alone climb",
+                get("thrust_gain") * get("max_thrust"),
+                get("gravity")
+            ),
+        ));
+    }
     if t.relative == ModelId::QuadrotorLateral {
         // The attitude chain is driven by the command alone: from rest it stays in a box the
         // grid must hold with room for the stencil, and no angle may reach pi/2 (tan).
         let (angle, rate) = crate::tracking::attitude_box(get("d0"), get("d1"), get("n0"), get("max_angle"))
             .ok_or_else(|| {
-                cx.err("tracking.tracker.d0", "the attitude loop s^2 + d1 s + d0 must be stable (d0, d1 > 0)")
+                cx.err(
+                    "tracking.tracker.d0",
+                    "the attitude loop s^2 + d1 s + d0 must be stable (d0, d1 > 0) and settle within 1e7 ms-steps",
+                )
             })?;
         let axes = grid.axes();
+        if angle + crate::tracking::MIN_CLEARANCE_CELLS as f64 * axes[2].spacing() >= std::f64::consts::FRAC_PI_2 {
+            return Err(cx.err(
+                "tracking.tracker.max_angle",
+                format!(
+                    "from rest the angle reaches +-{angle:.4} rad, too close to pi/2 (where tan is infinite) for a grid \
+                     to hold it: lower max_angle or n0"
+                ),
+            ));
+        }
+        for (k, bound, what) in [(2usize, angle, "angle"), (3, rate, "angle rate")] {
+            if bound < axes[k].spacing() {
+                return Err(cx.err(
+                    format!("grid.n[{k}]"),
+                    format!(
+                        "the {what} box +-{bound:.4} is narrower than a cell ({:.4}): refine the axis so the box holds \
+                         nodes around 0",
+                        axes[k].spacing()
+                    ),
+                ));
+            }
+        }
         for (k, bound, what) in [(2usize, angle, "angle"), (3, rate, "angle rate")] {
             let a = &axes[k];
             let need = bound + crate::tracking::MIN_CLEARANCE_CELLS as f64 * a.spacing();
@@ -532,9 +566,6 @@ fn relative_model(cx: &Ctx<'_>, t: &mut Tracking, grid: &Grid) -> Result<ModelSp
                     ),
                 ));
             }
-        }
-        if axes[2].lo.abs().max(axes[2].hi.abs()) >= std::f64::consts::FRAC_PI_2 {
-            return Err(cx.err("grid.lo[2]", "the angle axis must stay inside (-pi/2, pi/2), where tan is finite"));
         }
         t.internal = vec![(2, angle), (3, rate)];
     }

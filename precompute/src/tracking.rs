@@ -85,7 +85,8 @@ impl Tracking {
     /// nodes in the internal box whose value at the window's start is at most
     /// [`CONVERGE_REGION_FACTOR`] times the current `V(0)`. The bound reads only the set
     /// `V <= V(0)` (and the tracker the gradient just above it); V never decreases in a
-    /// max-over-time solve, so no node above the cap can fall into that set later. Far from
+    /// max-over-time solve (the exact value; the scheme follows it up to its error), so no node
+    /// above the cap can fall into that set later. Far from
     /// it, along the grid's edges, the extrapolated values keep creeping for long after the
     /// bound has settled (measured on the quadrotor's chains: the edge moved 0.05-0.13 per
     /// second at V ~ 13 while the set V <= 1 moved under 0.01). `None` (measure every node)
@@ -221,6 +222,9 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     // Nodes inside the internal box (all nodes when there is none).
     let inside = |i: usize| tracking.in_internal_box(grid, i);
     let teb = v.iter().enumerate().filter(|(i, _)| inside(*i)).fold(f32::INFINITY, |m, (_, &x)| m.min(x)) as f64;
+    if !teb.is_finite() {
+        return Err(BoundError::NotFinite);
+    }
     let value_at_origin = origin_value(problem, tracking, v);
     let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
     let name = |a: usize| names.get(a).map_or_else(|| format!("x{a}"), |s| s.to_string());
@@ -266,20 +270,30 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
 /// The box the attitude `(θ, ω)` of a near-hover quadrotor chain stays in from rest under
 /// `|S| <= s_max`: `θ' = -d1 θ + ω`, `ω' = -d0 θ + n0 S` is linear, so from rest
 /// `|θ(t)| <= n0 s_max ∫|h_θ|` and `|ω(t)| <= n0 s_max ∫|h_ω|`, with `h` the responses to a
-/// unit impulse on `ω'` (the worst input is bang-bang with the sign of `h(t - s)`). The L1
-/// norms are integrated numerically (RK4, step 1 ms, to 40 time constants) and padded by 1%.
-/// `None` for an unstable loop (`d0 <= 0` or `d1 <= 0`).
+/// unit impulse on `ω'` (the worst input is bang-bang with the sign of `h(t - s)`). Real poles:
+/// in closed form; complex ones: integrated numerically (RK4, step <= 1 ms, to 40 time
+/// constants). Padded by 1%. `None` for an unstable loop (`d0 <= 0` or `d1 <= 0`) or one too
+/// slow to integrate (more than 1e7 steps).
 pub fn attitude_box(d0: f64, d1: f64, n0: f64, s_max: f64) -> Option<(f64, f64)> {
-    if !(d0 > 0.0 && d1 > 0.0) {
+    if !(d0 > 0.0 && d1 > 0.0 && d0.is_finite() && d1.is_finite()) {
         return None;
     }
+    if d1 * d1 >= 4.0 * d0 {
+        // Real poles p1, p2 > 0 with p1 + p2 = d1: h_θ = (e^-p1t - e^-p2t) / (p2 - p1) and
+        // h_ω = (p2 e^-p1t - p1 e^-p2t) / (p2 - p1) are positive, so their L1 norms are their
+        // DC gains 1/d0 and d1/d0 (exact; the same limits at a double pole).
+        return Some((1.01 * n0 * s_max / d0, 1.01 * n0 * s_max * d1 / d0));
+    }
     let f = |x: [f64; 2]| [-d1 * x[0] + x[1], -d0 * x[0]];
-    // Slowest pole: Re(s) of s^2 + d1 s + d0, at most -min(d1/2, d0/d1) in magnitude terms.
-    let slow = if d1 * d1 >= 4.0 * d0 { (d1 - (d1 * d1 - 4.0 * d0).sqrt()) / 2.0 } else { d1 / 2.0 };
-    let h = 1e-3_f64.min(0.05 / d1.max(d0.sqrt()));
-    let steps = ((40.0 / slow) / h).ceil() as usize;
+    // Complex poles: decay rate d1/2, frequency sqrt(d0 - d1^2/4).
+    let slow = d1 / 2.0;
+    let h = 1e-3_f64.min(0.05 / d0.sqrt());
+    let steps = (40.0 / slow) / h;
+    if !(steps <= 1e7) {
+        return None;
+    }
     let (mut x, mut l1) = ([0.0, 1.0], [0.0f64, 0.0f64]);
-    for _ in 0..steps {
+    for _ in 0..steps.ceil() as usize {
         let a = f(x);
         let b = f([x[0] + 0.5 * h * a[0], x[1] + 0.5 * h * a[1]]);
         let c = f([x[0] + 0.5 * h * b[0], x[1] + 0.5 * h * b[1]]);

@@ -245,3 +245,18 @@ fn quadrotor_specs_that_do_not_fit_are_refused_at_the_key() {
     let e = err(&vertical(THRUST, 0.5).replace("d0 = 10.0", "d0 = 10.0\nmass = 1.3"));
     assert!(e.contains("tracking.tracker.mass"), "{e}");
 }
+
+#[test]
+fn quadrotor_chains_that_cannot_work_are_refused() {
+    let err = |text: &str| Problem::from_str(text, None).unwrap_err().to_string();
+    // A quadrotor that cannot hover.
+    let e = err(&vertical(10.0, 0.5));
+    assert!(e.contains("tracking.tracker.max_thrust") && e.contains("hover"), "{e}");
+    // An attitude box narrower than a cell (no node inside it but 0).
+    let tiny = lateral(0.01, 0.5);
+    let e = err(&tiny);
+    assert!(e.contains("grid.n[2]") && e.contains("narrower than a cell"), "{e}");
+    // A loop too slow to settle.
+    let e = err(&lateral(ANGLE, 0.5).replace("d1 = 8.0", "d1 = 1e-9"));
+    assert!(e.contains("tracking.tracker.d0"), "{e}");
+}
