@@ -289,7 +289,7 @@ pub fn attitude_box(d0: f64, d1: f64, n0: f64, s_max: f64) -> Option<(f64, f64)>
     let slow = d1 / 2.0;
     let h = 1e-3_f64.min(0.05 / d0.sqrt());
     let steps = (40.0 / slow) / h;
-    if !(steps <= 1e7) {
+    if steps.is_nan() || steps > 1e7 {
         return None;
     }
     let (mut x, mut l1) = ([0.0, 1.0], [0.0f64, 0.0f64]);
