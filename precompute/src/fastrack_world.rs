@@ -321,6 +321,102 @@ fn plan_on_lattice<const D: usize>(
     Some(path)
 }
 
+/// The point planner of the planning studies: it senses the boxes within `sensing` of
+/// itself, plans with [`plan`] around the sensed ones inflated by `inflate`, replans every
+/// `replan_every` seconds and whenever a newly sensed box blocks its path, and follows the
+/// path at its speed bound per axis.
+pub(crate) struct PointPlanner<'w, const D: usize> {
+    world: &'w World<D>,
+    inflate: [f64; D],
+    lattice: f64,
+    sensing: f64,
+    replan_every: f64,
+    known: Vec<Aabb<D>>,
+    path: Option<Vec<[f64; D]>>,
+    since_plan: f64,
+}
+
+impl<'w, const D: usize> PointPlanner<'w, D> {
+    /// Senses and plans from `at`; the planning time goes to `ms`.
+    pub(crate) fn new(
+        world: &'w World<D>,
+        inflate: [f64; D],
+        (lattice, sensing, replan_every): (f64, f64, f64),
+        at: [f64; D],
+        ms: &mut Vec<f64>,
+    ) -> Self {
+        let mut me =
+            Self { world, inflate, lattice, sensing, replan_every, known: Vec::new(), path: None, since_plan: 0.0 };
+        me.sense(at);
+        me.replan(at, ms);
+        me
+    }
+
+    /// Adds the boxes now in range; whether there were any.
+    fn sense(&mut self, p: [f64; D]) -> bool {
+        let mut new = false;
+        for o in &self.world.obstacles {
+            if o.distance(p) <= self.sensing && !self.known.contains(o) {
+                self.known.push(*o);
+                new = true;
+            }
+        }
+        new
+    }
+
+    fn replan(&mut self, p: [f64; D], ms: &mut Vec<f64>) {
+        let t = Instant::now();
+        self.path = plan(self.world, &self.known, self.inflate, self.lattice, p);
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+
+    /// One period at `p`: sense, and replan on the schedule or when a new box blocks the
+    /// path. Whether it replanned.
+    pub(crate) fn tick(&mut self, p: [f64; D], period: f64, ms: &mut Vec<f64>) -> bool {
+        self.since_plan += period;
+        let inflate = self.inflate;
+        let blocked = self.sense(p)
+            && self.path.as_ref().is_none_or(|w| {
+                w.windows(2).any(|s| self.known.iter().any(|o| o.inflated(inflate).hits_segment(s[0], s[1])))
+            });
+        if blocked || self.since_plan >= self.replan_every {
+            self.replan(p, ms);
+            self.since_plan = 0.0;
+            return true;
+        }
+        false
+    }
+
+    /// The velocity over the next `period` from `p`: along the path at the box speed bound
+    /// `speed`, stopping at its end (zero without a path).
+    pub(crate) fn velocity(&mut self, p: [f64; D], speed: [f64; D], period: f64) -> [f64; D] {
+        let mut vp = [0.0; D];
+        if let Some(w) = &mut self.path {
+            let gap = |a: [f64; D], b: [f64; D]| norm::<D>(std::array::from_fn(|k| b[k] - a[k]));
+            while w.len() > 1 && gap(p, w[1]) < 1e-6 {
+                w.remove(0);
+            }
+            if w.len() > 1 {
+                let len = gap(p, w[1]);
+                let dir: [f64; D] = std::array::from_fn(|k| (w[1][k] - p[k]) / len);
+                let s = (0..D).map(|k| speed[k] / dir[k].abs().max(1e-12)).fold(f64::INFINITY, f64::min);
+                let step_len = (s * period).min(len);
+                vp = dir.map(|c| c * step_len / period);
+            }
+        }
+        vp
+    }
+}
+
+/// Median and largest replanning time and mean time to goal of a study (0 where empty).
+pub(crate) fn summary(replan_ms: &mut [f64], goal_times: &[f64]) -> (f64, f64, f64) {
+    replan_ms.sort_by(f64::total_cmp);
+    let median = replan_ms.get(replan_ms.len() / 2).copied().unwrap_or(0.0);
+    let max = replan_ms.last().copied().unwrap_or(0.0);
+    let mean = if goal_times.is_empty() { 0.0 } else { goal_times.iter().sum::<f64>() / goal_times.len() as f64 };
+    (median, max, mean)
+}
+
 /// What the car's disturbance does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Disturbance {
@@ -483,26 +579,8 @@ pub fn run_worlds(
         };
         let mut p = world.start;
         let mut c = [p[0] + f64::from(r0[0]), p[1] + f64::from(r0[1]), f64::from(r0[2])];
-        let mut known: Vec<Rect> = Vec::new();
-        let sense = |p: [f64; 2], known: &mut Vec<Rect>| {
-            let mut new = false;
-            for o in &world.obstacles {
-                if o.distance(p) <= cfg.sensing && !known.contains(o) {
-                    known.push(*o);
-                    new = true;
-                }
-            }
-            new
-        };
-        sense(p, &mut known);
-        let replan = |p: [f64; 2], known: &[Rect], ms: &mut Vec<f64>| {
-            let t = Instant::now();
-            let path = plan(&world, known, inflate, cfg.lattice, p);
-            ms.push(t.elapsed().as_secs_f64() * 1e3);
-            path
-        };
-        let mut path = replan(p, &known, &mut replan_ms);
-        let mut since_plan = 0.0;
+        let mut planner =
+            PointPlanner::new(&world, inflate, (cfg.lattice, cfg.sensing, cfg.replan_every), p, &mut replan_ms);
         let (mut d, mut hold) = ([0f64; 2], 0.0f64);
         let mut worst = (c[0] - p[0]).hypot(c[1] - p[1]);
         let mut collided = None;
@@ -518,31 +596,8 @@ pub fn run_worlds(
                 tr.car.push([c[0], c[1]]);
             }
             // Sense; replan on a schedule or when a new obstacle blocks the path.
-            since_plan += cfg.period;
-            let blocked = sense(p, &mut known)
-                && path.as_ref().is_none_or(|w| {
-                    w.windows(2).any(|s| known.iter().any(|o| o.inflated(inflate).hits_segment(s[0], s[1])))
-                });
-            if blocked || since_plan >= cfg.replan_every {
-                path = replan(p, &known, &mut replan_ms);
-                report.replans += 1;
-                since_plan = 0.0;
-            }
-            // The planner's velocity: along its path at the box speed bound.
-            let mut vp = [0.0, 0.0];
-            if let Some(w) = &mut path {
-                while w.len() > 1 && (w[1][0] - p[0]).hypot(w[1][1] - p[1]) < 1e-6 {
-                    w.remove(0);
-                }
-                if w.len() > 1 {
-                    let (dx, dy) = (w[1][0] - p[0], w[1][1] - p[1]);
-                    let len = dx.hypot(dy);
-                    let s = (planner_speed[0] / (dx / len).abs().max(1e-12))
-                        .min(planner_speed[1] / (dy / len).abs().max(1e-12));
-                    let step_len = (s * cfg.period).min(len);
-                    vp = [dx / len * step_len / cfg.period, dy / len * step_len / cfg.period];
-                }
-            }
+            report.replans += usize::from(planner.tick(p, cfg.period, &mut replan_ms));
+            let vp = planner.velocity(p, planner_speed, cfg.period);
             // The car: the tracker's turn rate, the disturbance.
             let r = [(c[0] - p[0]) as f32, (c[1] - p[1]) as f32, c[2].rem_euclid(std::f64::consts::TAU) as f32];
             let s = match tracker.control(&r) {
@@ -609,11 +664,7 @@ pub fn run_worlds(
             **out = tr;
         }
     }
-    replan_ms.sort_by(f64::total_cmp);
-    report.replan_ms_median = replan_ms.get(replan_ms.len() / 2).copied().unwrap_or(0.0);
-    report.replan_ms_max = replan_ms.last().copied().unwrap_or(0.0);
-    report.mean_time_to_goal =
-        if goal_times.is_empty() { 0.0 } else { goal_times.iter().sum::<f64>() / goal_times.len() as f64 };
+    (report.replan_ms_median, report.replan_ms_max, report.mean_time_to_goal) = summary(&mut replan_ms, &goal_times);
     Ok(report)
 }
 

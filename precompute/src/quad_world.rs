@@ -8,12 +8,11 @@
 //! worst case or random. Collisions are counted at every substep against the true boxes and
 //! the walls.
 
-use crate::fastrack_world::{Aabb, Disturbance, World, WorldError, plan};
+use crate::fastrack_world::{Disturbance, PointPlanner, World, WorldError, summary};
 use crate::rng::SplitMix64;
 use reachtab_runtime::models::{Model, QuadrotorLateral, QuadrotorVertical, dynamics};
 use reachtab_runtime::tracker::{QuadrotorTracker, Tracker};
 use reachtab_runtime::{QueryError, Table};
-use std::time::Instant;
 
 /// Settings of a 3D planning study.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -176,26 +175,8 @@ pub fn run_quad_worlds(
         q[0] = p[0];
         q[4] = p[1];
         q[8] = p[2];
-        let mut known: Vec<Aabb<3>> = Vec::new();
-        let sense = |p: [f64; 3], known: &mut Vec<Aabb<3>>| {
-            let mut new = false;
-            for o in &world.obstacles {
-                if o.distance(p) <= cfg.sensing && !known.contains(o) {
-                    known.push(*o);
-                    new = true;
-                }
-            }
-            new
-        };
-        sense(p, &mut known);
-        let replan = |p: [f64; 3], known: &[Aabb<3>], ms: &mut Vec<f64>| {
-            let t = Instant::now();
-            let path = plan(&world, known, inflate, cfg.lattice, p);
-            ms.push(t.elapsed().as_secs_f64() * 1e3);
-            path
-        };
-        let mut path = replan(p, &known, &mut replan_ms);
-        let mut since_plan = 0.0;
+        let mut planner =
+            PointPlanner::new(&world, inflate, (cfg.lattice, cfg.sensing, cfg.replan_every), p, &mut replan_ms);
         let (mut d, mut hold) = ([0f64; 3], 0.0f64);
         let (mut worst, mut worst_axis) = (0.0f64, [0.0f64; 3]);
         let (mut collided, mut reached, mut left) = (None, None, false);
@@ -208,31 +189,8 @@ pub fn run_quad_worlds(
                 tr.planner.push(p);
                 tr.quad.push([q[0], q[4], q[8]]);
             }
-            since_plan += cfg.period;
-            let blocked = sense(p, &mut known)
-                && path.as_ref().is_none_or(|w| {
-                    w.windows(2).any(|s| known.iter().any(|o| o.inflated(inflate).hits_segment(s[0], s[1])))
-                });
-            if blocked || since_plan >= cfg.replan_every {
-                path = replan(p, &known, &mut replan_ms);
-                report.replans += 1;
-                since_plan = 0.0;
-            }
-            // The planner's velocity: along its path at the box speed bound.
-            let mut vp = [0.0; 3];
-            if let Some(w) = &mut path {
-                let gap = |a: [f64; 3], b: [f64; 3]| (0..3).fold(0.0f64, |s, k| s.hypot(b[k] - a[k]));
-                while w.len() > 1 && gap(p, w[1]) < 1e-6 {
-                    w.remove(0);
-                }
-                if w.len() > 1 {
-                    let len = gap(p, w[1]);
-                    let dir: [f64; 3] = std::array::from_fn(|k| (w[1][k] - p[k]) / len);
-                    let s = (0..3).map(|k| speed[k] / dir[k].abs().max(1e-12)).fold(f64::INFINITY, f64::min);
-                    let step_len = (s * cfg.period).min(len);
-                    vp = dir.map(|c| c * step_len / cfg.period);
-                }
-            }
+            report.replans += usize::from(planner.tick(p, cfg.period, &mut replan_ms));
+            let vp = planner.velocity(p, speed, cfg.period);
             let state: [f32; 10] = q.map(|v| v as f32);
             let planner = p.map(|v| v as f32);
             let cmd = match tracker.control(&state, &planner) {
@@ -318,10 +276,6 @@ pub fn run_quad_worlds(
             **out = tr;
         }
     }
-    replan_ms.sort_by(f64::total_cmp);
-    report.replan_ms_median = replan_ms.get(replan_ms.len() / 2).copied().unwrap_or(0.0);
-    report.replan_ms_max = replan_ms.last().copied().unwrap_or(0.0);
-    report.mean_time_to_goal =
-        if goal_times.is_empty() { 0.0 } else { goal_times.iter().sum::<f64>() / goal_times.len() as f64 };
+    (report.replan_ms_median, report.replan_ms_max, report.mean_time_to_goal) = summary(&mut replan_ms, &goal_times);
     Ok(report)
 }
