@@ -267,17 +267,24 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
                 "  teb / level kept     {:.4} / {:.4} m (obstacles inflated by the level)",
                 report.teb, report.level
             );
-            println!(
-                "  replans              {} (median {:.2} ms, max {:.2} ms)",
-                report.replans, report.replan_ms_median, report.replan_ms_max
+            print_planning_tail(
+                report.replans,
+                (report.replan_ms_median, report.replan_ms_max),
+                report.left_table,
+                wall,
             );
-            if report.left_table > 0 {
-                println!("  left the table       {}", report.left_table);
-            }
-            println!("  {:.2} s wall", wall);
         }
     }
     Ok(if report.collisions == 0 && report.left_table == 0 { Outcome::Success } else { Outcome::Shortfall })
+}
+
+/// The last lines of a planning study's text report (2D and 3D alike).
+fn print_planning_tail(replans: usize, (median, max): (f64, f64), left_table: usize, wall: f64) {
+    println!("  replans              {replans} (median {median:.2} ms, max {max:.2} ms)");
+    if left_table > 0 {
+        println!("  left the table       {left_table}");
+    }
+    println!("  {wall:.2} s wall");
 }
 
 fn fastrack_quad(a: &FtArgs, x: &TableFile) -> anyhow::Result<Outcome> {
@@ -355,14 +362,12 @@ fn fastrack_quad(a: &FtArgs, x: &TableFile) -> anyhow::Result<Outcome> {
                 report.max_tracking_error,
                 norm(report.level)
             );
-            println!(
-                "  replans              {} (median {:.2} ms, max {:.2} ms)",
-                report.replans, report.replan_ms_median, report.replan_ms_max
+            print_planning_tail(
+                report.replans,
+                (report.replan_ms_median, report.replan_ms_max),
+                report.left_table,
+                wall,
             );
-            if report.left_table > 0 {
-                println!("  left the table       {}", report.left_table);
-            }
-            println!("  {:.2} s wall", wall);
         }
     }
     Ok(if report.collisions == 0 && report.left_table == 0 { Outcome::Success } else { Outcome::Shortfall })
