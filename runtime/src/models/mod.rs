@@ -9,6 +9,7 @@
 mod air3d;
 mod double_integrator;
 mod dubins;
+mod dynamic_car;
 mod quadrotor;
 mod registry;
 mod tracking_integrator;
@@ -16,6 +17,7 @@ mod tracking_integrator;
 pub use air3d::Air3d;
 pub use double_integrator::{DoubleIntegrator, PlanarPointMass, SpatialPointMass};
 pub use dubins::DubinsCar;
+pub use dynamic_car::DynamicCarRelative;
 pub use num_traits::Float;
 pub use quadrotor::{QuadrotorLateral, QuadrotorVertical};
 pub use registry::{InputVec, MAX_INPUTS, Model, ModelError, ModelId};

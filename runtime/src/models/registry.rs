@@ -2,15 +2,15 @@
 //! it, and `Model` answers for it at run time without knowing its dimensions statically.
 
 use super::{
-    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, Float, PlanarPointMass, PlanarTrackingIntegrator,
-    QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator, dynamics, hamiltonian, optimal_control,
-    optimal_disturbance,
+    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, DynamicCarRelative, Float, PlanarPointMass,
+    PlanarTrackingIntegrator, QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator, dynamics,
+    hamiltonian, optimal_control, optimal_disturbance,
 };
 use core::fmt;
 use reachtab_tables::Role;
 
 /// Most inputs (controls or disturbances) of any registered model.
-pub const MAX_INPUTS: usize = 4;
+pub const MAX_INPUTS: usize = 5;
 
 /// Stable model ids, as stored in a table header. Never renumber: add new ids at the end.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -34,11 +34,13 @@ pub enum ModelId {
     QuadrotorLateral = 8,
     /// [`QuadrotorVertical`] (2 states, 1 control, 1 disturbance).
     QuadrotorVertical = 9,
+    /// [`DynamicCarRelative`] (5 states, 2 controls, 5 disturbances).
+    DynamicCarRelative = 10,
 }
 
 impl ModelId {
     /// Every registered model.
-    pub const ALL: [ModelId; 9] = [
+    pub const ALL: [ModelId; 10] = [
         Self::DoubleIntegrator,
         Self::Air3d,
         Self::PlanarPointMass,
@@ -48,6 +50,7 @@ impl ModelId {
         Self::PlanarTrackingIntegrator,
         Self::QuadrotorLateral,
         Self::QuadrotorVertical,
+        Self::DynamicCarRelative,
     ];
 
     /// Decodes a stored id.
@@ -62,6 +65,7 @@ impl ModelId {
             7 => Self::PlanarTrackingIntegrator,
             8 => Self::QuadrotorLateral,
             9 => Self::QuadrotorVertical,
+            10 => Self::DynamicCarRelative,
             _ => return None,
         })
     }
@@ -77,6 +81,7 @@ impl ModelId {
             Self::PlanarTrackingIntegrator => "planar_tracking_integrator",
             Self::QuadrotorLateral => "quadrotor_lateral",
             Self::QuadrotorVertical => "quadrotor_vertical",
+            Self::DynamicCarRelative => "dynamic_car_relative",
         }
     }
     /// Looks a model up by its spec name.
@@ -95,6 +100,7 @@ impl ModelId {
             Self::PlanarTrackingIntegrator => &PlanarTrackingIntegrator::<f32>::PARAMS,
             Self::QuadrotorLateral => &QuadrotorLateral::<f32>::PARAMS,
             Self::QuadrotorVertical => &QuadrotorVertical::<f32>::PARAMS,
+            Self::DynamicCarRelative => &DynamicCarRelative::<f32>::PARAMS,
         }
     }
     /// Names of the state coordinates.
@@ -109,6 +115,7 @@ impl ModelId {
             Self::PlanarTrackingIntegrator => &PlanarTrackingIntegrator::<f32>::STATES,
             Self::QuadrotorLateral => &QuadrotorLateral::<f32>::STATES,
             Self::QuadrotorVertical => &QuadrotorVertical::<f32>::STATES,
+            Self::DynamicCarRelative => &DynamicCarRelative::<f32>::STATES,
         }
     }
     /// Number of states.
@@ -124,7 +131,7 @@ impl ModelId {
             | Self::TrackingIntegrator
             | Self::QuadrotorLateral
             | Self::QuadrotorVertical => 1,
-            Self::PlanarPointMass | Self::PlanarTrackingIntegrator => 2,
+            Self::PlanarPointMass | Self::PlanarTrackingIntegrator | Self::DynamicCarRelative => 2,
             Self::SpatialPointMass => 3,
         }
     }
@@ -135,6 +142,7 @@ impl ModelId {
             Self::PlanarPointMass | Self::DubinsCar | Self::TrackingIntegrator => 2,
             Self::SpatialPointMass => 3,
             Self::PlanarTrackingIntegrator => 4,
+            Self::DynamicCarRelative => 5,
         }
     }
 }
@@ -260,6 +268,8 @@ pub enum Model {
     QuadrotorLateral(QuadrotorLateral<f32>),
     /// See [`QuadrotorVertical`].
     QuadrotorVertical(QuadrotorVertical<f32>),
+    /// See [`DynamicCarRelative`].
+    DynamicCarRelative(DynamicCarRelative<f32>),
 }
 
 fn arr<const N: usize>(v: &[f32]) -> Result<&[f32; N], ModelError> {
@@ -333,6 +343,7 @@ macro_rules! each_model {
             Model::PlanarTrackingIntegrator($m) => $body,
             Model::QuadrotorLateral($m) => $body,
             Model::QuadrotorVertical($m) => $body,
+            Model::DynamicCarRelative($m) => $body,
         }
     };
 }
@@ -363,6 +374,9 @@ impl Model {
             ModelId::QuadrotorVertical => {
                 Model::QuadrotorVertical(QuadrotorVertical::from_params(params).map_err(named)?)
             }
+            ModelId::DynamicCarRelative => {
+                Model::DynamicCarRelative(DynamicCarRelative::from_params(params).map_err(named)?)
+            }
         })
     }
 
@@ -378,6 +392,7 @@ impl Model {
             Model::PlanarTrackingIntegrator(_) => ModelId::PlanarTrackingIntegrator,
             Model::QuadrotorLateral(_) => ModelId::QuadrotorLateral,
             Model::QuadrotorVertical(_) => ModelId::QuadrotorVertical,
+            Model::DynamicCarRelative(_) => ModelId::DynamicCarRelative,
         }
     }
 

@@ -211,3 +211,62 @@ fn quadrotor_chains_are_the_near_hover_dynamics_and_match_vertex_enumeration() {
     assert!(Model::from_params(8, &lat.to_params()).is_ok());
     assert_eq!(Model::from_params(9, &ver.to_params()).map(|m| m.id()), Ok(ModelId::QuadrotorVertical));
 }
+
+#[test]
+fn dynamic_car_relative_is_the_planner_frame_kinematics_and_matches_vertex_enumeration() {
+    let m = DynamicCarRelative {
+        planner_speed: 0.1f64,
+        max_accel: 0.5,
+        max_angular_accel: 6.0,
+        planner_max_turn_rate: 1.5,
+        max_position_disturbance: 0.02,
+        max_accel_disturbance: 0.2,
+        max_angular_disturbance: 0.02,
+    };
+    // Independent check of the frame: move both vehicles in the world for a short time and
+    // difference the relative states.
+    let (car, planner) = ([0.3f64, -0.2, 0.7, 0.15, 0.4], [0.1f64, 0.05, 0.3]);
+    let (u, w, d) = ([0.2, -1.0], 0.8, [0.01, -0.015, 0.05, 0.01]);
+    let f = dynamics(&m, &DynamicCarRelative::relative_state(&car, &planner), &u, &[w, d[0], d[1], d[2], d[3]]);
+    let h = 1e-6;
+    let (s, c) = planner[2].sin_cos();
+    // The disturbance is given in the planner's frame: in the world it is rotated.
+    let (dxw, dyw) = (c * d[0] - s * d[1], s * d[0] + c * d[1]);
+    let car2 = [
+        car[0] + h * (car[3] * car[2].cos() + dxw),
+        car[1] + h * (car[3] * car[2].sin() + dyw),
+        car[2] + h * car[4],
+        car[3] + h * (u[0] + d[2]),
+        car[4] + h * (u[1] + d[3]),
+    ];
+    let planner2 = [planner[0] + h * 0.1 * c, planner[1] + h * 0.1 * s, planner[2] + h * w];
+    let (r1, r2) =
+        (DynamicCarRelative::relative_state(&car, &planner), DynamicCarRelative::relative_state(&car2, &planner2));
+    for k in 0..5 {
+        let fd = (r2[k] - r1[k]) / h;
+        assert!((fd - f[k]).abs() < 1e-5, "axis {k}: finite difference {fd} vs model {}", f[k]);
+    }
+    // H against enumeration of the input boxes' vertices (control 2, adversary 5).
+    let x = [0.2, -0.1, 2.5, 0.12, -0.3];
+    for p in [[1.0, -0.5, 0.25, 2.0, -0.1], [-0.3, 0.8, -1.5, -0.1, 0.7], [0.0, 0.0, 0.0, 0.0, -1.0]] {
+        let ub = m.control_bounds();
+        let db = m.disturbance_bounds();
+        let mut best_u = f64::INFINITY;
+        for iu in 0..4 {
+            let u = [if iu & 1 == 0 { ub.lo[0] } else { ub.hi[0] }, if iu & 2 == 0 { ub.lo[1] } else { ub.hi[1] }];
+            let mut best_d = f64::NEG_INFINITY;
+            for id in 0..32 {
+                let d: [f64; 5] = core::array::from_fn(|k| if id >> k & 1 == 0 { db.lo[k] } else { db.hi[k] });
+                let v: f64 = dynamics(&m, &x, &u, &d).iter().zip(&p).map(|(a, b)| a * b).sum();
+                best_d = best_d.max(v);
+            }
+            best_u = best_u.min(best_d);
+        }
+        let hh = hamiltonian(&m, &x, &p, Role::Minimize, Role::Maximize);
+        assert!((hh - best_u).abs() < TOL, "p = {p:?}: closed form {hh}, vertices {best_u}");
+    }
+    assert_eq!(Model::from_params(10, &m.to_params()).map(|m| m.id()), Ok(ModelId::DynamicCarRelative));
+    let mut bad = m.to_params();
+    bad[1] = 0.0;
+    assert_eq!(Model::from_params(10, &bad), Err(ModelError::BadParam { name: "max_accel" }));
+}
