@@ -4,6 +4,7 @@
 //! Numerical outcomes (horizon reached, converged, interrupted) are a [`SolveStatus`] in the
 //! [`Solution`], not an error; errors are bad input and I/O.
 
+pub mod car_study;
 pub mod checkpoint;
 pub mod fastrack_world;
 pub mod grid;
@@ -236,8 +237,22 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
             // The model pair's bounds, for studies that rebuild the planner and disturbance.
             if let Some(t) = &problem.tracking {
                 for (i, axis) in t.axis_names.iter().enumerate() {
-                    b = b.scalar(&format!("planner_speed_{axis}"), t.planner_max_speed[i]);
+                    if t.planner_turn_rate.is_none() {
+                        b = b.scalar(&format!("planner_speed_{axis}"), t.planner_max_speed[i]);
+                    }
                     b = b.scalar(&format!("disturbance_{axis}"), t.disturbance[i]);
+                }
+                let names = t.relative.state_names();
+                for &(k, lo, hi) in &t.envelope {
+                    b = b.scalar(&format!("envelope_lo_{}", names[k]), lo);
+                    b = b.scalar(&format!("envelope_hi_{}", names[k]), hi);
+                }
+                if !t.envelope.is_empty() {
+                    b = b.scalar("envelope_weight", crate::tracking::ENVELOPE_WEIGHT);
+                }
+                if let Some(w) = t.planner_turn_rate {
+                    b = b.scalar("planner_speed", t.planner_max_speed[0]);
+                    b = b.scalar("planner_max_turn_rate", w);
                 }
             }
         }

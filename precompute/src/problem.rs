@@ -287,9 +287,26 @@ const QUAD_LATERAL: &[&str] = &["gravity", "d0", "d1", "n0", "max_angle"];
 const QUAD_VERTICAL: &[&str] = &["gravity", "thrust_gain", "max_thrust"];
 const QUAD_ALL: &[&str] = &["gravity", "d0", "d1", "n0", "max_angle", "thrust_gain", "max_thrust"];
 
-/// The trackers with a relative map to a point planner, by spec name.
+/// The 5D car's parameters (`runtime::models::DynamicCarRelative`, less the planner's).
+const DYNAMIC_CAR: &[&str] = &[
+    "max_accel",
+    "max_angular_accel",
+    "min_speed",
+    "max_speed",
+    "max_turn_rate",
+    "max_accel_disturbance",
+    "max_angular_disturbance",
+];
+
+/// Fewest cells a 5D car's speed or turn-rate limits may span.
+const ENVELOPE_MIN_CELLS: f64 = 5.0;
+
+const SUPPORTED_TRACKERS: &str = "dubins_car, double_integrator, planar_point_mass, near_hover_quadrotor (point planners); \
+                                  dynamic_car (dubins planner)";
+
+/// The trackers with a relative map to their planner, by spec name.
 fn tracking_pair(cx: &Ctx<'_>, name: &str, t: &TrackingSpec) -> Result<Pair, SpecError> {
-    let supported = "dubins_car, double_integrator, planar_point_mass, near_hover_quadrotor";
+    let supported = SUPPORTED_TRACKERS;
     let states = |id: ModelId, axes: &[usize]| axes.iter().map(|&k| id.state_names()[k].to_string()).collect();
     let whole = |relative: ModelId, axes: Vec<usize>, params: &'static [&'static str]| Pair {
         relative,
@@ -309,6 +326,7 @@ fn tracking_pair(cx: &Ctx<'_>, name: &str, t: &TrackingSpec) -> Result<Pair, Spe
         "dubins_car" => whole(ModelId::DubinsCar, vec![0, 1], &["speed", "max_turn_rate"]),
         "double_integrator" => whole(ModelId::TrackingIntegrator, vec![0], &["max_accel", "max_disturbance"]),
         "planar_point_mass" => whole(ModelId::PlanarTrackingIntegrator, vec![0, 2], &["max_accel", "max_disturbance"]),
+        "dynamic_car" => whole(ModelId::DynamicCarRelative, vec![0, 1], DYNAMIC_CAR),
         "near_hover_quadrotor" => {
             // The 10D model is solved by exact decomposition: one spec per chain.
             let sub = match sub {
@@ -354,7 +372,7 @@ fn tracking_pair(cx: &Ctx<'_>, name: &str, t: &TrackingSpec) -> Result<Pair, Spe
 }
 
 fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Tracking, SpecError> {
-    let supported = "dubins_car, double_integrator, planar_point_mass, near_hover_quadrotor";
+    let supported = SUPPORTED_TRACKERS;
     let name = match t.tracker.get("type") {
         Some(toml::Value::String(s)) => s.as_str(),
         Some(_) => return Err(cx.err("tracking.tracker.type", "must be a string naming the tracker model")),
@@ -393,14 +411,42 @@ fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Track
     for p in pair.params {
         let v = match number(p)? {
             Some(v) => v,
-            // A point mass's acceleration disturbance may be left out.
-            None if *p == "max_disturbance" => 0.0,
+            // A tracker's own disturbances (a point mass's on its acceleration, a 5D car's on
+            // its accelerations) may be left out.
+            None if p.ends_with("_disturbance") => 0.0,
             None => return Err(cx.err("tracking.tracker", format!("missing parameter `{p}` of tracker {name}"))),
         };
         params.push((p.to_string(), v));
     }
-    let PlannerSpec::Point { max_speed } = &t.planner;
     let np = pair.planner_dim;
+    let dubins_only = pair.relative == ModelId::DynamicCarRelative;
+    let (max_speed, planner_turn_rate) = match &t.planner {
+        PlannerSpec::Point { .. } if dubins_only => {
+            return Err(cx.err(
+                "tracking.planner.type",
+                format!(
+                    "the {name} tracker follows a Dubins planner (type = \"dubins\", speed, max_turn_rate): a point \
+                     planner can stop and turn on the spot, which a car with bounded accelerations cannot follow"
+                ),
+            ));
+        }
+        PlannerSpec::Point { max_speed } => (max_speed.clone(), None),
+        PlannerSpec::Dubins { .. } if !dubins_only => {
+            return Err(cx.err(
+                "tracking.planner.type",
+                format!("a dubins planner is followed by the dynamic_car tracker; {name} follows a point planner"),
+            ));
+        }
+        PlannerSpec::Dubins { speed, max_turn_rate } => {
+            for (key, v) in [("tracking.planner.speed", speed), ("tracking.planner.max_turn_rate", max_turn_rate)] {
+                if !(v.is_finite() && *v >= 0.0) {
+                    return Err(cx.err(key, "must be finite and non-negative"));
+                }
+            }
+            (vec![*speed; np], Some(*max_turn_rate))
+        }
+    };
+    let max_speed = &max_speed;
     if max_speed.len() != np {
         let coords = if pair.subsystem.is_some() {
             "x, y, z (each subsystem spec gives the whole planner and takes its own axis)".to_string()
@@ -460,11 +506,18 @@ fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Track
         subsystem: pair.subsystem,
         relative,
         tracker_params: params,
-        planner_max_speed: pair.planner_axes.iter().map(|&i| max_speed[i]).collect(),
+        planner_max_speed: if planner_turn_rate.is_some() {
+            vec![max_speed[0]]
+        } else {
+            pair.planner_axes.iter().map(|&i| max_speed[i]).collect()
+        },
+        planner_turn_rate,
         disturbance: pair.planner_axes.iter().map(|&i| disturbance[i]).collect(),
         position_axes: pair.position_axes,
         axis_names: pair.axis_names,
         internal: Vec::new(),
+        origin: Vec::new(),
+        envelope: Vec::new(),
         error: t.error,
     })
 }
@@ -472,6 +525,9 @@ fn tracking_problem(cx: &Ctx<'_>, t: &TrackingSpec, grid: &Grid) -> Result<Track
 /// The relative dynamics as a registered model; fills in `t.internal` (the invariant box of
 /// states the error does not drive, which the grid must hold).
 fn relative_model(cx: &Ctx<'_>, t: &mut Tracking, grid: &Grid) -> Result<ModelSpec, SpecError> {
+    if t.relative == ModelId::DynamicCarRelative {
+        return dynamic_car_model(cx, t, grid);
+    }
     let b: Vec<f64> = t.planner_max_speed.iter().zip(&t.disturbance).map(|(p, d)| p + d).collect();
     // The relative models take one adversary bound for all position axes.
     if b.iter().any(|v| (v - b[0]).abs() > 1e-12 * b[0].abs().max(1.0)) {
@@ -570,6 +626,118 @@ fn relative_model(cx: &Ctx<'_>, t: &mut Tracking, grid: &Grid) -> Result<ModelSp
         t.internal = vec![(2, angle), (3, rate)];
     }
     Ok(ModelSpec { id: t.relative, params })
+}
+
+/// The 5D car against a Dubins planner: the relative model, and the checks its grid needs.
+fn dynamic_car_model(cx: &Ctx<'_>, t: &mut Tracking, grid: &Grid) -> Result<ModelSpec, SpecError> {
+    let get = |n: &str| t.tracker_params.iter().find(|(k, _)| k == n).map_or(0.0, |(_, v)| *v);
+    let (speed, turn) = (t.planner_max_speed[0], t.planner_turn_rate.unwrap_or(0.0));
+    if (t.disturbance[0] - t.disturbance[1]).abs() > 1e-12 * t.disturbance[0].abs().max(1.0) {
+        return Err(cx.err(
+            "tracking.disturbance",
+            format!(
+                "the planner's frame turns, so the position disturbance is one bound for both axes there (got {:?}); \
+                 a world-frame box of half-width d is covered by [d*sqrt(2), d*sqrt(2)]",
+                t.disturbance
+            ),
+        ));
+    }
+    let params = vec![
+        speed,
+        get("max_accel"),
+        get("max_angular_accel"),
+        turn,
+        t.disturbance[0],
+        get("max_accel_disturbance"),
+        get("max_angular_disturbance"),
+    ];
+    if let Err(e) = Model::from_params(ModelId::DynamicCarRelative as u32, &params) {
+        let key = match e {
+            ModelError::BadParam { name: "max_position_disturbance" } => "tracking.disturbance".to_string(),
+            ModelError::BadParam { name: "planner_speed" } => "tracking.planner.speed".to_string(),
+            ModelError::BadParam { name: "planner_max_turn_rate" } => "tracking.planner.max_turn_rate".to_string(),
+            ModelError::BadParam { name } => format!("tracking.tracker.{name}"),
+            _ => "tracking.tracker".into(),
+        };
+        return Err(cx.err(key, e.to_string()));
+    }
+    // The tracker must be able to hold its speed and turn rate against their disturbances,
+    // or they drift to the grid's edge whatever it does.
+    for (u, d) in [("max_accel", "max_accel_disturbance"), ("max_angular_accel", "max_angular_disturbance")] {
+        if get(u) <= get(d) {
+            return Err(cx.err(
+                format!("tracking.tracker.{u}"),
+                format!(
+                    "{u} = {} does not exceed {d} = {}: the tracker cannot hold its state against the disturbance",
+                    get(u),
+                    get(d)
+                ),
+            ));
+        }
+    }
+    // The physical envelope: the tracker must be able to match the planner.
+    let (vmin, vmax, wmax) = (get("min_speed"), get("max_speed"), get("max_turn_rate"));
+    if !(vmin <= speed && speed <= vmax) {
+        return Err(cx.err(
+            "tracking.tracker.max_speed",
+            format!("the tracker's speeds [{vmin}, {vmax}] must include the planner's speed {speed}"),
+        ));
+    }
+    if wmax < turn {
+        return Err(cx.err(
+            "tracking.tracker.max_turn_rate",
+            format!("{wmax} is below the planner's max_turn_rate {turn}: the tracker cannot turn with the planner"),
+        ));
+    }
+    let axes = grid.axes();
+    let h = &axes[2];
+    if !h.periodic || ((h.hi - h.lo) - std::f64::consts::TAU).abs() > 1e-9 {
+        return Err(cx.err(
+            "grid.periodic[2]",
+            format!(
+                "axis 2 is the heading difference: it must be periodic with period 2 pi (got [{}, {}), periodic {})",
+                h.lo, h.hi, h.periodic
+            ),
+        ));
+    }
+    // The grid holds the envelope with room for the stencil (the sublevel sets end just
+    // outside it; the solve checks their clearance).
+    for (k, lo, hi, what) in [(3usize, vmin, vmax, "speed"), (4, -wmax, wmax, "turn rate")] {
+        let a = &axes[k];
+        let room = crate::tracking::MIN_CLEARANCE_CELLS as f64 * a.spacing();
+        let slack = 1e-9 * a.spacing();
+        if a.periodic || a.lo > lo - room + slack || a.hi < hi + room - slack {
+            return Err(cx.err(
+                format!("grid.lo[{k}]"),
+                format!(
+                    "axis {k} is the tracker's {what}: it must be non-periodic and hold its limits [{lo}, {hi}] with {} \
+                     cells to spare ([{:.4}, {:.4}]), got [{}, {}]",
+                    crate::tracking::MIN_CLEARANCE_CELLS,
+                    lo - room,
+                    hi + room,
+                    a.lo,
+                    a.hi
+                ),
+            ));
+        }
+        // The limits are kinks of l; a band a few cells wide is all kink to the WENO stencil,
+        // and the dissipation then pins V to l (measured: 2 cells across the speed limits
+        // froze V at l; 5 cells gave the expected growth).
+        let cells = (hi - lo) / a.spacing();
+        if cells < ENVELOPE_MIN_CELLS - 1e-9 {
+            return Err(cx.err(
+                format!("grid.n[{k}]"),
+                format!(
+                    "the {what} limits [{lo}, {hi}] span {cells:.1} cells; at least {ENVELOPE_MIN_CELLS} are needed \
+                     (the value is not resolved between them): refine axis {k}"
+                ),
+            ));
+        }
+    }
+    // At rest with the planner the tracker moves at the planner's speed and does not turn.
+    t.origin = vec![(3, speed)];
+    t.envelope = vec![(3, vmin, vmax), (4, -wmax, wmax)];
+    Ok(ModelSpec { id: ModelId::DynamicCarRelative, params })
 }
 
 fn roles(cx: &Ctx<'_>, game: Option<&GameSpec>, has_model: bool) -> Result<(Role, Role), SpecError> {

@@ -73,7 +73,8 @@ pub struct SpecFile {
 pub struct TrackingSpec {
     /// `[tracking.tracker]`: `type` and the tracker model's parameters.
     pub tracker: BTreeMap<String, toml::Value>,
-    /// `[tracking.planner]`: `type` (`"point"`) and `max_speed`, one bound per position axis.
+    /// `[tracking.planner]`: `type = "point"` and `max_speed`, one bound per position axis; or
+    /// `type = "dubins"`, `speed` and `max_turn_rate`.
     pub planner: PlannerSpec,
     /// Bound on each component of the disturbance on the tracker's position rates (default 0).
     pub disturbance: Option<Vec<f64>>,
@@ -102,6 +103,13 @@ pub enum PlannerSpec {
     Point {
         /// Speed bound per position axis.
         max_speed: Vec<f64>,
+    },
+    /// A Dubins car in the plane: constant `speed`, turn rate `|ω̂| <= max_turn_rate`.
+    Dubins {
+        /// Constant forward speed (m/s).
+        speed: f64,
+        /// Turn-rate bound (rad/s).
+        max_turn_rate: f64,
     },
 }
 

@@ -15,6 +15,7 @@
 //! | `planar_point_mass` (same) | `point` in (x, y) | (x_T - x_P, vx_T, y_T - y_P, vy_T) | [`PlanarTrackingIntegrator`](reachtab_runtime::models::PlanarTrackingIntegrator) |
 //! | `near_hover_quadrotor`, `subsystem = "x"` or `"y"` | `point` in (x, y, z) | (p_T - p_P, v_T, θ_T, ω_T) of that axis | [`QuadrotorLateral`](reachtab_runtime::models::QuadrotorLateral) |
 //! | `near_hover_quadrotor`, `subsystem = "z"` | `point` in (x, y, z) | (z_T - z_P, vz_T) | [`QuadrotorVertical`](reachtab_runtime::models::QuadrotorVertical) |
+//! | `dynamic_car` (5D: position, heading, speed `v`, turn rate `ω`; accelerations bounded) | `dubins` (speed `v̂`, `\|ω̂\| <= ω̂_max`) | tracker in the planner's frame, θ_T - θ_P, v, ω | [`DynamicCarRelative`](reachtab_runtime::models::DynamicCarRelative) |
 //!
 //! The 10D quadrotor is solved by decomposition: its x, y and z chains share no state, control
 //! or disturbance, and against a point planner with a box of velocities neither do the
@@ -39,6 +40,11 @@ use reachtab_runtime::models::ModelId;
 /// (the WENO5 stencil reaches three nodes), not from the dynamics.
 pub const MIN_CLEARANCE_CELLS: usize = 3;
 
+/// Metres of error that one unit (m/s, rad/s) outside a [`Tracking::envelope`] costs in `l`.
+/// With it, the sublevel sets the bound uses end just outside the envelope (a level of 0.2 m
+/// lets the state leave it by 0.02), so the grid need hold only the envelope and a margin.
+pub const ENVELOPE_WEIGHT: f64 = 10.0;
+
 /// See [`Tracking::converge_cap`].
 pub const CONVERGE_REGION_FACTOR: f64 = 1.5;
 
@@ -53,8 +59,11 @@ pub struct Tracking {
     pub relative: ModelId,
     /// The tracker's parameters, by name (without the disturbance).
     pub tracker_params: Vec<(String, f64)>,
-    /// The planner's speed bound per position axis.
+    /// The planner's speed bound per position axis (a point planner), or its one constant
+    /// speed (a Dubins planner).
     pub planner_max_speed: Vec<f64>,
+    /// A Dubins planner's turn-rate bound (`None`: a point planner).
+    pub planner_turn_rate: Option<f64>,
     /// The disturbance bound per position axis.
     pub disturbance: Vec<f64>,
     /// The grid axes that are position coordinates (where `l` measures distance).
@@ -67,18 +76,28 @@ pub struct Tracking {
     /// grid's edge, not the dynamics, sets the value, and no tracker starting at rest gets
     /// there).
     pub internal: Vec<(usize, f64)>,
+    /// Axes whose state "at rest with the planner" is not 0: a 5D car's speed, which matches
+    /// the planner's. [`origin_value`] reads V there.
+    pub origin: Vec<(usize, f64)>,
+    /// The tracker's physical envelope, `(axis, lo, hi)`: a 5D car's speed and turn-rate
+    /// limits. `l` adds [`ENVELOPE_WEIGHT`] times the distance outside it, so `V(r) <= c`
+    /// also keeps the state within `c / ENVELOPE_WEIGHT` of the envelope.
+    pub envelope: Vec<(usize, f64, f64)>,
     /// How `l` measures the error.
     pub error: crate::spec::ErrorNorm,
 }
 
 impl Tracking {
     /// Whether grid node `i` lies in the internal box (always, when there is none).
+    /// Also false outside the [`Tracking::envelope`]: the tracker stays in it (to within
+    /// `V / ENVELOPE_WEIGHT`), and beside it `l` is a steep ramp whose smoothing by the scheme
+    /// keeps moving values that no tracker reads.
     pub fn in_internal_box(&self, grid: &crate::grid::Grid, i: usize) -> bool {
         let (axes, strides) = (grid.axes(), grid.strides());
-        self.internal.iter().all(|&(k, b)| {
-            let j = (i / strides[k]) % axes[k].n as usize;
-            (axes[k].lo + j as f64 * axes[k].spacing()).abs() <= b
-        })
+        let x = |k: usize| axes[k].lo + ((i / strides[k]) % axes[k].n as usize) as f64 * axes[k].spacing();
+        let eps = |k: usize| 1e-9 * axes[k].spacing();
+        self.internal.iter().all(|&(k, b)| x(k).abs() <= b)
+            && self.envelope.iter().all(|&(k, lo, hi)| x(k) >= lo - eps(k) && x(k) <= hi + eps(k))
     }
 
     /// The part of the grid whose change the convergence test of a tracking solve measures:
@@ -99,11 +118,15 @@ impl Tracking {
     pub fn describe(&self) -> String {
         let params: Vec<String> = self.tracker_params.iter().map(|(k, v)| format!("{k}={v}")).collect();
         let sub = self.subsystem.as_ref().map_or_else(String::new, |s| format!(" subsystem {s}"));
+        let planner = match self.planner_turn_rate {
+            Some(w) => format!("dubins(speed={}, max_turn_rate={w})", self.planner_max_speed[0]),
+            None => format!("point(max_speed={:?})", self.planner_max_speed),
+        };
+        let frame = if self.planner_turn_rate.is_some() { " in the planner's frame" } else { "" };
         format!(
-            "tracking: tracker {}({}){sub} vs planner point(max_speed={:?}), disturbance {:?}; relative model {}, tracker - planner in position axes {:?}, error {:?}",
+            "tracking: tracker {}({}){sub} vs planner {planner}, disturbance {:?}; relative model {}, tracker - planner{frame} in position axes {:?}, error {:?}",
             self.tracker,
             params.join(", "),
-            self.planner_max_speed,
             self.disturbance,
             self.relative.name(),
             self.position_axes,
@@ -114,11 +137,11 @@ impl Tracking {
 
 /// The error function l as a shape: a ball of radius 0 at the origin of the position axes
 /// (Euclidean distance), or the intersection of the half-spaces `±r_i <= 0` (signed distance
-/// `max_i |r_i|`).
+/// `max_i |r_i|`); intersected with the scaled half-spaces of the envelope, if any.
 pub fn error_shape(t: &Tracking, ndim: usize) -> crate::Shape {
     use crate::Shape;
     let axes = &t.position_axes;
-    match t.error {
+    let error = match t.error {
         crate::spec::ErrorNorm::Euclidean => {
             Shape::Ball { axes: axes.clone(), center: vec![0.0; axes.len()], radius: 0.0 }
         }
@@ -132,7 +155,21 @@ pub fn error_shape(t: &Tracking, ndim: usize) -> crate::Shape {
                 })
                 .collect(),
         ),
+    };
+    if t.envelope.is_empty() {
+        return error;
     }
+    // l = max(error, w (x_k - hi), w (lo - x_k)): the half-spaces' signed distances, scaled.
+    let side = |k: usize, s: f64, offset: f64| Shape::HalfSpace {
+        normal: (0..ndim).map(|i| if i == k { s * ENVELOPE_WEIGHT } else { 0.0 }).collect(),
+        offset: offset * ENVELOPE_WEIGHT,
+    };
+    let mut all = vec![error];
+    for &(k, lo, hi) in &t.envelope {
+        all.push(side(k, 1.0, hi));
+        all.push(side(k, -1.0, -lo));
+    }
+    Shape::Intersection(all)
 }
 
 /// What the converged value gives: the bound and the facts behind it.
@@ -245,7 +282,8 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     }
     let mut clearance = usize::MAX;
     for (k, ax) in axes.iter().enumerate() {
-        if ax.periodic || tracking.internal.iter().any(|&(a, _)| a == k) {
+        let boxed = tracking.internal.iter().any(|&(a, _)| a == k) || tracking.envelope.iter().any(|&(a, ..)| a == k);
+        if ax.periodic || boxed {
             continue;
         }
         let (below, above) = (lo_idx[k], ax.n as usize - 1 - hi_idx[k]);
@@ -310,8 +348,9 @@ pub fn attitude_box(d0: f64, d1: f64, n0: f64, s_max: f64) -> Option<(f64, f64)>
     Some((1.01 * n0 * s_max * l1[0], 1.01 * n0 * s_max * l1[1]))
 }
 
-/// `V` at the relative state zero, multilinear in the axes interpolated at 0, maximized over
-/// the nodes of periodic axes and axes that do not contain 0.
+/// `V` at the relative state zero (or the axis's [`Tracking::origin`] value), multilinear in
+/// the axes interpolated there, maximized over the nodes of periodic axes and axes that do not
+/// contain it.
 pub fn origin_value(problem: &Problem, tracking: &Tracking, v: &[f32]) -> f64 {
     let grid = &problem.grid;
     let axes = grid.axes();
@@ -321,15 +360,16 @@ pub fn origin_value(problem: &Problem, tracking: &Tracking, v: &[f32]) -> f64 {
     // (a point-mass tracker's velocity: at rest at the planner); the maximum over periodic
     // axes (a heading: any) and axes without 0. Cell and weight of 0 along each interpolated
     // axis (validation keeps 0 inside the position axes).
+    let rest = |k: usize| tracking.origin.iter().find(|(a, _)| *a == k).map_or(0.0, |(_, x)| *x);
     let at_zero: Vec<usize> = (0..axes.len())
         .filter(|&k| {
-            tracking.position_axes.contains(&k) || (!axes[k].periodic && axes[k].lo <= 0.0 && axes[k].hi >= 0.0)
+            tracking.position_axes.contains(&k) || (!axes[k].periodic && axes[k].lo <= rest(k) && axes[k].hi >= rest(k))
         })
         .collect();
     let cells: Vec<(usize, usize, f64)> = at_zero
         .iter()
         .map(|&k| {
-            let s = (0.0 - axes[k].lo) / spacing[k];
+            let s = (rest(k) - axes[k].lo) / spacing[k];
             let j = (s.floor() as usize).min(axes[k].n as usize - 2);
             (k, j, s - j as f64)
         })

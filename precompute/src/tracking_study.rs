@@ -179,14 +179,14 @@ pub const START_TRIES: usize = 2_000_000;
 
 /// A relative state with `V <= level`, by rejection over the grid's box (`None` after
 /// [`START_TRIES`] draws), and its value.
-pub fn sample_start(
-    view: &reachtab_runtime::ValueTable<'_, 3>,
+pub fn sample_start<const D: usize>(
+    view: &reachtab_runtime::ValueTable<'_, D>,
     axes: &[reachtab_runtime::Axis],
     level: f32,
     rng: &mut SplitMix64,
-) -> Option<([f32; 3], f32)> {
+) -> Option<([f32; D], f32)> {
     for _ in 0..START_TRIES {
-        let r: [f32; 3] = std::array::from_fn(|k| (axes[k].lo + rng.next_f64() * (axes[k].hi - axes[k].lo)) as f32);
+        let r: [f32; D] = std::array::from_fn(|k| (axes[k].lo + rng.next_f64() * (axes[k].hi - axes[k].lo)) as f32);
         if let Ok(v) = view.value(&r)
             && v <= level
         {

@@ -15,8 +15,9 @@ pub use kernel::Simd;
 use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, Stage, TargetOp};
 use rayon::prelude::*;
 use reachtab_runtime::models::{
-    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, ModelId, Parts, PlanarPointMass, PlanarTrackingIntegrator,
-    QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator, max_abs_partials_from_parts,
+    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, DynamicCarRelative, ModelId, Parts, PlanarPointMass,
+    PlanarTrackingIntegrator, QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator,
+    max_abs_partials_from_parts,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -219,6 +220,7 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
         ModelId::PlanarTrackingIntegrator => go!(PlanarTrackingIntegrator<f32>, 4, 2, 4),
         ModelId::QuadrotorLateral => go!(QuadrotorLateral<f32>, 4, 1, 1),
         ModelId::QuadrotorVertical => go!(QuadrotorVertical<f32>, 2, 1, 1),
+        ModelId::DynamicCarRelative => go!(DynamicCarRelative<f32>, 5, 2, 5),
     }
 }
 

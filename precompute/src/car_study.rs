@@ -1,0 +1,169 @@
+//! Closed-loop check of a 5D-car tracking table (`dynamic_car_relative`): in world
+//! coordinates, a Dubins planner drives at its constant speed and turns as the adversary
+//! says, and the car follows it with the runtime [`DynamicCarTracker`] (which maps the two
+//! poses into the planner's frame, the table's coordinates). The adversary (the planner's turn
+//! rate and the disturbances on the car) plays the table's worst case or random inputs.
+//!
+//! Sampled-data loop: tracker and adversary choose every `period` seconds and hold; the world
+//! dynamics of both vehicles are integrated by RK4 in [`SUBSTEPS`] substeps per period, and
+//! the distance and the car's envelope (speed and turn-rate limits) are checked at each.
+
+use crate::rng::SplitMix64;
+use crate::tracking_study::{Adversary, START_TRIES, StudyConfig, StudyError, sample_start};
+use reachtab_runtime::models::{DynamicCarRelative, Model};
+use reachtab_runtime::tracker::{DynamicCarTracker, Tracker};
+use reachtab_runtime::{QueryError, Table};
+
+/// RK4 substeps per control period.
+pub const SUBSTEPS: usize = 8;
+
+/// What a car study measured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CarReport {
+    /// Runs done.
+    pub runs: usize,
+    /// The table's bound.
+    pub teb: f64,
+    /// Largest distance between car and planner over all runs and substeps.
+    pub max_tracking_error: f64,
+    /// Largest `error - V(r0)` over all runs (negative when every run kept its promise).
+    pub max_excess: f64,
+    /// Largest rise `V(r(t)) - V(r0)` at the control ticks.
+    pub max_value_rise: f64,
+    /// Largest `V(r0)` among the starts.
+    pub max_start_value: f64,
+    /// Largest speed outside the envelope `[min_speed, max_speed]` (m/s; 0 inside).
+    pub max_speed_excess: f64,
+    /// Largest turn rate beyond `max_turn_rate` (rad/s; 0 inside).
+    pub max_turn_excess: f64,
+    /// Runs whose relative state left the grid.
+    pub left_grid: usize,
+}
+
+/// The car's speed and turn-rate limits the table was solved with (its scalars).
+fn envelope(table: &Table<'_>) -> Option<(f64, f64, f64)> {
+    Some((
+        table.scalar("envelope_lo_speed")?,
+        table.scalar("envelope_hi_speed")?,
+        table.scalar("envelope_hi_turn_rate")?,
+    ))
+}
+
+/// World dynamics of car `c = (x, y, θ, v, ω)` and planner `p = (x̂, ŷ, θ̂)`.
+fn world(
+    m: &DynamicCarRelative<f64>,
+    c: &[f64; 5],
+    p: &[f64; 3],
+    u: [f64; 2],
+    w: f64,
+    d: [f64; 4],
+) -> ([f64; 5], [f64; 3]) {
+    // d: position disturbance in the planner's frame (2), then dv, dω.
+    let (s, co) = p[2].sin_cos();
+    let (dxw, dyw) = (co * d[0] - s * d[1], s * d[0] + co * d[1]);
+    let car = [c[3] * c[2].cos() + dxw, c[3] * c[2].sin() + dyw, c[4], u[0] + d[2], u[1] + d[3]];
+    let planner = [m.planner_speed * co, m.planner_speed * s, w];
+    (car, planner)
+}
+
+/// Runs the study on a `dynamic_car_relative` tracking table.
+pub fn run_car_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<CarReport, StudyError> {
+    let tracker = DynamicCarTracker::new(Tracker::<5>::new(table)?)?;
+    let Some(Model::DynamicCarRelative(m32)) = tracker.tracker().table().model().copied() else {
+        return Err(StudyError::Table("the table's model is not dynamic_car_relative".into()));
+    };
+    let (vmin, vmax, wmax) = envelope(table).ok_or_else(|| {
+        StudyError::Table("the table lacks envelope_lo_speed/envelope_hi_speed/envelope_hi_turn_rate".into())
+    })?;
+    let m = DynamicCarRelative::<f64>::from_params(&m32.to_params())
+        .map_err(|e| StudyError::Table(format!("model parameters: {e}")))?;
+    let view = *tracker.tracker().table();
+    let axes = table.axes();
+    let teb = f64::from(tracker.tracker().teb());
+    let mut rep = CarReport {
+        runs: 0,
+        teb,
+        max_tracking_error: 0.0,
+        max_excess: f64::NEG_INFINITY,
+        max_value_rise: f64::NEG_INFINITY,
+        max_start_value: 0.0,
+        max_speed_excess: 0.0,
+        max_turn_excess: 0.0,
+        left_grid: 0,
+    };
+    let steps = (cfg.duration / cfg.period).round() as usize;
+    let h = cfg.period / SUBSTEPS as f64;
+    for run in 0..cfg.runs {
+        let mut rng = SplitMix64::for_stream(cfg.seed, run as u64);
+        let level = (teb + cfg.start_margin) as f32;
+        let Some((r0, v0)) = sample_start(&view, axes, level, &mut rng) else {
+            return Err(StudyError::NoStart { margin: cfg.start_margin, tries: START_TRIES });
+        };
+        rep.max_start_value = rep.max_start_value.max(f64::from(v0));
+        // The planner anywhere, heading anywhere; the car at r0 in its frame.
+        let mut p = [10.0 * rng.next_f64(), 10.0 * rng.next_f64(), std::f64::consts::TAU * rng.next_f64()];
+        let (s, co) = p[2].sin_cos();
+        let r = r0.map(f64::from);
+        let mut c = [p[0] + co * r[0] - s * r[1], p[1] + s * r[0] + co * r[1], p[2] + r[2], r[3], r[4]];
+        let mut worst = r[0].hypot(r[1]);
+        let mut rise = f64::NEG_INFINITY;
+        let (mut w, mut d, mut hold) = (0.0, [0.0; 4], 0.0);
+        for _ in 0..steps {
+            let c32 = c.map(|x| x as f32);
+            let p32 = p.map(|x| x as f32);
+            let step = match tracker.control(&c32, &p32) {
+                Ok(s) => s,
+                Err(QueryError::OutOfDomain { .. }) => {
+                    rep.left_grid += 1;
+                    break;
+                }
+                Err(e) => return Err(e.into()),
+            };
+            rise = rise.max(f64::from(step.value - v0));
+            let u = [f64::from(step.control.as_slice()[0]), f64::from(step.control.as_slice()[1])];
+            match cfg.adversary {
+                Adversary::Optimal => {
+                    let rel = DynamicCarTracker::relative(&c32, &p32);
+                    let g = view.gradient(&rel)?;
+                    let o = view.optimal_disturbance_for(&rel, &g)?;
+                    let o = o.as_slice();
+                    w = f64::from(o[0]);
+                    d = [f64::from(o[1]), f64::from(o[2]), f64::from(o[3]), f64::from(o[4])];
+                }
+                Adversary::Random => {
+                    hold -= cfg.period;
+                    if hold <= 0.0 {
+                        let mut draw = |b: f64| (2.0 * rng.next_f64() - 1.0) * b;
+                        w = draw(m.planner_max_turn_rate);
+                        d = [
+                            draw(m.max_position_disturbance),
+                            draw(m.max_position_disturbance),
+                            draw(m.max_accel_disturbance),
+                            draw(m.max_angular_disturbance),
+                        ];
+                        hold = -0.5 * (1.0 - rng.next_f64()).ln();
+                    }
+                }
+            }
+            for _ in 0..SUBSTEPS {
+                let f = |c: &[f64; 5], p: &[f64; 3]| world(&m, c, p, u, w, d);
+                let add5 = |a: &[f64; 5], b: &[f64; 5], t: f64| std::array::from_fn::<f64, 5, _>(|i| a[i] + t * b[i]);
+                let add3 = |a: &[f64; 3], b: &[f64; 3], t: f64| std::array::from_fn::<f64, 3, _>(|i| a[i] + t * b[i]);
+                let (k1c, k1p) = f(&c, &p);
+                let (k2c, k2p) = f(&add5(&c, &k1c, h / 2.0), &add3(&p, &k1p, h / 2.0));
+                let (k3c, k3p) = f(&add5(&c, &k2c, h / 2.0), &add3(&p, &k2p, h / 2.0));
+                let (k4c, k4p) = f(&add5(&c, &k3c, h), &add3(&p, &k3p, h));
+                c = std::array::from_fn(|i| c[i] + h / 6.0 * (k1c[i] + 2.0 * k2c[i] + 2.0 * k3c[i] + k4c[i]));
+                p = std::array::from_fn(|i| p[i] + h / 6.0 * (k1p[i] + 2.0 * k2p[i] + 2.0 * k3p[i] + k4p[i]));
+                worst = worst.max((c[0] - p[0]).hypot(c[1] - p[1]));
+                rep.max_speed_excess = rep.max_speed_excess.max(c[3] - vmax).max(vmin - c[3]);
+                rep.max_turn_excess = rep.max_turn_excess.max(c[4].abs() - wmax);
+            }
+        }
+        rep.max_tracking_error = rep.max_tracking_error.max(worst);
+        rep.max_excess = rep.max_excess.max(worst - f64::from(v0));
+        rep.max_value_rise = rep.max_value_rise.max(rise);
+        rep.runs += 1;
+    }
+    Ok(rep)
+}

@@ -1,0 +1,104 @@
+//! FaSTrack's 5D car tracking a Dubins planner: the spec is read the way the docs say (the
+//! relative model, the envelope in l, the planner's speed as the rest state), and specs that
+//! cannot give a bound are refused at the key. The closed loop on the shipped table is
+//! measured by `reachtab simulate fastrack` (docs/fastrack.md): its 5D solve takes minutes.
+
+use reachtab_precompute::Problem;
+use reachtab_precompute::tracking::ENVELOPE_WEIGHT;
+use reachtab_runtime::models::ModelId;
+
+fn shipped() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/fastrack_car5d.toml")).unwrap()
+}
+
+#[test]
+fn the_shipped_spec_is_the_planner_frame_game_with_the_envelope_in_l() {
+    let p = Problem::from_str(&shipped(), None).unwrap();
+    let m = p.model.as_ref().unwrap();
+    assert_eq!(m.id, ModelId::DynamicCarRelative);
+    // planner speed, a, alpha, planner turn, position, speed and turn-rate disturbances.
+    assert_eq!(m.params, vec![0.1, 0.5, 6.0, 1.5, 0.02, 0.2, 0.02]);
+    let t = p.tracking.as_ref().unwrap();
+    assert_eq!(t.origin, vec![(3, 0.1)]);
+    assert_eq!(t.envelope, vec![(3, 0.0, 0.25), (4, -2.0, 2.0)]);
+    // l at grid nodes: the distance inside the envelope, the weighted excess outside.
+    let periods: Vec<Option<f64>> = p.grid.axes().iter().map(|a| a.periodic.then_some(a.hi - a.lo)).collect();
+    let l = |x: [f64; 5]| p.target.signed_distance(&x, &periods);
+    assert!((l([0.3, -0.4, 1.0, 0.1, 1.0]) - 0.5).abs() < 1e-12);
+    assert!((l([0.0, 0.0, 0.0, 0.3, 0.0]) - ENVELOPE_WEIGHT * 0.05).abs() < 1e-12);
+    assert!((l([0.0, 0.0, 0.0, -0.1, 0.0]) - ENVELOPE_WEIGHT * 0.1).abs() < 1e-12);
+    assert!((l([0.1, 0.0, 0.0, 0.1, -2.5]) - ENVELOPE_WEIGHT * 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn car_specs_that_cannot_give_a_bound_are_refused_at_the_key() {
+    let err = |text: &str| Problem::from_str(text, None).unwrap_err().to_string();
+    let base = shipped();
+    let e = err(&base
+        .replace("type = \"dubins\"\nspeed = 0.1\nmax_turn_rate = 1.5", "type = \"point\"\nmax_speed = [0.1, 0.1]"));
+    assert!(e.contains("tracking.planner.type") && e.contains("Dubins planner"), "{e}");
+    // The Dubins car (3D) follows point planners only.
+    let dub = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/fastrack_dubins.toml")).unwrap();
+    let e = err(&dub
+        .replace("type = \"point\"\nmax_speed = [0.25, 0.25]", "type = \"dubins\"\nspeed = 0.2\nmax_turn_rate = 1.0"));
+    assert!(e.contains("tracking.planner.type") && e.contains("point planner"), "{e}");
+    // The car cannot match the planner's speed or turn.
+    let e = err(&base.replace("max_speed = 0.25", "max_speed = 0.05"));
+    assert!(e.contains("tracking.tracker.max_speed") && e.contains("planner's speed"), "{e}");
+    let e = err(&base.replace("max_turn_rate = 2.0", "max_turn_rate = 1.0"));
+    assert!(e.contains("tracking.tracker.max_turn_rate"), "{e}");
+    // Speed disturbance as strong as the acceleration: the speed cannot be held.
+    let e = err(&base.replace("max_accel_disturbance = 0.2", "max_accel_disturbance = 0.5"));
+    assert!(e.contains("tracking.tracker.max_accel") && e.contains("cannot hold"), "{e}");
+    // The heading axis must be periodic over 2 pi.
+    let e = err(&base
+        .replace("periodic = [false, false, true, false, false]", "periodic = [false, false, false, false, false]"));
+    assert!(e.contains("grid.periodic[2]"), "{e}");
+    // The grid must hold the limits with 3 cells to spare, and resolve them with 5.
+    let e = err(&base.replace(
+        "lo = [-0.4, -0.4, -3.141592653589793, -0.15, -3.2]",
+        "lo = [-0.4, -0.4, -3.141592653589793, -0.05, -3.2]",
+    ));
+    assert!(e.contains("grid.lo[3]") && e.contains("speed"), "{e}");
+    let coarse = base
+        .replace(
+            "lo = [-0.4, -0.4, -3.141592653589793, -0.15, -3.2]",
+            "lo = [-0.4, -0.4, -3.141592653589793, -0.3, -3.2]",
+        )
+        .replace("hi = [0.4, 0.4, 3.141592653589793, 0.40, 3.2]", "hi = [0.4, 0.4, 3.141592653589793, 0.6, 3.2]")
+        .replace("n = [21, 21, 20, 12, 17]", "n = [21, 21, 20, 10, 17]");
+    let e = err(&coarse);
+    assert!(e.contains("grid.n[3]") && e.contains("cells"), "{e}");
+    // One position-disturbance bound in the turning frame.
+    let e = err(&base.replace("disturbance = [0.02, 0.02]", "disturbance = [0.02, 0.03]"));
+    assert!(e.contains("tracking.disturbance") && e.contains("sqrt(2)"), "{e}");
+    let e = err(&base.replace("max_angular_accel = 6.0\n", ""));
+    assert!(e.contains("max_angular_accel"), "{e}");
+}
+
+/// The shipped 5D solve (about 8.5 min on 2 cores, so not in the suite: run it with
+/// `cargo test --release -p reachtab-precompute --test dynamic_car -- --ignored`), then 1000
+/// closed-loop runs against the table's worst-case planner turn and disturbances, in world
+/// coordinates. Every run stays in the table, inside the car's limits (to within
+/// `V / ENVELOPE_WEIGHT`), below the checked level `value_at_origin`, and within 1.5 position
+/// cells of the value it started at (measured: 0.049 m, 1.2 cells; docs/fastrack.md).
+#[test]
+#[ignore = "8.5 min 5D solve; run with --ignored"]
+fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs() {
+    use reachtab_precompute::car_study::run_car_study;
+    use reachtab_precompute::tracking_study::{Adversary, StudyConfig};
+    use reachtab_precompute::{SolveOptions, solve, table_builder, tracking};
+    let p = Problem::from_str(&shipped(), None).unwrap();
+    let sol = solve(&p, &SolveOptions::default()).unwrap();
+    let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();
+    let bytes = table_builder(&p, &sol).unwrap().build().unwrap();
+    let table = reachtab_runtime::Table::from_bytes(&bytes).unwrap();
+    let r = run_car_study(&table, &StudyConfig { runs: 1000, adversary: Adversary::Optimal, ..Default::default() })
+        .unwrap();
+    let cell = p.grid.spacing()[0];
+    assert_eq!((r.runs, r.left_grid), (1000, 0), "{r:?}");
+    assert!(r.max_tracking_error <= b.value_at_origin, "{r:?} vs {b:?}");
+    assert!(r.max_excess <= 1.5 * cell, "{r:?}");
+    let slack = b.value_at_origin / ENVELOPE_WEIGHT;
+    assert!(r.max_speed_excess <= slack && r.max_turn_excess <= slack, "{r:?}");
+}
