@@ -149,7 +149,7 @@ fn supervisor(c: &mut Criterion) {
 /// priority band.
 fn tracker(c: &mut Criterion) {
     use reachtab_runtime::models::InputVec;
-    use reachtab_runtime::tracker::{QuadrotorTracker, Tracker};
+    use reachtab_runtime::tracker::{DynamicCarTracker, QuadrotorTracker, Tracker};
     let tau = std::f64::consts::TAU;
     let axes = [Axis::bounded(-2.5, 2.5, 81), Axis::bounded(-2.5, 2.5, 81), Axis::periodic(0.0, tau, 61)];
     let h = 5.0 / 80.0;
@@ -254,6 +254,46 @@ fn tracker(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % STATES;
             black_box(quad.control(black_box(&quad_states[i]), &[0.0, 0.0, 0.0]))
+        })
+    });
+    // The 5D car on the shipped grid (21^2 x 20 x 12 x 17): the planner-frame map and one
+    // 5D value-and-gradient read (32 corners).
+    let pi = std::f64::consts::PI;
+    let axes_c = [
+        Axis::bounded(-0.4, 0.4, 21),
+        Axis::bounded(-0.4, 0.4, 21),
+        Axis::periodic(-pi, pi, 20),
+        Axis::bounded(-0.15, 0.4, 12),
+        Axis::bounded(-3.2, 3.2, 17),
+    ];
+    let nc = 21 * 21 * 20 * 12 * 17;
+    let values_c: Vec<f32> = (0..nc).map(|f| 0.17 + ((f as f32) * 0.618).sin().abs()).collect();
+    let bytes_c = TableBuilder::new(TableKind::TrackingErrorBound, &axes_c)
+        .model(ModelId::DynamicCarRelative as u32, &[0.1, 0.5, 6.0, 1.5, 0.02, 0.2, 0.02])
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 0.17)
+        .scalar("value_at_origin", 0.3)
+        .section_f32(SectionKind::Value, &[21, 21, 20, 12, 17], &values_c)
+        .build()
+        .expect("bench table");
+    let tc = Table::from_bytes(&bytes_c).expect("valid");
+    let car = DynamicCarTracker::new(Tracker::<5>::new(&tc).expect("tracker")).expect("car");
+    // Car states near planners at assorted poses (relative states inside the grid).
+    let rel = states::<5>(&axes_c);
+    let car_cases: Vec<([f32; 5], [f32; 3])> = rel
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let p = [k as f32 * 0.01, -(k as f32) * 0.02, (k as f32 * 0.37) % 6.0];
+            let (s, c) = p[2].sin_cos();
+            ([p[0] + c * r[0] - s * r[1], p[1] + s * r[0] + c * r[1], p[2] + r[2], r[3], r[4]], p)
+        })
+        .collect();
+    g.bench_function("control, 5D car vs Dubins planner (21^2x20x12x17)", |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            let (c, p) = &car_cases[i];
+            black_box(car.control(black_box(c), black_box(p)))
         })
     });
     g.finish();

@@ -69,7 +69,8 @@ pub enum TrackerError {
         /// The table's `value_at_origin`.
         checked: f32,
     },
-    /// A decomposed tracker's subsystem table has the wrong model.
+    /// A table of the wrong model for this tracker (a decomposed tracker's subsystem, or the
+    /// 5D car's relative model).
     Subsystem {
         /// Which subsystem (`x`, `y`, `z`).
         axis: &'static str,
@@ -315,5 +316,50 @@ impl<'a> QuadrotorTracker<'a> {
             values: [x.value, y.value, z.value],
             inside: x.inside && y.inside && z.inside,
         })
+    }
+}
+
+/// FaSTrack's 5D car (position, heading, speed, turn rate; linear and angular acceleration
+/// commands) tracking a 3D Dubins planner, on a `dynamic_car_relative` table. The relative
+/// state is the car's position in the planner's frame, the heading difference, and the car's
+/// own speed and turn rate ([`DynamicCarRelative::relative_state`]): the value does not
+/// depend on the planner's world position or heading, so one 5D table serves the whole plane.
+///
+/// State order: car `[x, y, θ, v, ω]`, planner `[x̂, ŷ, θ̂]`; the command is `[a, α]`.
+///
+/// [`DynamicCarRelative::relative_state`]: crate::models::DynamicCarRelative::relative_state
+#[derive(Clone, Copy, Debug)]
+pub struct DynamicCarTracker<'a> {
+    tracker: Tracker<'a, 5>,
+}
+
+impl<'a> DynamicCarTracker<'a> {
+    /// From a tracker on a `dynamic_car_relative` table (its level and band as built).
+    pub fn new(tracker: Tracker<'a, 5>) -> Result<Self, TrackerError> {
+        if !matches!(tracker.table().model(), Some(crate::models::Model::DynamicCarRelative(_))) {
+            return Err(TrackerError::Subsystem { axis: "car", expected: "dynamic_car_relative" });
+        }
+        Ok(Self { tracker })
+    }
+
+    /// The tracker underneath (level, band, table).
+    pub fn tracker(&self) -> &Tracker<'a, 5> {
+        &self.tracker
+    }
+
+    /// The relative state of the car at `car` to the planner at `planner`.
+    pub fn relative(car: &[f32; 5], planner: &[f32; 3]) -> [f32; 5] {
+        crate::models::DynamicCarRelative::<f32>::relative_state(car, planner)
+    }
+
+    /// The optimal `[a, α]` for the car at `car` tracking the planner at `planner` (one
+    /// value-and-gradient read). A relative state outside the table's grid is an error.
+    pub fn control(&self, car: &[f32; 5], planner: &[f32; 3]) -> Result<TrackStep, QueryError> {
+        self.tracker.control(&Self::relative(car, planner))
+    }
+
+    /// As [`Tracker::blend`], with the performance command `[a, α]`.
+    pub fn blend(&self, car: &[f32; 5], planner: &[f32; 3], performance: &InputVec) -> Result<TrackStep, QueryError> {
+        self.tracker.blend(&Self::relative(car, planner), performance)
     }
 }

@@ -255,3 +255,47 @@ fn the_quadrotor_tracker_allocates_nothing() {
     assert!(ok > 1000 && ok < 49_000, "inside and outside the grids exercised: {ok}");
     std::hint::black_box(checksum);
 }
+
+#[test]
+fn the_dynamic_car_tracker_allocates_nothing() {
+    use reachtab_runtime::tracker::{DynamicCarTracker, Tracker};
+    COUNTED.with(|c| c.set(true));
+    let pi = std::f64::consts::PI;
+    let axes = [
+        Axis::bounded(-0.4, 0.4, 9),
+        Axis::bounded(-0.4, 0.4, 9),
+        Axis::periodic(-pi, pi, 8),
+        Axis::bounded(-0.15, 0.4, 7),
+        Axis::bounded(-3.2, 3.2, 7),
+    ];
+    let n = 9 * 9 * 8 * 7 * 7;
+    let values: Vec<f32> = (0..n).map(|f| 0.17 + 0.01 * (f % 89) as f32).collect();
+    let bytes = TableBuilder::new(TableKind::TrackingErrorBound, &axes)
+        .model(10, &[0.1, 0.5, 6.0, 1.5, 0.02, 0.2, 0.02])
+        .roles(Role::Minimize, Role::Maximize)
+        .scalar("teb", 0.17)
+        .scalar("value_at_origin", 0.5)
+        .section_f32(SectionKind::Value, &[9, 9, 8, 7, 7], &values)
+        .build()
+        .unwrap();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let car = DynamicCarTracker::new(Tracker::<5>::new(&table).unwrap().with_level(0.4).unwrap()).unwrap();
+    let (mut ok, mut checksum) = (0usize, 0.0f32);
+    for i in 0..50_000u32 {
+        let t = i as f32 * 1e-3;
+        let s = 0.3 + 0.25 * (t * 0.3).sin(); // sometimes beyond the grid
+        let planner = [t, 0.5 * t, 0.7 * t];
+        let state = [planner[0] + s * t.cos(), planner[1] + s * t.sin(), 2.0 * t, 0.1, 0.5 * t.sin()];
+        match car.blend(&state, &planner, &reachtab_runtime::models::InputVec::new(&[0.1, 0.0])) {
+            Ok(q) => {
+                ok += 1;
+                checksum += q.control.as_slice().iter().sum::<f32>() + q.value;
+            }
+            Err(_) => checksum += 1.0,
+        }
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "the car tracker allocated");
+    assert!(ok > 1000 && ok < 49_000, "inside and outside the grid exercised: {ok}");
+    std::hint::black_box(checksum);
+}

@@ -194,3 +194,45 @@ fn the_quadrotor_tracker_maps_the_10d_state_to_its_chains() {
     // Beyond a chain's grid: an error.
     assert!(q.control(&[9.0, 0.0, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0, 1.0, 0.0], &[5.0, -2.5, 1.0]).is_err());
 }
+
+#[test]
+fn the_dynamic_car_tracker_reads_the_table_in_the_planners_frame() {
+    use reachtab_runtime::tracker::DynamicCarTracker;
+    use std::f64::consts::PI;
+    let axes = [
+        Axis::bounded(-1.0, 1.0, 11),
+        Axis::bounded(-1.0, 1.0, 11),
+        Axis::periodic(-PI, PI, 12),
+        Axis::bounded(-0.5, 0.5, 11),
+        Axis::bounded(-3.0, 3.0, 13),
+    ];
+    let params = [0.1, 0.5, 6.0, 1.5, 0.02, 0.2, 0.02];
+    // dV/dv > 0: the minimizing tracker brakes (a = -0.5); dV/dω < 0: it turns up (α = +6).
+    // No slope along the heading (the linear fill does not wrap).
+    let g = [0.1, 0.2, 0.0, 0.3, -0.4];
+    let bytes = chain(10, &params, &axes, &g);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let car = DynamicCarTracker::new(Tracker::<5>::new(&table).unwrap()).unwrap();
+    // Planner at (1, 2) heading +y; the car 0.3 ahead of it and 0.2 to its right... in the
+    // world: offset (-0.2, 0.3), which in the planner's frame is (0.3, 0.2).
+    let planner = [1.0f32, 2.0, std::f32::consts::FRAC_PI_2];
+    let state = [0.8f32, 2.3, std::f32::consts::FRAC_PI_2 + 0.1, 0.1, 0.5];
+    let r = DynamicCarTracker::relative(&state, &planner);
+    for (a, b) in r.iter().zip([0.3f32, 0.2, 0.1, 0.1, 0.5]) {
+        assert!((a - b).abs() < 1e-6, "relative state {r:?}");
+    }
+    let s = car.control(&state, &planner).unwrap();
+    assert_eq!(s.control.as_slice(), &[-0.5, 6.0]);
+    let want = 1.0 + 0.1 * 0.3 + 0.2 * 0.2 + 0.3 * 0.1 - 0.4 * 0.5;
+    assert!((f64::from(s.value) - want).abs() < 1e-5, "V = {} vs {want}", s.value);
+    // Headings wrap: a difference of 2π - 0.1 is -0.1.
+    let r = DynamicCarTracker::relative(&[0.0, 0.0, 3.0, 0.0, 0.0], &[0.0, 0.0, -3.1]);
+    assert!((f64::from(r[2]) - (6.1 - 2.0 * PI)).abs() < 1e-5, "{r:?}");
+    // A table of another model cannot make the 5D tracker (no other model has 5 states; the
+    // car tracker checks the model by name all the same).
+    let dub = tracking();
+    let d = Table::from_bytes(&dub).unwrap();
+    assert!(Tracker::<5>::new(&d).is_err(), "a 3-axis Dubins table is no 5D car table");
+    // Beyond the grid (the car 1.5 m ahead): an error.
+    assert!(car.control(&[1.0, 3.5, 1.57, 0.1, 0.0], &planner).is_err());
+}
