@@ -25,8 +25,11 @@ enum Study {
     /// worlds, obstacles inflated by the table's bound (a table from
     /// specs/fastrack_dubins*.toml); or the 10D near-hover quadrotor through random 3D rooms,
     /// obstacles inflated by the box of its chain bounds (`--table` from
-    /// specs/fastrack_quad10d_x.toml, `--table-z` from specs/fastrack_quad10d_z.toml). Exit
-    /// code 1 if any run collides or leaves a table.
+    /// specs/fastrack_quad10d_x.toml, `--table-z` from specs/fastrack_quad10d_z.toml); or the
+    /// 5D car against a Dubins planner in open space (a table from specs/fastrack_car5d.toml:
+    /// worst-case or random planner turns and disturbances, no world yet). Exit code 1 if any
+    /// run collides or leaves a table (the 5D car: or overshoots its start's value by more
+    /// than 1.5 position cells).
     Fastrack(FtArgs),
 }
 
@@ -199,6 +202,63 @@ fn pursuit_evasion(a: PeArgs) -> anyhow::Result<Outcome> {
     Ok(if report.collisions == 0 { Outcome::Success } else { Outcome::Shortfall })
 }
 
+/// The 5D car against an adversarial Dubins planner in open space (no world yet): the closed
+/// loop of `reachtab_precompute::car_study`.
+fn fastrack_car(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Result<Outcome> {
+    use reachtab_precompute::car_study::run_car_study;
+    use reachtab_precompute::tracking_study::{Adversary, StudyConfig};
+    anyhow::ensure!(a.png.is_none(), "--png: the 5D car's study has no world to draw yet");
+    let cfg = StudyConfig {
+        runs: a.runs,
+        seed: a.seed,
+        adversary: match a.adversary {
+            AdversaryArg::Optimal => Adversary::Optimal,
+            AdversaryArg::Random => Adversary::Random,
+        },
+        ..StudyConfig::default()
+    };
+    let t0 = Instant::now();
+    let r = run_car_study(table, &cfg).with_context(|| format!("{}", a.table.display()))?;
+    let wall = t0.elapsed().as_secs_f64();
+    match a.format {
+        Format::Json => println!(
+            "{}",
+            serde_json::json!({
+                "runs": r.runs,
+                "max_tracking_error": r.max_tracking_error,
+                "teb": r.teb,
+                "max_excess": r.max_excess,
+                "max_value_rise": r.max_value_rise,
+                "max_start_value": r.max_start_value,
+                "max_speed_excess": r.max_speed_excess,
+                "max_turn_excess": r.max_turn_excess,
+                "left_table": r.left_grid,
+            })
+        ),
+        Format::Text => {
+            println!(
+                "fastrack (5D car vs Dubins planner, open space): {} runs of {} s, {:?} planner turn and disturbance",
+                r.runs, cfg.duration, cfg.adversary
+            );
+            println!("  teb                  {:.4} m (starts with V <= teb + {})", r.teb, cfg.start_margin);
+            println!("  max tracking error   {:.4} m", r.max_tracking_error);
+            println!("  max error - V(start) {:+.4} m", r.max_excess);
+            println!("  max V rise           {:+.4} m", r.max_value_rise);
+            println!(
+                "  envelope excess      speed {:.4} m/s, turn rate {:.4} rad/s",
+                r.max_speed_excess, r.max_turn_excess
+            );
+            println!("  left the table       {}", r.left_grid);
+            println!("  {wall:.2} s");
+        }
+    }
+    // A run may exceed the value it started at by the grid's error: up to 1.5 position cells
+    // (the shipped table's worst case: 1.2 cells, docs/fastrack.md).
+    let ax = table.axes()[0];
+    let cell = (ax.hi - ax.lo) / (ax.n - 1) as f64;
+    Ok(if r.left_grid == 0 && r.max_excess <= 1.5 * cell { Outcome::Success } else { Outcome::Shortfall })
+}
+
 fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
     use reachtab_precompute::fastrack_world::{Disturbance, RunTrace, WorldConfig, run_worlds};
     anyhow::ensure!(a.runs > 0, "--runs must be at least 1");
@@ -218,6 +278,12 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
     }
     if lateral || a.table_z.is_some() || a.table_y.is_some() {
         return fastrack_quad(&a, &file);
+    }
+    if matches!(
+        reachtab_runtime::models::Model::from_params(table.model_id(), table.params()),
+        Ok(reachtab_runtime::models::Model::DynamicCarRelative(_))
+    ) {
+        return fastrack_car(&a, &table);
     }
     let cfg = WorldConfig {
         runs: a.runs,
