@@ -29,7 +29,7 @@ enum Study {
     /// 5D car against a Dubins planner in open space (a table from specs/fastrack_car5d.toml:
     /// worst-case or random planner turns and disturbances, no world yet). Exit code 1 if any
     /// run collides or leaves a table (the 5D car: or overshoots its start's value by more
-    /// than 1.5 position cells).
+    /// than 1.5 position cells, or leaves its speed or turn-rate limits by more than V/10).
     Fastrack(FtArgs),
 }
 
@@ -66,7 +66,8 @@ struct FtArgs {
     obstacles: Option<usize>,
     /// The tracker keeps V <= teb + MARGIN, and obstacles are inflated by that (m); the
     /// quadrotor keeps each chain's value_at_origin (it starts at rest at the planner) and
-    /// obstacles are inflated by that plus MARGIN.
+    /// obstacles are inflated by that plus MARGIN; the 5D car's runs start where
+    /// V <= teb + MARGIN.
     #[arg(long, default_value_t = 0.05)]
     margin: f64,
     /// Output format.
@@ -215,6 +216,7 @@ fn fastrack_car(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Resu
             AdversaryArg::Optimal => Adversary::Optimal,
             AdversaryArg::Random => Adversary::Random,
         },
+        start_margin: a.margin,
         ..StudyConfig::default()
     };
     let t0 = Instant::now();
@@ -256,7 +258,10 @@ fn fastrack_car(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Resu
     // (the shipped table's worst case: 1.2 cells, docs/fastrack.md).
     let ax = table.axes()[0];
     let cell = (ax.hi - ax.lo) / (ax.n - 1) as f64;
-    Ok(if r.left_grid == 0 && r.max_excess <= 1.5 * cell { Outcome::Success } else { Outcome::Shortfall })
+    // The limits hold to within V / ENVELOPE_WEIGHT (the starts have V <= teb + margin).
+    let slack = r.max_start_value / table.scalar("envelope_weight").unwrap_or(10.0);
+    let limits = r.max_speed_excess <= slack && r.max_turn_excess <= slack;
+    Ok(if r.left_grid == 0 && r.max_excess <= 1.5 * cell && limits { Outcome::Success } else { Outcome::Shortfall })
 }
 
 fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {

@@ -365,7 +365,7 @@ fn tracking_pair(cx: &Ctx<'_>, name: &str, t: &TrackingSpec) -> Result<Pair, Spe
         _ => {
             return Err(cx.err(
                 "tracking.tracker.type",
-                format!("`{name}` has no relative map to a point planner yet (supported trackers: {supported})"),
+                format!("`{name}` has no relative map to a planner yet (supported trackers: {supported})"),
             ));
         }
     })
@@ -677,11 +677,22 @@ fn dynamic_car_model(cx: &Ctx<'_>, t: &mut Tracking, grid: &Grid) -> Result<Mode
     }
     // The physical envelope: the tracker must be able to match the planner.
     let (vmin, vmax, wmax) = (get("min_speed"), get("max_speed"), get("max_turn_rate"));
+    for (key, v) in [("min_speed", vmin), ("max_speed", vmax), ("max_turn_rate", wmax)] {
+        if !v.is_finite() {
+            return Err(cx.err(format!("tracking.tracker.{key}"), "must be finite"));
+        }
+    }
+    if vmin >= vmax {
+        return Err(cx.err("tracking.tracker.max_speed", format!("must exceed min_speed ({vmax} <= {vmin})")));
+    }
     if !(vmin <= speed && speed <= vmax) {
-        return Err(cx.err(
-            "tracking.tracker.max_speed",
-            format!("the tracker's speeds [{vmin}, {vmax}] must include the planner's speed {speed}"),
-        ));
+        let key = if vmin > speed { "tracking.tracker.min_speed" } else { "tracking.tracker.max_speed" };
+        return Err(
+            cx.err(key, format!("the tracker's speeds [{vmin}, {vmax}] must include the planner's speed {speed}"))
+        );
+    }
+    if wmax <= 0.0 {
+        return Err(cx.err("tracking.tracker.max_turn_rate", "must be positive"));
     }
     if wmax < turn {
         return Err(cx.err(
@@ -707,8 +718,15 @@ fn dynamic_car_model(cx: &Ctx<'_>, t: &mut Tracking, grid: &Grid) -> Result<Mode
         let room = crate::tracking::MIN_CLEARANCE_CELLS as f64 * a.spacing();
         let slack = 1e-9 * a.spacing();
         if a.periodic || a.lo > lo - room + slack || a.hi < hi + room - slack {
+            let key = if a.periodic {
+                format!("grid.periodic[{k}]")
+            } else if a.lo > lo - room + slack {
+                format!("grid.lo[{k}]")
+            } else {
+                format!("grid.hi[{k}]")
+            };
             return Err(cx.err(
-                format!("grid.lo[{k}]"),
+                key,
                 format!(
                     "axis {k} is the tracker's {what}: it must be non-periodic and hold its limits [{lo}, {hi}] with {} \
                      cells to spare ([{:.4}, {:.4}]), got [{}, {}]",

@@ -23,7 +23,8 @@ pub enum Shape {
         /// Upper corner.
         hi: Vec<f64>,
     },
-    /// `normal · x <= offset`, normal of unit length.
+    /// `normal · x <= offset`. With a unit normal the signed distance is exact; a longer
+    /// normal scales it (tracking envelopes use that for a steep penalty).
     HalfSpace {
         /// Unit outward normal.
         normal: Vec<f64>,

@@ -89,15 +89,25 @@ pub struct Tracking {
 
 impl Tracking {
     /// Whether grid node `i` lies in the internal box (always, when there is none).
-    /// Also false outside the [`Tracking::envelope`]: the tracker stays in it (to within
-    /// `V / ENVELOPE_WEIGHT`), and beside it `l` is a steep ramp whose smoothing by the scheme
-    /// keeps moving values that no tracker reads.
+    /// Also false outside the [`Tracking::envelope`]: the tracker stays within
+    /// `V / ENVELOPE_WEIGHT` of it, and beside it `l` is a steep ramp (10 per unit) whose
+    /// smoothing by the scheme keeps moving values that all lie far above the levels the bound
+    /// uses (the clearance check in [`bound`] still looks past the envelope, see
+    /// [`Tracking::in_attitude_box`]).
     pub fn in_internal_box(&self, grid: &crate::grid::Grid, i: usize) -> bool {
         let (axes, strides) = (grid.axes(), grid.strides());
         let x = |k: usize| axes[k].lo + ((i / strides[k]) % axes[k].n as usize) as f64 * axes[k].spacing();
         let eps = |k: usize| 1e-9 * axes[k].spacing();
-        self.internal.iter().all(|&(k, b)| x(k).abs() <= b)
+        self.in_attitude_box(grid, i)
             && self.envelope.iter().all(|&(k, lo, hi)| x(k) >= lo - eps(k) && x(k) <= hi + eps(k))
+    }
+
+    /// Whether grid node `i` lies in the [`Tracking::internal`] box alone (the envelope not
+    /// applied).
+    pub fn in_attitude_box(&self, grid: &crate::grid::Grid, i: usize) -> bool {
+        let (axes, strides) = (grid.axes(), grid.strides());
+        let x = |k: usize| axes[k].lo + ((i / strides[k]) % axes[k].n as usize) as f64 * axes[k].spacing();
+        self.internal.iter().all(|&(k, b)| x(k).abs() <= b)
     }
 
     /// The part of the grid whose change the convergence test of a tracking solve measures:
@@ -179,9 +189,9 @@ pub struct Bound {
     pub teb: f64,
     /// Per position axis, the bound on `|r_i|`: `teb` itself for one table (see [`bound`]).
     pub per_axis: Vec<(String, f64)>,
-    /// `V` at the relative state zero (position, and velocities where the state has them),
-    /// maximized over headings: the bound for a tracker that starts at rest exactly at the
-    /// planner.
+    /// `V` at the relative state zero (position, and velocities where the state has them; a
+    /// 5D car's speed at the planner's, [`Tracking::origin`]), maximized over headings: the
+    /// bound for a tracker that starts at rest with the planner, exactly at it.
     pub value_at_origin: f64,
     /// τ at which the convergence test passed.
     pub converged_at: f64,
@@ -267,12 +277,13 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     let name = |a: usize| names.get(a).map_or_else(|| format!("x{a}"), |s| s.to_string());
 
     // Clearance of {V <= value_at_origin} from every non-periodic boundary (the internal
-    // axes: validated to hold their box with room to spare).
+    // axes: validated to hold their box with room to spare). Nodes outside an envelope count
+    // here: V <= c lets the state leave it by c / ENVELOPE_WEIGHT, which must still be clear.
     let level = value_at_origin as f32;
     let mut lo_idx = vec![usize::MAX; axes.len()];
     let mut hi_idx = vec![0usize; axes.len()];
     for (i, &x) in v.iter().enumerate() {
-        if x <= level && inside(i) {
+        if x <= level && tracking.in_attitude_box(grid, i) {
             for (k, ax) in axes.iter().enumerate() {
                 let j = (i / strides[k]) % ax.n as usize;
                 lo_idx[k] = lo_idx[k].min(j);
@@ -282,8 +293,7 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     }
     let mut clearance = usize::MAX;
     for (k, ax) in axes.iter().enumerate() {
-        let boxed = tracking.internal.iter().any(|&(a, _)| a == k) || tracking.envelope.iter().any(|&(a, ..)| a == k);
-        if ax.periodic || boxed {
+        if ax.periodic || tracking.internal.iter().any(|&(a, _)| a == k) {
             continue;
         }
         let (below, above) = (lo_idx[k], ax.n as usize - 1 - hi_idx[k]);

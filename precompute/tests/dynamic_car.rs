@@ -1,7 +1,7 @@
 //! FaSTrack's 5D car tracking a Dubins planner: the spec is read the way the docs say (the
 //! relative model, the envelope in l, the planner's speed as the rest state), and specs that
-//! cannot give a bound are refused at the key. The closed loop on the shipped table is
-//! measured by `reachtab simulate fastrack` (docs/fastrack.md): its 5D solve takes minutes.
+//! cannot give a bound are refused at the key. The closed loop on the shipped table is the
+//! ignored test at the end (its 5D solve takes 10 minutes) and `reachtab simulate fastrack`.
 
 use reachtab_precompute::Problem;
 use reachtab_precompute::tracking::ENVELOPE_WEIGHT;
@@ -72,18 +72,29 @@ fn car_specs_that_cannot_give_a_bound_are_refused_at_the_key() {
     // One position-disturbance bound in the turning frame.
     let e = err(&base.replace("disturbance = [0.02, 0.02]", "disturbance = [0.02, 0.03]"));
     assert!(e.contains("tracking.disturbance") && e.contains("sqrt(2)"), "{e}");
+    // Limits that are not numbers, or upside down, or that exclude the planner from below.
+    let e = err(&base.replace("max_turn_rate = 2.0", "max_turn_rate = nan"));
+    assert!(e.contains("tracking.tracker.max_turn_rate") && e.contains("finite"), "{e}");
+    let e = err(&base.replace("min_speed = 0.0", "min_speed = 0.3"));
+    assert!(e.contains("tracking.tracker.max_speed") && e.contains("min_speed"), "{e}");
+    let e = err(&base.replace("min_speed = 0.0", "min_speed = 0.15"));
+    assert!(e.contains("tracking.tracker.min_speed") && e.contains("planner's speed"), "{e}");
+    let e =
+        err(&base
+            .replace("hi = [0.4, 0.4, 3.141592653589793, 0.40, 3.2]", "hi = [0.4, 0.4, 3.141592653589793, 0.30, 3.2]"));
+    assert!(e.contains("grid.hi[3]"), "{e}");
     let e = err(&base.replace("max_angular_accel = 6.0\n", ""));
     assert!(e.contains("max_angular_accel"), "{e}");
 }
 
-/// The shipped 5D solve (about 8.5 min on 2 cores, so not in the suite: run it with
+/// The shipped 5D solve (about 10 min on 2 cores, so not in the suite: run it with
 /// `cargo test --release -p reachtab-precompute --test dynamic_car -- --ignored`), then 1000
 /// closed-loop runs against the table's worst-case planner turn and disturbances, in world
 /// coordinates. Every run stays in the table, inside the car's limits (to within
 /// `V / ENVELOPE_WEIGHT`), below the checked level `value_at_origin`, and within 1.5 position
 /// cells of the value it started at (measured: 0.049 m, 1.2 cells; docs/fastrack.md).
 #[test]
-#[ignore = "8.5 min 5D solve; run with --ignored"]
+#[ignore = "10 min 5D solve; run with --ignored"]
 fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs() {
     use reachtab_precompute::car_study::run_car_study;
     use reachtab_precompute::tracking_study::{Adversary, StudyConfig};

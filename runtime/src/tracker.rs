@@ -104,7 +104,7 @@ impl fmt::Display for TrackerError {
                  above value_at_origin the solve did not check that the set stays clear of the grid's edge"
             ),
             Self::Subsystem { axis, expected } => {
-                write!(f, "the {axis} subsystem's table must be a tracking table of model {expected}")
+                write!(f, "the {axis} tracker's table must be a tracking table of model {expected}")
             }
             Self::Band { band, level, teb } => write!(
                 f,
@@ -326,6 +326,10 @@ impl<'a> QuadrotorTracker<'a> {
 /// depend on the planner's world position or heading, so one 5D table serves the whole plane.
 ///
 /// State order: car `[x, y, θ, v, ω]`, planner `[x̂, ŷ, θ̂]`; the command is `[a, α]`.
+///
+/// Level: on the shipped 5D table `teb` is still creeping when the solve stops (docs/fastrack.md,
+/// "The 5D car"); the closed loop was checked at `value_at_origin`, so build the tracker with
+/// `Tracker::new(&table)?.with_level(table_value_at_origin)` unless you have measured better.
 ///
 /// [`DynamicCarRelative::relative_state`]: crate::models::DynamicCarRelative::relative_state
 #[derive(Clone, Copy, Debug)]

@@ -213,8 +213,8 @@ fn the_dynamic_car_tracker_reads_the_table_in_the_planners_frame() {
     let bytes = chain(10, &params, &axes, &g);
     let table = Table::from_bytes(&bytes).unwrap();
     let car = DynamicCarTracker::new(Tracker::<5>::new(&table).unwrap()).unwrap();
-    // Planner at (1, 2) heading +y; the car 0.3 ahead of it and 0.2 to its right... in the
-    // world: offset (-0.2, 0.3), which in the planner's frame is (0.3, 0.2).
+    // Planner at (1, 2) heading +y; the car 0.3 ahead of it and 0.2 to its left (world offset
+    // (-0.2, 0.3)): in the planner's frame (0.3, 0.2).
     let planner = [1.0f32, 2.0, std::f32::consts::FRAC_PI_2];
     let state = [0.8f32, 2.3, std::f32::consts::FRAC_PI_2 + 0.1, 0.1, 0.5];
     let r = DynamicCarTracker::relative(&state, &planner);
