@@ -8,6 +8,7 @@ pub mod car_study;
 pub mod checkpoint;
 pub mod fastrack_world;
 pub mod grid;
+pub mod intersection;
 pub mod problem;
 pub mod pursuit_evasion;
 pub mod quad_world;

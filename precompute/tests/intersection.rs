@@ -1,0 +1,199 @@
+//! The exact sample-time capture sets of Verma & Del Vecchio against independent checks:
+//! nesting across mode estimates, a witness strategy for every state called outside, a
+//! witness vehicle-2 sequence against every sampled vehicle-1 sequence for a state called
+//! inside, hand cases, and bad parameters.
+
+use reachtab_precompute::intersection::{Estimate, Intersection};
+use reachtab_precompute::rng::SplitMix64;
+
+fn random_state(rng: &mut SplitMix64, m: &Intersection) -> [f64; 4] {
+    let p = |r: &mut SplitMix64| -2000.0 + 2600.0 * r.next_f64();
+    let v = |r: &mut SplitMix64| m.vmin + (m.vmax - m.vmin) * r.next_f64();
+    [p(rng), v(rng), p(rng), v(rng)]
+}
+
+#[test]
+fn narrower_estimates_give_nested_capture_sets() {
+    let m = Intersection::paper();
+    let mut rng = SplitMix64::for_stream(6, 0);
+    let (mut inside_ab, mut inside_a, mut inside_b) = (0, 0, 0);
+    for _ in 0..200_000 {
+        let x = random_state(&mut rng, &m);
+        let ab = m.in_capture(x, Estimate::AB);
+        let a = m.in_capture(x, Estimate::A);
+        let b = m.in_capture(x, Estimate::B);
+        assert!(!a || ab, "C(A) not inside C(AB) at {x:?}");
+        assert!(!b || ab, "C(B) not inside C(AB) at {x:?}");
+        for u in [m.u_low, m.u_high] {
+            assert!(!m.in_pre(x, u, Estimate::A) || m.in_pre(x, u, Estimate::AB), "Pre_u(A) at {x:?}");
+        }
+        inside_ab += usize::from(ab);
+        inside_a += usize::from(a);
+        inside_b += usize::from(b);
+    }
+    // Knowing the mode shrinks the set by a wide margin (not a vacuous nesting).
+    assert!(
+        inside_ab > 5_000 && inside_a < inside_ab * 9 / 10 && inside_b < inside_ab * 9 / 10,
+        "{inside_ab} {inside_a} {inside_b}"
+    );
+}
+
+/// Simulates both vehicles for `steps` samples; whether they are ever in the bad set at the
+/// same sample.
+fn meets(m: &Intersection, x: [f64; 4], u: &dyn Fn(usize) -> f64, a2: &dyn Fn(usize) -> f64, steps: usize) -> bool {
+    let (mut p1, mut v1, mut p2, mut v2) = (x[0], x[1], x[2], x[3]);
+    for k in 0..=steps {
+        if m.is_bad(p1, p2) {
+            return true;
+        }
+        (p1, v1) = m.step(p1, v1, u(k));
+        (p2, v2) = m.step(p2, v2, a2(k));
+    }
+    false
+}
+
+const STEPS: usize = 120; // 12 s: from p >= -2000 mm at >= 350 mm/s both are past 500 mm by then.
+
+#[test]
+fn outside_the_capture_set_a_constant_input_avoids_every_sampled_driver() {
+    let m = Intersection::paper();
+    let mut rng = SplitMix64::for_stream(6, 1);
+    let mut checked = 0;
+    for _ in 0..3000 {
+        let x = random_state(&mut rng, &m);
+        for e in Estimate::ALL {
+            if m.in_capture(x, e) {
+                continue;
+            }
+            let u = if !m.in_pre(x, m.u_low, e) { m.u_low } else { m.u_high };
+            let [lo, hi] = m.band(e);
+            // Drivers: both band edges held, switching between them at random times, and
+            // uniform draws every sample.
+            for trial in 0..40 {
+                let seq: Vec<f64> = match trial {
+                    0 => vec![lo; STEPS + 1],
+                    1 => vec![hi; STEPS + 1],
+                    t if t < 20 => {
+                        let mut s = Vec::new();
+                        let mut edge = rng.next_f64() < 0.5;
+                        for _ in 0..=STEPS {
+                            if rng.next_f64() < 0.15 {
+                                edge = !edge;
+                            }
+                            s.push(if edge { hi } else { lo });
+                        }
+                        s
+                    }
+                    _ => (0..=STEPS).map(|_| lo + (hi - lo) * rng.next_f64()).collect(),
+                };
+                assert!(
+                    !meets(&m, x, &|_| u, &|k| seq[k], STEPS),
+                    "{x:?} outside C({e:?}), u = {u}, caught by {seq:?}"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 3000, "{checked}");
+}
+
+#[test]
+fn inside_the_capture_set_every_sampled_input_sequence_is_caught() {
+    let m = Intersection::paper();
+    let mut rng = SplitMix64::for_stream(6, 2);
+    let mut checked = 0;
+    while checked < 1500 {
+        let x = random_state(&mut rng, &m);
+        let e = Estimate::ALL[checked % 3];
+        if !m.in_capture(x, e) {
+            continue;
+        }
+        let [lo, hi] = m.band(e);
+        for trial in 0..30 {
+            // Vehicle 1: constant, bang-bang with random switches, or uniform per sample.
+            let c = m.u_low + (m.u_high - m.u_low) * rng.next_f64();
+            let seq: Vec<f64> = (0..=STEPS)
+                .map(|_| match trial % 3 {
+                    0 => c,
+                    1 if rng.next_f64() < 0.5 => m.u_low,
+                    1 => m.u_high,
+                    _ => m.u_low + (m.u_high - m.u_low) * rng.next_f64(),
+                })
+                .collect();
+            // Vehicle 1's samples in its bad interval, then a witness for vehicle 2: a constant
+            // acceleration in the band that puts it in its bad interval at one of them, found by
+            // bisection (positions k steps on grow with the acceleration) and checked by
+            // simulation.
+            let (mut p1, mut v1) = (x[0], x[1]);
+            let mut found = false;
+            for k in 0..=STEPS {
+                if m.bad[0][0] <= p1 && p1 <= m.bad[0][1] {
+                    let at = |a: f64| {
+                        let (mut p, mut v) = (x[2], x[3]);
+                        for _ in 0..k {
+                            (p, v) = m.step(p, v, a);
+                        }
+                        p
+                    };
+                    let target = 0.5 * (m.bad[1][0] + m.bad[1][1]);
+                    let (mut a0, mut a1) = (lo, hi);
+                    for _ in 0..60 {
+                        let mid = 0.5 * (a0 + a1);
+                        if at(mid) < target { a0 = mid } else { a1 = mid }
+                    }
+                    let a = 0.5 * (a0 + a1);
+                    if meets(&m, x, &|j| seq[j], &|_| a, k) {
+                        found = true;
+                        break;
+                    }
+                }
+                (p1, v1) = m.step(p1, v1, seq[k]);
+            }
+            assert!(found, "{x:?} inside C({e:?}) but no constant driver in [{lo}, {hi}] catches {seq:?}");
+        }
+        checked += 1;
+    }
+}
+
+#[test]
+fn hand_cases() {
+    let m = Intersection::paper();
+    // Both 250 mm before the area at 500 mm/s: whatever vehicle 1 does, a driver of either
+    // mode can meet it.
+    for e in Estimate::ALL {
+        assert!(m.in_capture([-250.0, 500.0, -250.0, 500.0], e), "{e:?}");
+    }
+    // Vehicle 1 or vehicle 2 already through the area: never.
+    assert!(!m.in_capture([501.0, 500.0, 0.0, 500.0], Estimate::AB));
+    assert!(!m.in_capture([0.0, 500.0, 501.0, 500.0], Estimate::AB));
+    // In the bad set now: inside (k = 0).
+    assert!(m.in_capture([100.0, 800.0, 100.0, 800.0], Estimate::A));
+    // Far from the area: vehicle 1 can always let vehicle 2 pass (or pass first).
+    assert!(!m.in_capture([-2000.0, 500.0, -100.0, 1000.0], Estimate::AB));
+    // Vehicle 1 at full speed 100 mm before the area, vehicle 2 400 mm before it at 700 mm/s:
+    // at full speed vehicle 1 is in the area at samples 1-5 (at 450 mm at 0.5 s, through at
+    // 0.6 s). A braking driver (a2 <= 37.1) is still at -46 mm at 0.5 s, so holding uH gets
+    // through; an accelerating one (a2 <= 769.3) is at +27 mm at 0.5 s: caught either way.
+    let x = [-100.0, 1100.0, -400.0, 700.0];
+    assert!(m.in_capture(x, Estimate::A) && !m.in_capture(x, Estimate::B), "{x:?}");
+    // Unknown coordinates are answered inside.
+    assert!(m.in_capture([f64::NAN, 500.0, 0.0, 500.0], Estimate::B));
+}
+
+#[test]
+fn bad_parameters_and_names_are_refused() {
+    let ok = Intersection::paper();
+    assert_eq!(ok.validate(), Ok(()));
+    assert_eq!(ok.band(Estimate::A), [350.5 - 3.0 * 139.6, 350.5 + 3.0 * 139.6]);
+    assert_eq!(ok.band(Estimate::AB), [-282.7 - 3.0 * 106.6, 350.5 + 3.0 * 139.6]);
+    let e = Intersection { u_low: 400.0, ..ok }.validate().unwrap_err().to_string();
+    assert!(e.contains("u_low"), "{e}");
+    let e = Intersection { vmin: 1100.0, ..ok }.validate().unwrap_err().to_string();
+    assert!(e.contains("vmin"), "{e}");
+    let e = Intersection { dt: 0.0, ..ok }.validate().unwrap_err().to_string();
+    assert!(e.contains("dt"), "{e}");
+    let e = Intersection { d_bar: f64::NAN, ..ok }.validate().unwrap_err().to_string();
+    assert!(e.contains("finite"), "{e}");
+    assert_eq!(Estimate::from_name("ab"), Some(Estimate::AB));
+    assert_eq!(Estimate::from_name("C"), None);
+}
