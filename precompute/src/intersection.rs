@@ -211,12 +211,9 @@ impl Intersection {
             if one && two {
                 return true;
             }
-            s1 += self.dt * v1;
-            v1 = (v1 + self.dt * u).clamp(self.vmin, self.vmax);
-            s2lo += self.dt * w_lo;
-            w_lo = (w_lo + self.dt * amin).clamp(self.vmin, self.vmax);
-            s2hi += self.dt * w_hi;
-            w_hi = (w_hi + self.dt * amax).clamp(self.vmin, self.vmax);
+            (s1, v1) = self.step(s1, v1, u);
+            (s2lo, w_lo) = self.step(s2lo, w_lo, amin);
+            (s2hi, w_hi) = self.step(s2hi, w_hi, amax);
         }
     }
 
