@@ -299,9 +299,35 @@ fn tracker(c: &mut Criterion) {
     g.finish();
 }
 
+fn capture(c: &mut Criterion) {
+    use reachtab_runtime::capture::{Estimate, Intersection};
+    // Hidden-mode capture sets (Verma & Del Vecchio, the paper's parameters): exact membership
+    // by advancing the L/U sequences from the state; states spread over 2 m before the area.
+    let m = Intersection::paper();
+    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut draw = |lo: f64, hi: f64| {
+        s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        lo + (hi - lo) * ((s >> 40) as f64 / (1u64 << 24) as f64)
+    };
+    let xs: Vec<[f64; 4]> = (0..STATES)
+        .map(|_| [draw(-2000.0, 500.0), draw(350.0, 1100.0), draw(-2000.0, 500.0), draw(350.0, 1100.0)])
+        .collect();
+    let mut g = c.benchmark_group("capture");
+    let mut i = 0usize;
+    for e in [Estimate::AB, Estimate::A] {
+        g.bench_function(format!("in_capture {}", e.name()), |b| {
+            b.iter(|| {
+                i = (i + 1) % STATES;
+                black_box(m.in_capture(black_box(xs[i]), e))
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = runtime, supervisor, tracker
+    targets = runtime, supervisor, tracker, capture
 }
 criterion_main!(benches);

@@ -30,6 +30,7 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod capture;
 pub mod models;
 pub mod supervisor;
 pub mod tracker;

@@ -299,3 +299,27 @@ fn the_dynamic_car_tracker_allocates_nothing() {
     assert!(ok > 1000 && ok < 49_000, "inside and outside the grid exercised: {ok}");
     std::hint::black_box(checksum);
 }
+
+#[test]
+fn capture_set_membership_allocates_nothing() {
+    use reachtab_runtime::capture::{Estimate, Intersection};
+    COUNTED.with(|c| c.set(true));
+    let m = Intersection::paper();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let (mut inside, mut total) = (0usize, 0usize);
+    for i in 0..20_000u32 {
+        let t = f64::from(i);
+        let x = [
+            -2000.0 + (t * 7.3) % 2600.0,
+            350.0 + (t * 3.1) % 750.0,
+            -2000.0 + (t * 11.7) % 2600.0,
+            350.0 + (t * 5.9) % 750.0,
+        ];
+        for e in Estimate::ALL {
+            inside += usize::from(m.in_capture(x, e));
+            total += 1;
+        }
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "membership allocated");
+    assert!(inside > 100 && inside < total - 100, "both answers exercised: {inside} of {total}");
+}
