@@ -197,3 +197,80 @@ fn bad_parameters_and_names_are_refused() {
     assert_eq!(Estimate::from_name("ab"), Some(Estimate::AB));
     assert_eq!(Estimate::from_name("C"), None);
 }
+
+#[test]
+fn the_estimator_never_rules_out_the_true_mode_and_narrows_when_it_can() {
+    use reachtab_precompute::intersection::ModeEstimator;
+    let m = Intersection::paper();
+    let mut rng = SplitMix64::for_stream(6, 3);
+    let (mut narrowed, mut trials) = (0, 0);
+    for trial in 0..1000 {
+        let (mode, wrong) = if trial % 2 == 0 { (Estimate::A, Estimate::B) } else { (Estimate::B, Estimate::A) };
+        let [lo, hi] = m.band(mode);
+        let c = lo + (hi - lo) * rng.next_f64();
+        let mut edge = rng.next_f64() < 0.5;
+        let (mut p, mut v) = (-1500.0, m.vmin + (m.vmax - m.vmin) * rng.next_f64());
+        let mut est = ModeEstimator::<22>::new(1e-6);
+        for _ in 0..60 {
+            let e = est.push(&m, p);
+            assert!(
+                e != wrong && !est.fault(),
+                "trial {trial}: a {mode:?} driver was estimated {e:?} (fault {})",
+                est.fault()
+            );
+            // Drivers: on the band's edges (held or switching), constant inside, or uniform.
+            let a = match trial % 8 {
+                0 | 1 => lo,
+                2 | 3 => hi,
+                4 | 5 => {
+                    if rng.next_f64() < 0.2 {
+                        edge = !edge;
+                    }
+                    if edge { hi } else { lo }
+                }
+                6 => c,
+                _ => lo + (hi - lo) * rng.next_f64(),
+            };
+            (p, v) = m.step(p, v, a);
+        }
+        narrowed += usize::from(est.estimate() == mode);
+        trials += 1;
+    }
+    // Drivers whose mean sits in the bands' overlap [-68.3, 37.1] (and saturated ones) stay
+    // {A, B}; most are identified.
+    assert!(narrowed > trials / 2, "{narrowed} of {trials} identified");
+}
+
+#[test]
+fn the_estimator_keeps_band_edges_and_flags_impossible_drivers() {
+    use reachtab_precompute::intersection::ModeEstimator;
+    let m = Intersection::paper();
+    // Three accelerations (5 positions), short enough that no speed saturates: the measured
+    // mean is exactly the driver's up to rounding.
+    let run = |a: f64, tol: f64| {
+        let mut est = ModeEstimator::<5>::new(tol);
+        let (mut p, mut v) = (-800.0, 400.0);
+        for _ in 0..5 {
+            est.push(&m, p);
+            (p, v) = m.step(p, v, a);
+        }
+        (est.estimate(), est.fault(), est.mean_accel(&m).unwrap())
+    };
+    // A's upper edge: A (B's band ends at 37.1), not a fault, with the rounding tolerance.
+    let (e, fault, beta) = run(350.5 + 3.0 * 139.6, 1e-9);
+    assert_eq!((e, fault), (Estimate::A, false), "mean {beta}");
+    assert!((beta - 769.3).abs() < 1e-9, "{beta}");
+    // B's lower edge.
+    assert_eq!(run(-282.7 - 3.0 * 106.6, 1e-9).0, Estimate::B);
+    // In both bands: undecided, and rightly so.
+    assert_eq!(run(0.0, 1e-9).0, Estimate::AB);
+    // Faster than either mode allows: flagged, estimate kept at {A, B}.
+    let (e, fault, _) = run(1500.0, 1e-9);
+    assert_eq!((e, fault), (Estimate::AB, true));
+    // Before the window is full there is no estimate.
+    let mut est = ModeEstimator::<22>::new(0.0);
+    for k in 0..21 {
+        assert_eq!(est.push(&m, f64::from(k) * 50.0), Estimate::AB);
+        assert!(est.mean_accel(&m).is_none());
+    }
+}

@@ -241,3 +241,82 @@ impl Intersection {
         lo1 <= p1 && p1 <= hi1 && lo2 <= p2 && p2 <= hi2
     }
 }
+
+/// The mode estimator: the mean measured acceleration over the last `W - 2` samples (from the
+/// last `W` positions after the decision point, by second differences), and the modes it
+/// rules out (`|β̂ - βq| > γq d̄ + tolerance`). The estimate starts at `{A, B}` and narrows to
+/// `{A}` or `{B}` when exactly one mode stays consistent; the narrowed estimate is kept (the
+/// driver does not change mode after the decision point). Evidence against every mode, or
+/// against the narrowed one, sets [`ModeEstimator::fault`] and leaves the estimate as it is
+/// (the capture sets of a wider estimate contain the narrower ones, so staying is safe).
+///
+/// `W` is the ring buffer's capacity: the paper's window of N = 20 accelerations needs
+/// `W = 22` positions. No allocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeEstimator<const W: usize> {
+    positions: [f64; W],
+    len: usize,
+    head: usize,
+    estimate: Estimate,
+    fault: bool,
+    tolerance: f64,
+}
+
+impl<const W: usize> ModeEstimator<W> {
+    /// An empty estimator; `tolerance` (mm/s², >= 0) widens each band so that a driver who
+    /// sits exactly on an edge is not ruled out by rounding (or by sensor noise the caller
+    /// accounts for). `W` must be at least 3.
+    pub const fn new(tolerance: f64) -> Self {
+        Self { positions: [0.0; W], len: 0, head: 0, estimate: Estimate::AB, fault: false, tolerance }
+    }
+
+    /// The current estimate.
+    pub fn estimate(&self) -> Estimate {
+        self.estimate
+    }
+
+    /// Whether the samples contradicted every mode, or the narrowed one.
+    pub fn fault(&self) -> bool {
+        self.fault
+    }
+
+    /// The position `k` samples back from the newest (`k < len`).
+    fn back(&self, k: usize) -> f64 {
+        let i = (self.head + W - 1 - k) % W;
+        self.positions.get(i).copied().unwrap_or(f64::NAN)
+    }
+
+    /// The mean measured acceleration over the window, once the buffer is full.
+    pub fn mean_accel(&self, m: &Intersection) -> Option<f64> {
+        if W < 3 || self.len < W {
+            return None;
+        }
+        // Σ (p[k+1] - 2 p[k] + p[k-1]) over the window telescopes to the last minus the first
+        // position difference.
+        let last = self.back(0) - self.back(1);
+        let first = self.back(W - 2) - self.back(W - 1);
+        Some((last - first) / (m.dt * m.dt * (W - 2) as f64))
+    }
+
+    /// Records the next position sample of vehicle 2 (one per `dT`, after the decision
+    /// point) and returns the estimate.
+    pub fn push(&mut self, m: &Intersection, position: f64) -> Estimate {
+        if let Some(slot) = self.positions.get_mut(self.head) {
+            *slot = position;
+        }
+        self.head = (self.head + 1) % W.max(1);
+        self.len = (self.len + 1).min(W);
+        let Some(beta) = self.mean_accel(m) else {
+            return self.estimate;
+        };
+        let fits = |q: Mode| (beta - q.beta).abs() <= q.gamma * m.d_bar + self.tolerance;
+        let (a, b) = (fits(m.mode_a), fits(m.mode_b));
+        match (self.estimate, a, b) {
+            (Estimate::AB, true, false) => self.estimate = Estimate::A,
+            (Estimate::AB, false, true) => self.estimate = Estimate::B,
+            (Estimate::AB, false, false) | (Estimate::A, false, _) | (Estimate::B, _, false) => self.fault = true,
+            _ => {}
+        }
+        self.estimate
+    }
+}

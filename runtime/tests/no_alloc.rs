@@ -301,7 +301,7 @@ fn the_dynamic_car_tracker_allocates_nothing() {
 }
 
 #[test]
-fn capture_set_membership_allocates_nothing() {
+fn capture_set_membership_and_the_mode_estimator_allocate_nothing() {
     use reachtab_runtime::capture::{Estimate, Intersection};
     COUNTED.with(|c| c.set(true));
     let m = Intersection::paper();
@@ -320,6 +320,14 @@ fn capture_set_membership_allocates_nothing() {
             total += 1;
         }
     }
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "membership allocated");
+    let mut est = reachtab_runtime::capture::ModeEstimator::<22>::new(1e-6);
+    let (mut p, mut v) = (-1500.0, 500.0);
+    let mut identified = 0usize;
+    for _ in 0..1000 {
+        identified += usize::from(est.push(&m, p) == Estimate::A);
+        (p, v) = m.step(p, v, 300.0);
+    }
+    assert!(est.estimate() == Estimate::A && identified > 900, "{identified}");
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "membership or the estimator allocated");
     assert!(inside > 100 && inside < total - 100, "both answers exercised: {inside} of {total}");
 }
