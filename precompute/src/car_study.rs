@@ -8,6 +8,7 @@
 //! dynamics of both vehicles are integrated by RK4 in [`SUBSTEPS`] substeps per period, and
 //! the distance and the car's envelope (speed and turn-rate limits) are checked at each.
 
+use crate::ode::rk4_step;
 use crate::rng::SplitMix64;
 use crate::tracking_study::{Adversary, START_TRIES, StudyConfig, StudyError, sample_start};
 use reachtab_runtime::models::{DynamicCarRelative, Model};
@@ -146,15 +147,14 @@ pub fn run_car_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<CarReport, 
                 }
             }
             for _ in 0..SUBSTEPS {
-                let f = |c: &[f64; 5], p: &[f64; 3]| world(&m, c, p, u, w, d);
-                let add5 = |a: &[f64; 5], b: &[f64; 5], t: f64| std::array::from_fn::<f64, 5, _>(|i| a[i] + t * b[i]);
-                let add3 = |a: &[f64; 3], b: &[f64; 3], t: f64| std::array::from_fn::<f64, 3, _>(|i| a[i] + t * b[i]);
-                let (k1c, k1p) = f(&c, &p);
-                let (k2c, k2p) = f(&add5(&c, &k1c, h / 2.0), &add3(&p, &k1p, h / 2.0));
-                let (k3c, k3p) = f(&add5(&c, &k2c, h / 2.0), &add3(&p, &k2p, h / 2.0));
-                let (k4c, k4p) = f(&add5(&c, &k3c, h), &add3(&p, &k3p, h));
-                c = std::array::from_fn(|i| c[i] + h / 6.0 * (k1c[i] + 2.0 * k2c[i] + 2.0 * k3c[i] + k4c[i]));
-                p = std::array::from_fn(|i| p[i] + h / 6.0 * (k1p[i] + 2.0 * k2p[i] + 2.0 * k3p[i] + k4p[i]));
+                // Car and planner as one 8-state system.
+                let both: [f64; 8] = std::array::from_fn(|i| if i < 5 { c[i] } else { p[i - 5] });
+                let next = rk4_step(&both, h, |s| {
+                    let (fc, fp) = world(&m, &[s[0], s[1], s[2], s[3], s[4]], &[s[5], s[6], s[7]], u, w, d);
+                    std::array::from_fn(|i| if i < 5 { fc[i] } else { fp[i - 5] })
+                });
+                c = [next[0], next[1], next[2], next[3], next[4]];
+                p = [next[5], next[6], next[7]];
                 worst = worst.max((c[0] - p[0]).hypot(c[1] - p[1]));
                 rep.max_speed_excess = rep.max_speed_excess.max(c[3] - vmax).max(vmin - c[3]);
                 rep.max_turn_excess = rep.max_turn_excess.max(c[4].abs() - wmax);

@@ -228,13 +228,8 @@ pub fn run_quad_worlds(
                 [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], c[0], c[1]]
             };
             let h = cfg.period / SUB as f64;
-            let axpy = |x: &[f64; 10], k: &[f64; 10], s: f64| -> [f64; 10] { std::array::from_fn(|i| x[i] + s * k[i]) };
             for k in 1..=SUB {
-                let k1 = f(&q);
-                let k2 = f(&axpy(&q, &k1, h / 2.0));
-                let k3 = f(&axpy(&q, &k2, h / 2.0));
-                let k4 = f(&axpy(&q, &k3, h));
-                q = std::array::from_fn(|i| q[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+                q = crate::ode::rk4_step(&q, h, f);
                 let tau = h * k as f64;
                 let pp: [f64; 3] = std::array::from_fn(|a| p[a] + vp[a] * tau);
                 let pos = [q[0], q[4], q[8]];
