@@ -9,6 +9,7 @@ pub mod checkpoint;
 pub mod fastrack_world;
 pub mod grid;
 pub mod intersection;
+pub mod intersection_study;
 pub mod ode;
 pub mod problem;
 pub mod pursuit_evasion;

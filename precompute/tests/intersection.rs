@@ -3,7 +3,7 @@
 //! witness vehicle-2 sequence against every sampled vehicle-1 sequence for a state called
 //! inside, hand cases, and bad parameters.
 
-use reachtab_precompute::intersection::{Estimate, Intersection};
+use reachtab_precompute::intersection::{Estimate, Intersection, Timing};
 use reachtab_precompute::rng::SplitMix64;
 
 fn random_state(rng: &mut SplitMix64, m: &Intersection) -> [f64; 4] {
@@ -273,4 +273,114 @@ fn the_estimator_keeps_band_edges_and_flags_impossible_drivers() {
         assert_eq!(est.push(&m, f64::from(k) * 50.0), Estimate::AB);
         assert!(est.mean_accel(&m).is_none());
     }
+}
+
+/// Both vehicles moved for `steps` samples (vehicle 1 on `u`, vehicle 2 on `a2`); whether
+/// they are ever in their bad intervals at the same instant, each moving at its step's speed
+/// within the step.
+fn overlaps(m: &Intersection, x: [f64; 4], u: &dyn Fn(usize) -> f64, a2: &dyn Fn(usize) -> f64, steps: usize) -> bool {
+    let (mut p1, mut v1, mut p2, mut v2) = (x[0], x[1], x[2], x[3]);
+    let times = |p: f64, v: f64, b: [f64; 2]| (((b[0] - p) / v).max(0.0), ((b[1] - p) / v).min(m.dt));
+    for k in 0..=steps {
+        let (a0, a1) = times(p1, v1, m.bad[0]);
+        let (b0, b1) = times(p2, v2, m.bad[1]);
+        if a0 <= a1 && b0 <= b1 && a0.max(b0) <= a1.min(b1) {
+            return true;
+        }
+        (p1, v1) = m.step(p1, v1, u(k));
+        (p2, v2) = m.step(p2, v2, a2(k));
+    }
+    false
+}
+
+#[test]
+fn outside_a_swept_set_with_inputs_in_flight_no_driver_overlaps_in_continuous_time() {
+    let m = Intersection::paper();
+    let mut rng = SplitMix64::for_stream(6, 5);
+    let mut checked = 0;
+    let mut sampled_only = 0;
+    for _ in 0..3000 {
+        let x = random_state(&mut rng, &m);
+        let delay = (rng.next_f64() * 4.0) as usize;
+        let flight: Vec<f64> = (0..delay).map(|_| m.u_low + (m.u_high - m.u_low) * rng.next_f64()).collect();
+        let e = Estimate::ALL[checked % 3];
+        let free = [m.u_low, m.u_high].into_iter().find(|&u| !m.in_pre_after(x, &flight, u, e, Timing::Swept));
+        let Some(u) = free else { continue };
+        // Swept contains sampled: outside swept means outside sampled.
+        assert!(!m.in_pre_after(x, &flight, u, e, Timing::Sampled), "{x:?}");
+        let input = |k: usize| flight.get(k).copied().unwrap_or(u);
+        let [lo, hi] = m.band(e);
+        for trial in 0..30 {
+            let seq: Vec<f64> = match trial {
+                0 => vec![lo; STEPS + 1],
+                1 => vec![hi; STEPS + 1],
+                t if t < 16 => {
+                    let mut edge = rng.next_f64() < 0.5;
+                    (0..=STEPS)
+                        .map(|_| {
+                            if rng.next_f64() < 0.15 {
+                                edge = !edge;
+                            }
+                            if edge { hi } else { lo }
+                        })
+                        .collect()
+                }
+                _ => (0..=STEPS).map(|_| lo + (hi - lo) * rng.next_f64()).collect(),
+            };
+            assert!(
+                !overlaps(&m, x, &input, &|k| seq[k], STEPS),
+                "{x:?} with {flight:?} then {u} outside swept Pre({e:?}) yet overlaps against {seq:?}"
+            );
+        }
+        checked += 1;
+        // And the sampled set misses overlaps: count states outside it that a driver holding
+        // a band edge catches between samples.
+        for u in [m.u_low, m.u_high] {
+            if !m.in_pre_after(x, &flight, u, e, Timing::Sampled) && m.in_pre_after(x, &flight, u, e, Timing::Swept) {
+                let input = |k: usize| flight.get(k).copied().unwrap_or(u);
+                if overlaps(&m, x, &input, &|_| lo, STEPS) || overlaps(&m, x, &input, &|_| hi, STEPS) {
+                    sampled_only += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 1500, "{checked}");
+    assert!(sampled_only > 10, "the sampled sets' gap was never seen: {sampled_only}");
+}
+
+#[test]
+fn one_step_on_the_remaining_sequence_stays_outside() {
+    // The invariance the override relies on: outside Pre for (in flight, then hold u), after
+    // one step with any vehicle-2 acceleration in the band the state is outside Pre for the
+    // rest of that sequence; and a narrower estimate's set is inside the wider one's.
+    let m = Intersection::paper();
+    let mut rng = SplitMix64::for_stream(6, 6);
+    let mut checked = 0;
+    for i in 0..20_000 {
+        let x = random_state(&mut rng, &m);
+        let delay = i % 4;
+        let flight: Vec<f64> = (0..delay).map(|_| m.u_low + (m.u_high - m.u_low) * rng.next_f64()).collect();
+        for timing in [Timing::Sampled, Timing::Swept] {
+            for u in [m.u_low, m.u_high] {
+                if m.in_pre_after(x, &flight, u, Estimate::AB, timing) {
+                    continue;
+                }
+                for e in [Estimate::A, Estimate::B] {
+                    assert!(!m.in_pre_after(x, &flight, u, e, timing), "nesting at {x:?}");
+                }
+                let [lo, hi] = m.band(Estimate::AB);
+                let a2 = lo + (hi - lo) * rng.next_f64();
+                let applied = flight.first().copied().unwrap_or(u);
+                let (p1, v1) = m.step(x[0], x[1], applied);
+                let (p2, v2) = m.step(x[2], x[3], a2);
+                let rest = flight.get(1..).unwrap_or(&[]);
+                assert!(
+                    !m.in_pre_after([p1, v1, p2, v2], rest, u, Estimate::AB, timing),
+                    "{x:?} {flight:?} {u} {timing:?}: one step with a2 = {a2} entered"
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 10_000, "{checked}");
 }

@@ -68,6 +68,34 @@ impl Estimate {
     }
 }
 
+/// When the bad set counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Timing {
+    /// At the samples only, as in the paper: between samples the vehicles can overlap in the
+    /// conflict area unseen (by up to `vmax dT` of travel).
+    Sampled,
+    /// Over every step: a step counts when both vehicles' position intervals swept during it
+    /// touch their bad intervals. Conservative (the two need not be there at the same instant)
+    /// and certain: outside its sets, the vehicles never overlap in continuous time under the
+    /// piecewise-constant-speed motion of the sampled model.
+    Swept,
+}
+
+impl Timing {
+    /// The name in specs and on the command line: `sampled` or `swept`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Timing::Sampled => "sampled",
+            Timing::Swept => "swept",
+        }
+    }
+
+    /// From a name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        [Timing::Sampled, Timing::Swept].into_iter().find(|t| t.name().eq_ignore_ascii_case(s))
+    }
+}
+
 /// One mode's acceleration model `a2 = β + γ d`, `|d| <= d̄`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mode {
@@ -198,41 +226,72 @@ impl Intersection {
     }
 
     /// Whether `x = (p1, v1, p2, v2)` is in `Pre(q̂, Bad)_u`: vehicle 1 holding `u`, vehicle 2
-    /// anywhere in the band of `estimate`, they can be in the bad set at the same sample.
+    /// anywhere in the band of `estimate`, they can be in the bad set at the same sample (the
+    /// paper's set: [`Timing::Sampled`], no inputs in flight).
     ///
     /// Speeds are meant to lie in `[vmin, vmax]`; one outside is used for the first step and
     /// clamped after it, as the update does. A state with a non-finite coordinate is answered
     /// `true` (never optimistic).
     pub fn in_pre(&self, x: [f64; 4], u: f64, estimate: Estimate) -> bool {
-        if x.iter().any(|c| !c.is_finite()) || !u.is_finite() {
+        self.in_pre_after(x, &[], u, estimate, Timing::Sampled)
+    }
+
+    /// Whether `x` is in `Pre(q̂, Bad)` for vehicle 1 applying the inputs `first` in order (the
+    /// inputs already in flight under a delay, then perhaps a candidate) and holding `hold`
+    /// after them, vehicle 2 anywhere in the band of `estimate`; with [`Timing::Swept`] a step
+    /// counts when both vehicles' position intervals over that step touch their bad intervals
+    /// (an over-approximation of overlap in continuous time).
+    ///
+    /// Outside this set, that input sequence keeps the pair out of the bad set against every
+    /// acceleration sequence in the band, and the state one step on is outside the set of the
+    /// remaining sequence (the conditions from there are the later steps' conditions from
+    /// here), whatever vehicle 2 did: the invariance the supervisor relies on.
+    pub fn in_pre_after(&self, x: [f64; 4], first: &[f64], hold: f64, estimate: Estimate, timing: Timing) -> bool {
+        if x.iter().any(|c| !c.is_finite()) || !hold.is_finite() || first.iter().any(|u| !u.is_finite()) {
             return true;
         }
         let [amin, amax] = self.band(estimate);
         let [[lo1, hi1], [lo2, hi2]] = self.bad;
         let [p1, v1_0, p2, v2_0] = x;
-        // Displacements S^k of vehicle 1 (at u) and of vehicle 2 (at its band's ends).
+        let swept = matches!(timing, Timing::Swept);
+        // Displacements S^k of vehicle 1 (on its input sequence) and of vehicle 2 (at its band's
+        // ends); `w_*` and `v1` are the speeds during step k.
         let (mut s1, mut v1) = (0.0, v1_0);
         let (mut s2lo, mut w_lo) = (0.0, v2_0);
         let (mut s2hi, mut w_hi) = (0.0, v2_0);
+        let mut k = 0usize;
         loop {
             // U1^k = hi1 - S1^k < p1 or U2^k = hi2 - S2^k(amin) < p2: no later step can meet.
             if hi1 - s1 < p1 || hi2 - s2lo < p2 {
                 return false;
             }
-            let one = lo1 - s1 <= p1;
-            let two = lo2 - s2hi <= p2;
-            if one && two {
+            // Sampled: the positions at step k reach the bad intervals' lower ends; swept: the
+            // positions at step k + 1 do (the step's interval then touches [lo, hi]).
+            let (reach1, reach2) = if swept { (s1 + self.dt * v1, s2hi + self.dt * w_hi) } else { (s1, s2hi) };
+            if lo1 - reach1 <= p1 && lo2 - reach2 <= p2 {
                 return true;
             }
+            let u = first.get(k).copied().unwrap_or(hold);
             (s1, v1) = self.step(s1, v1, u);
             (s2lo, w_lo) = self.step(s2lo, w_lo, amin);
             (s2hi, w_hi) = self.step(s2hi, w_hi, amax);
+            k = k.saturating_add(1);
         }
     }
 
-    /// Whether `x` is in the capture set `C(q̂) = Pre_uL ∩ Pre_uH`.
+    /// Whether `x` is in the capture set `C(q̂) = Pre_uL ∩ Pre_uH` (the paper's, sampled).
     pub fn in_capture(&self, x: [f64; 4], estimate: Estimate) -> bool {
-        self.in_pre(x, self.u_low, estimate) && self.in_pre(x, self.u_high, estimate)
+        self.in_capture_after(x, &[], estimate, Timing::Sampled)
+    }
+
+    /// Whether `x`, with the inputs `in_flight` still to be applied, is in the capture set of
+    /// `timing`: after them neither holding `uL` nor holding `uH` is certain to avoid the bad
+    /// set. With no inputs in flight and [`Timing::Sampled`] this is the paper's `C(q̂)`; with
+    /// `D` inputs it is the capture set of the state augmented with the `D` inputs a delay
+    /// keeps in flight.
+    pub fn in_capture_after(&self, x: [f64; 4], in_flight: &[f64], estimate: Estimate, timing: Timing) -> bool {
+        self.in_pre_after(x, in_flight, self.u_low, estimate, timing)
+            && self.in_pre_after(x, in_flight, self.u_high, estimate, timing)
     }
 
     /// Whether `(p1, p2)` is in the bad set.
@@ -318,5 +377,334 @@ impl<const W: usize> ModeEstimator<W> {
             _ => {}
         }
         self.estimate
+    }
+}
+
+/// The most inputs an [`Override`] keeps in flight (its delay, in samples).
+pub const MAX_DELAY: usize = 8;
+/// The most samples the paper's rule predicts ahead.
+pub const MAX_PREDICT: usize = 16;
+
+/// How the override decides that the nominal input must give way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rule {
+    /// Certain and delay-aware: the nominal input passes when, after the inputs in flight and
+    /// it, holding `uL` or holding `uH` is still certain to avoid the bad set (the state stays
+    /// outside the capture set of the state augmented with the inputs in flight, whatever
+    /// vehicle 2 does in its band); otherwise the escape input that is certain.
+    Exact,
+    /// The paper's: predict `steps` samples ahead (vehicle 1 at the nominal input, vehicle 2 at
+    /// either end or the middle of its estimate's band); when a predicted state is in the
+    /// capture set,
+    /// override with `uH` where braking would be caught (`x ∈ Pre_uL`) and `uL` where
+    /// accelerating would be. It ignores the inputs already in flight.
+    Predict {
+        /// Samples ahead, 1 to [`MAX_PREDICT`].
+        steps: usize,
+    },
+}
+
+/// What the override decided at one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Decision {
+    /// The input vehicle 1 applies over this step (decided `delay` samples ago).
+    pub applied: f64,
+    /// The input decided now (applied `delay` samples from now).
+    pub commanded: f64,
+    /// Whether the nominal input was replaced.
+    pub overridden: bool,
+    /// Whether no escape was certain any more (the state, with the inputs in flight, was in
+    /// the capture set): the command is then `uL`.
+    pub captured: bool,
+}
+
+/// The least-restrictive override of Verma & Del Vecchio for vehicle 1, with the inputs a
+/// delay of `delay` samples keeps in flight. Fixed size, no allocation.
+///
+/// With [`Rule::Exact`] the pair never meets (in the sense of its [`Timing`]) once started
+/// outside the capture set of its delay and timing, as long as vehicle 2 accelerates inside
+/// the band of each estimate given: the certain escape it keeps is, after one step, still
+/// certain from the new state, whatever vehicle 2 did, and narrowing the estimate only shrinks
+/// the sets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Override {
+    model: Intersection,
+    timing: Timing,
+    rule: Rule,
+    delay: usize,
+    in_flight: [f64; MAX_DELAY],
+}
+
+impl Override {
+    /// An override for `model` (validated) whose commands take effect `delay` samples after
+    /// they are decided (0 to [`MAX_DELAY`]); the inputs in flight at the start are
+    /// `initial` (the input vehicle 1 was applying), clamped into `[uL, uH]`.
+    pub fn new(
+        model: Intersection,
+        timing: Timing,
+        rule: Rule,
+        delay: usize,
+        initial: f64,
+    ) -> Result<Self, IntersectionError> {
+        model.validate()?;
+        if delay > MAX_DELAY {
+            return Err(IntersectionError::Param { name: "delay_steps", why: "at most 8 samples" });
+        }
+        if let Rule::Predict { steps } = rule
+            && !(1..=MAX_PREDICT).contains(&steps)
+        {
+            return Err(IntersectionError::Param { name: "predict", why: "1 to 16 samples" });
+        }
+        if !initial.is_finite() {
+            return Err(IntersectionError::Param { name: "initial", why: "must be finite" });
+        }
+        let u0 = initial.clamp(model.u_low, model.u_high);
+        Ok(Self { model, timing, rule, delay, in_flight: [u0; MAX_DELAY] })
+    }
+
+    /// The inputs in flight, the next one first.
+    pub fn in_flight(&self) -> &[f64] {
+        self.in_flight.get(..self.delay).unwrap_or(&[])
+    }
+
+    /// Whether `x` with the inputs now in flight is in the capture set of this override's
+    /// timing and delay for `estimate`.
+    pub fn in_capture(&self, x: [f64; 4], estimate: Estimate) -> bool {
+        self.model.in_capture_after(x, self.in_flight(), estimate, self.timing)
+    }
+
+    /// Decides the input for `delay` samples from now at the measured state `x` and the
+    /// current estimate, and returns it with the input to apply over this step. A non-finite
+    /// nominal input is overridden; a finite one is clamped into `[uL, uH]` first.
+    pub fn decide(&mut self, x: [f64; 4], estimate: Estimate, nominal: f64) -> Decision {
+        let (commanded, overridden, captured) = self.choose(x, estimate, nominal);
+        let applied = match self.in_flight.get_mut(..self.delay) {
+            Some(q) if !q.is_empty() => {
+                let first = q.first().copied().unwrap_or(commanded);
+                q.rotate_left(1);
+                if let Some(last) = q.last_mut() {
+                    *last = commanded;
+                }
+                first
+            }
+            _ => commanded,
+        };
+        Decision { applied, commanded, overridden, captured }
+    }
+
+    fn choose(&self, x: [f64; 4], estimate: Estimate, nominal: f64) -> (f64, bool, bool) {
+        let m = &self.model;
+        let (lo, hi) = (m.u_low, m.u_high);
+        let nominal_ok = nominal.is_finite();
+        let u_nom = if nominal_ok { nominal.clamp(lo, hi) } else { lo };
+        // The in-flight inputs, then one more.
+        let d = self.delay;
+        let mut seq = [0.0; MAX_DELAY + 1];
+        if let (Some(dst), Some(src)) = (seq.get_mut(..d), self.in_flight.get(..d)) {
+            dst.copy_from_slice(src);
+        }
+        let with = |seq: &mut [f64; MAX_DELAY + 1], u: f64| {
+            if let Some(s) = seq.get_mut(d) {
+                *s = u;
+            }
+        };
+        let escape_after = |seq: &[f64; MAX_DELAY + 1], hold: f64| {
+            !m.in_pre_after(x, seq.get(..=d).unwrap_or(&[]), hold, estimate, self.timing)
+        };
+        match self.rule {
+            Rule::Exact => {
+                with(&mut seq, u_nom);
+                if nominal_ok && (escape_after(&seq, lo) || escape_after(&seq, hi)) {
+                    return (u_nom, false, false);
+                }
+                let mut best: Option<f64> = None;
+                for u in [lo, hi] {
+                    with(&mut seq, u);
+                    if escape_after(&seq, u) && best.is_none_or(|b| (u - u_nom).abs() < (b - u_nom).abs()) {
+                        best = Some(u);
+                    }
+                }
+                match best {
+                    Some(u) => (u, true, false),
+                    None => (lo, true, true),
+                }
+            }
+            Rule::Predict { steps } => {
+                let [amin, amax] = m.band(estimate);
+                let mut threat = false;
+                for a2 in [amin, 0.5 * (amin + amax), amax] {
+                    let [mut p1, mut v1, mut p2, mut v2] = x;
+                    for _ in 0..=steps {
+                        if m.in_capture_after([p1, v1, p2, v2], &[], estimate, self.timing) {
+                            threat = true;
+                            break;
+                        }
+                        (p1, v1) = m.step(p1, v1, u_nom);
+                        (p2, v2) = m.step(p2, v2, a2);
+                    }
+                }
+                if nominal_ok && !threat {
+                    return (u_nom, false, false);
+                }
+                // uH where braking is caught, uL where accelerating is; the one nearer the
+                // nominal input where neither is.
+                let free = |u: f64| !m.in_pre_after(x, &[], u, estimate, self.timing);
+                match (free(lo), free(hi)) {
+                    (true, true) => (if (lo - u_nom).abs() <= (hi - u_nom).abs() { lo } else { hi }, true, false),
+                    (false, true) => (hi, true, false),
+                    (true, false) => (lo, true, false),
+                    (false, false) => (lo, true, true),
+                }
+            }
+        }
+    }
+}
+
+/// Number of parameters a capture-set table stores (see [`CaptureTable::to_params`]).
+pub const CAPTURE_PARAMS: usize = 18;
+
+/// Why a table is not a usable capture-set table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaptureTableError {
+    /// The table is of another kind.
+    WrongKind,
+    /// The table's parameters are not those of a capture set.
+    Params {
+        /// What is wrong.
+        why: &'static str,
+    },
+    /// The stored intersection is unusable.
+    Model(IntersectionError),
+    /// The estimator's ring buffer does not hold the table's window.
+    Window {
+        /// Positions the table's window needs (its window + 2).
+        needs: usize,
+    },
+}
+
+impl core::fmt::Display for CaptureTableError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::WrongKind => write!(f, "not a capture-set table"),
+            Self::Params { why } => write!(f, "capture-set parameters: {why}"),
+            Self::Model(e) => write!(f, "capture-set parameters: {e}"),
+            Self::Window { needs } => write!(f, "the estimator needs a ring buffer of {needs} positions"),
+        }
+    }
+}
+
+impl core::error::Error for CaptureTableError {}
+
+/// A capture-set table: the intersection, the timing of its sets, the delay they account
+/// for, and the estimator's window and tolerance. Membership is computed from these exactly
+/// (see the module docs), so nothing per node is stored.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CaptureTable {
+    /// The intersection's parameters.
+    pub model: Intersection,
+    /// When the bad set counts.
+    pub timing: Timing,
+    /// The delay (samples) the sets account for: their states carry this many inputs in
+    /// flight.
+    pub delay: usize,
+    /// The estimator's window N (accelerations).
+    pub window: usize,
+    /// The estimator's band tolerance (mm/s²).
+    pub tolerance: f64,
+}
+
+impl CaptureTable {
+    /// Reads the parameters of a capture-set table (kind, count and ranges checked).
+    pub fn from_table(t: &reachtab_tables::Table<'_>) -> Result<Self, CaptureTableError> {
+        if t.kind() != reachtab_tables::TableKind::CaptureSet {
+            return Err(CaptureTableError::WrongKind);
+        }
+        let p: &[f64; CAPTURE_PARAMS] =
+            t.params().try_into().map_err(|_| CaptureTableError::Params { why: "expected 18 parameters" })?;
+        Self::from_params(p)
+    }
+
+    /// From the stored parameters: `[dt, vmin, vmax, u_low, u_high, beta_a, gamma_a, beta_b,
+    /// gamma_b, d_bar, bad1_lo, bad1_hi, bad2_lo, bad2_hi, timing (0 sampled, 1 swept),
+    /// delay_steps, window, tolerance]`.
+    pub fn from_params(p: &[f64; CAPTURE_PARAMS]) -> Result<Self, CaptureTableError> {
+        let [dt, vmin, vmax, u_low, u_high, ba, ga, bb, gb, d_bar, l1, h1, l2, h2, timing, delay, window, tol] = *p;
+        let model = Intersection {
+            dt,
+            vmin,
+            vmax,
+            u_low,
+            u_high,
+            mode_a: Mode { beta: ba, gamma: ga },
+            mode_b: Mode { beta: bb, gamma: gb },
+            d_bar,
+            bad: [[l1, h1], [l2, h2]],
+        };
+        model.validate().map_err(CaptureTableError::Model)?;
+        let timing = match timing {
+            0.0 => Timing::Sampled,
+            1.0 => Timing::Swept,
+            _ => return Err(CaptureTableError::Params { why: "timing must be 0 (sampled) or 1 (swept)" }),
+        };
+        let whole = |v: f64, max: f64| (0.0..=max).contains(&v) && v == (v as u64) as f64;
+        if !whole(delay, MAX_DELAY as f64) {
+            return Err(CaptureTableError::Params { why: "delay_steps must be a whole number of samples, 0 to 8" });
+        }
+        if !whole(window, 1e6) || window < 1.0 {
+            return Err(CaptureTableError::Params { why: "window must be a whole number of samples >= 1" });
+        }
+        if !(tol.is_finite() && tol >= 0.0) {
+            return Err(CaptureTableError::Params { why: "tolerance must be finite and >= 0" });
+        }
+        Ok(Self { model, timing, delay: delay as usize, window: window as usize, tolerance: tol })
+    }
+
+    /// The parameters as stored (inverse of [`CaptureTable::from_params`]).
+    pub fn to_params(&self) -> [f64; CAPTURE_PARAMS] {
+        let m = &self.model;
+        [
+            m.dt,
+            m.vmin,
+            m.vmax,
+            m.u_low,
+            m.u_high,
+            m.mode_a.beta,
+            m.mode_a.gamma,
+            m.mode_b.beta,
+            m.mode_b.gamma,
+            m.d_bar,
+            m.bad[0][0],
+            m.bad[0][1],
+            m.bad[1][0],
+            m.bad[1][1],
+            match self.timing {
+                Timing::Sampled => 0.0,
+                Timing::Swept => 1.0,
+            },
+            self.delay as f64,
+            self.window as f64,
+            self.tolerance,
+        ]
+    }
+
+    /// Whether `x` with `in_flight` (as many inputs as the table's delay) is in the table's
+    /// capture set for `estimate`; a wrong number of inputs in flight is answered `true`
+    /// (never optimistic).
+    pub fn in_capture(&self, x: [f64; 4], in_flight: &[f64], estimate: Estimate) -> bool {
+        in_flight.len() != self.delay || self.model.in_capture_after(x, in_flight, estimate, self.timing)
+    }
+
+    /// The exact, delay-aware override for this table (`initial`: the input in flight at the
+    /// start).
+    pub fn exact_override(&self, initial: f64) -> Result<Override, CaptureTableError> {
+        Override::new(self.model, self.timing, Rule::Exact, self.delay, initial).map_err(CaptureTableError::Model)
+    }
+
+    /// The table's mode estimator; `W` must be the window + 2.
+    pub fn estimator<const W: usize>(&self) -> Result<ModeEstimator<W>, CaptureTableError> {
+        if W != self.window.saturating_add(2) {
+            return Err(CaptureTableError::Window { needs: self.window.saturating_add(2) });
+        }
+        Ok(ModeEstimator::new(self.tolerance))
     }
 }

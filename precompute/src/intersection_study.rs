@@ -1,0 +1,334 @@
+//! The closed-loop study of the intersection (Verma & Del Vecchio, Sec. V): vehicle 1 drives
+//! at a nominal speed under the override of [`crate::intersection`], vehicle 2's driver picks a
+//! mode at the decision point and accelerates inside its band, the mode estimator narrows
+//! `{A, B}` from vehicle 2's sampled positions. Collisions are counted in continuous time: the
+//! sampled model moves each vehicle at its step's speed, so within a step each position is
+//! linear in time, and a collision is an instant at which both are in their bad intervals.
+
+use crate::intersection::{Estimate, Intersection, Override, Rule, Timing};
+use crate::rng::SplitMix64;
+use reachtab_runtime::capture::ModeEstimator;
+
+/// The paper's estimator window N = 20 accelerations, so 22 positions.
+pub const WINDOW_POSITIONS: usize = 22;
+
+/// How vehicle 2's driver accelerates, always inside the band of the mode picked at the
+/// decision point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Driver {
+    /// One of the kinds below per trial, uniformly.
+    Mix,
+    /// A constant acceleration drawn uniformly in the band.
+    Constant,
+    /// One edge of the band, held.
+    Edge,
+    /// Between the band's edges, switching at random samples (probability 0.1 each).
+    Switching,
+    /// Each sample the edge that brings vehicle 2 into the area when vehicle 1 gets there
+    /// (accelerate if it would arrive later than vehicle 1 at their current speeds, brake if
+    /// earlier): a driver trying to collide.
+    Adversarial,
+}
+
+impl Driver {
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Driver::Mix => "mix",
+            Driver::Constant => "constant",
+            Driver::Edge => "edge",
+            Driver::Switching => "switching",
+            Driver::Adversarial => "adversarial",
+        }
+    }
+}
+
+/// Settings of a study.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StudyConfig {
+    /// The intersection.
+    pub model: Intersection,
+    /// Timing of the sets the override uses.
+    pub timing: Timing,
+    /// The override's rule.
+    pub rule: Rule,
+    /// Samples between deciding an input and applying it.
+    pub delay: usize,
+    /// Trials.
+    pub trials: usize,
+    /// Seed of the starts and drivers.
+    pub seed: u64,
+    /// Vehicle 1's nominal speed (mm/s): the nominal input is `(v_nom - v1) / dT`, clamped.
+    pub nominal_speed: f64,
+    /// Vehicle 2's drivers.
+    pub driver: Driver,
+    /// The estimator's band tolerance (mm/s²).
+    pub tolerance: f64,
+}
+
+impl StudyConfig {
+    /// The paper's setting: vehicle 1 at 500 mm/s, no delay, the certain swept sets.
+    pub fn paper(trials: usize, seed: u64) -> Self {
+        Self {
+            model: Intersection::paper(),
+            timing: Timing::Swept,
+            rule: Rule::Exact,
+            delay: 0,
+            trials,
+            seed,
+            nominal_speed: 500.0,
+            driver: Driver::Mix,
+            tolerance: 1e-6,
+        }
+    }
+}
+
+/// What a study measured (Table I of the paper, plus what it does not count).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Report {
+    /// Trials run.
+    pub trials: usize,
+    /// Trials in which the vehicles overlapped in the conflict area at some instant.
+    pub collisions: usize,
+    /// Trials in which they were in the bad set at a sample (the paper's count).
+    pub sample_collisions: usize,
+    /// Trials whose state (with the inputs in flight) entered the capture set of the
+    /// override's timing and delay for the current estimate.
+    pub capture_entries: usize,
+    /// Overrides: maximal runs of consecutive overridden samples, over all trials.
+    pub overrides: usize,
+    /// Samples overridden, over all trials.
+    pub override_samples: usize,
+    /// Trials with at least one override (the paper's collision-avoidance instances).
+    pub trials_overridden: usize,
+    /// Trials whose estimate ended `{A}`.
+    pub estimated_a: usize,
+    /// Trials whose estimate ended `{B}`.
+    pub estimated_b: usize,
+    /// Trials whose estimate stayed `{A, B}`.
+    pub estimated_ab: usize,
+    /// Trials whose estimate ruled out the driver's true mode.
+    pub wrong_estimates: usize,
+    /// Trials whose estimator flagged a fault.
+    pub faults: usize,
+    /// Samples simulated.
+    pub samples: usize,
+    /// Closest approach: the smallest, over trials, of the largest distance either vehicle
+    /// is outside its bad interval at an instant (mm; negative: an overlap that deep).
+    pub min_clearance: f64,
+}
+
+/// One trial, for pictures: the states at the samples, the estimate and whether the override
+/// acted there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trace {
+    /// `(p1, v1, p2, v2)` at each sample.
+    pub states: Vec<[f64; 4]>,
+    /// The estimate used at each sample.
+    pub estimates: Vec<Estimate>,
+    /// Whether the override replaced the nominal input there.
+    pub overridden: Vec<bool>,
+    /// The driver's true mode.
+    pub mode: Estimate,
+    /// Whether the trial collided (continuous time).
+    pub collided: bool,
+}
+
+/// Why a study cannot run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyError(pub String);
+
+impl std::fmt::Display for StudyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for StudyError {}
+
+/// The largest delay the starts are screened for, so that studies with delays 0 to 3 run the
+/// same trials.
+const SCREEN_DELAY: usize = 3;
+
+/// A trial's start: vehicle 2 at the decision point, 1 to 2.5 m before the area at 350 to
+/// 900 mm/s; vehicle 1 at its nominal speed, placed to arrive within 2 s of vehicle 2 (most
+/// trials are conflicts), outside every swept capture set with 0 to 3 nominal inputs in
+/// flight and the widest estimate.
+fn start(cfg: &StudyConfig, rng: &mut SplitMix64) -> [f64; 4] {
+    let m = &cfg.model;
+    let mid = |b: [f64; 2]| 0.5 * (b[0] + b[1]);
+    let nominal = |v1: f64| ((cfg.nominal_speed - v1) / m.dt).clamp(m.u_low, m.u_high);
+    loop {
+        let p2 = m.bad[1][0] - 1000.0 - 1500.0 * rng.next_f64();
+        let v2 = (350.0 + 550.0 * rng.next_f64()).clamp(m.vmin, m.vmax);
+        let v1 = cfg.nominal_speed.clamp(m.vmin, m.vmax);
+        let t2 = (mid(m.bad[1]) - p2) / v2;
+        let p1 = mid(m.bad[0]) - v1 * (t2 + 4.0 * rng.next_f64() - 2.0);
+        if p1 > m.bad[0][0] - 200.0 {
+            continue;
+        }
+        let x = [p1, v1, p2, v2];
+        let flight = [nominal(v1); crate::intersection::MAX_DELAY];
+        let screen = SCREEN_DELAY.max(cfg.delay);
+        if (0..=screen).all(|d| !m.in_capture_after(x, &flight[..d], Estimate::AB, Timing::Swept)) {
+            return x;
+        }
+    }
+}
+
+/// The interval of times in `[0, dt]` at which `p + t v` is in `[lo, hi]` (`v > 0`).
+fn inside_times(p: f64, v: f64, lo: f64, hi: f64, dt: f64) -> Option<(f64, f64)> {
+    let (a, b) = (((lo - p) / v).max(0.0), ((hi - p) / v).min(dt));
+    (a <= b).then_some((a, b))
+}
+
+/// How far outside its bad interval a vehicle is at `p` (negative inside).
+fn outside(p: f64, b: [f64; 2]) -> f64 {
+    (b[0] - p).max(p - b[1])
+}
+
+/// Runs one trial; `trace` collects the picture's data.
+fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mut Trace>) -> Result<(), StudyError> {
+    let m = &cfg.model;
+    let mut rng = SplitMix64::for_stream(cfg.seed, i as u64);
+    let x0 = start(cfg, &mut rng);
+    let truth = if rng.next_f64() < 0.5 { Estimate::A } else { Estimate::B };
+    let band = m.band(truth);
+    let driver = match cfg.driver {
+        Driver::Mix => [Driver::Constant, Driver::Edge, Driver::Switching, Driver::Adversarial]
+            [((rng.next_f64() * 4.0) as usize).min(3)],
+        d => d,
+    };
+    let mut edge_hi = rng.next_f64() < 0.5;
+    let constant = band[0] + (band[1] - band[0]) * rng.next_f64();
+    let nominal = |v1: f64| ((cfg.nominal_speed - v1) / m.dt).clamp(m.u_low, m.u_high);
+    let mut ov = Override::new(*m, cfg.timing, cfg.rule, cfg.delay, nominal(x0[1]))
+        .map_err(|e| StudyError(format!("override: {e}")))?;
+    let mut est = ModeEstimator::<WINDOW_POSITIONS>::new(cfg.tolerance);
+    let [mut p1, mut v1, mut p2, mut v2] = x0;
+    let (mut collided, mut sample_hit, mut entered, mut was_over, mut any_over) = (false, false, false, false, false);
+    let mut clearance = f64::INFINITY;
+    let mut samples = 0usize;
+    // Until both are through (or 60 s): the estimator sees its window in every trial.
+    while (p1 <= m.bad[0][1] || p2 <= m.bad[1][1]) && samples < 600 {
+        let x = [p1, v1, p2, v2];
+        let e = est.push(m, p2);
+        if ov.in_capture(x, e) {
+            entered = true;
+        }
+        let d = ov.decide(x, e, nominal(v1));
+        if d.overridden {
+            report.override_samples += 1;
+            if !was_over {
+                report.overrides += 1;
+            }
+            any_over = true;
+        }
+        was_over = d.overridden;
+        let a2 = match driver {
+            Driver::Constant => constant,
+            Driver::Edge => {
+                if edge_hi {
+                    band[1]
+                } else {
+                    band[0]
+                }
+            }
+            Driver::Switching => {
+                if rng.next_f64() < 0.1 {
+                    edge_hi = !edge_hi;
+                }
+                if edge_hi { band[1] } else { band[0] }
+            }
+            Driver::Adversarial | Driver::Mix => {
+                let t1 = (0.5 * (m.bad[0][0] + m.bad[0][1]) - p1) / v1;
+                let t2 = (0.5 * (m.bad[1][0] + m.bad[1][1]) - p2) / v2;
+                if t2 > t1 { band[1] } else { band[0] }
+            }
+        };
+        if let Some(t) = trace.as_deref_mut() {
+            t.states.push(x);
+            t.estimates.push(e);
+            t.overridden.push(d.overridden);
+        }
+        // Collision in continuous time over this step, and at the sample.
+        if m.is_bad(p1, p2) {
+            sample_hit = true;
+        }
+        if let (Some(a), Some(b)) =
+            (inside_times(p1, v1, m.bad[0][0], m.bad[0][1], m.dt), inside_times(p2, v2, m.bad[1][0], m.bad[1][1], m.dt))
+            && a.0.max(b.0) <= a.1.min(b.1)
+        {
+            collided = true;
+        }
+        // Clearance at the sample and at the step's end (the pair's max is piecewise linear in
+        // time with kinks where each crosses an end of its interval: those instants too).
+        let mut times = [0.0, m.dt, 0.0, 0.0, 0.0, 0.0];
+        for (k, (p, v, end)) in
+            [(p1, v1, m.bad[0][0]), (p1, v1, m.bad[0][1]), (p2, v2, m.bad[1][0]), (p2, v2, m.bad[1][1])]
+                .into_iter()
+                .enumerate()
+        {
+            times[2 + k] = ((end - p) / v).clamp(0.0, m.dt);
+        }
+        for t in times {
+            clearance = clearance.min(outside(p1 + t * v1, m.bad[0]).max(outside(p2 + t * v2, m.bad[1])));
+        }
+        (p1, v1) = m.step(p1, v1, d.applied);
+        (p2, v2) = m.step(p2, v2, a2);
+        samples += 1;
+    }
+    let final_estimate = est.estimate();
+    report.trials += 1;
+    report.samples += samples;
+    report.collisions += usize::from(collided);
+    report.sample_collisions += usize::from(sample_hit);
+    report.capture_entries += usize::from(entered);
+    report.trials_overridden += usize::from(any_over);
+    report.faults += usize::from(est.fault());
+    match final_estimate {
+        Estimate::A => report.estimated_a += 1,
+        Estimate::B => report.estimated_b += 1,
+        Estimate::AB => report.estimated_ab += 1,
+    }
+    report.wrong_estimates += usize::from(final_estimate != Estimate::AB && final_estimate != truth);
+    report.min_clearance = report.min_clearance.min(clearance);
+    if let Some(t) = trace {
+        t.mode = truth;
+        t.collided = collided;
+    }
+    Ok(())
+}
+
+/// Runs the study.
+pub fn run_study(cfg: &StudyConfig) -> Result<Report, StudyError> {
+    cfg.model.validate().map_err(|e| StudyError(e.to_string()))?;
+    let mut report = Report { min_clearance: f64::INFINITY, ..Report::default() };
+    for i in 0..cfg.trials {
+        trial(cfg, i, &mut report, None)?;
+    }
+    Ok(report)
+}
+
+/// Runs trial `i` alone and returns its trace.
+pub fn trace_trial(cfg: &StudyConfig, i: usize) -> Result<Trace, StudyError> {
+    let mut report = Report { min_clearance: f64::INFINITY, ..Report::default() };
+    let mut t = Trace { states: vec![], estimates: vec![], overridden: vec![], mode: Estimate::AB, collided: false };
+    trial(cfg, i, &mut report, Some(&mut t))?;
+    Ok(t)
+}
+
+/// Area (m²) of the capture set's `(p1, p2)` slice at speeds `(v1, v2)` over `[lo, hi]²` (mm),
+/// counted on square cells of `cell` mm at their centres.
+pub fn slice_area(m: &Intersection, e: Estimate, timing: Timing, speeds: [f64; 2], lo: f64, hi: f64, cell: f64) -> f64 {
+    let n = ((hi - lo) / cell).round() as usize;
+    let mut inside = 0usize;
+    for i in 0..n {
+        let p1 = lo + (i as f64 + 0.5) * cell;
+        for j in 0..n {
+            let p2 = lo + (j as f64 + 0.5) * cell;
+            inside += usize::from(m.in_capture_after([p1, speeds[0], p2, speeds[1]], &[], e, timing));
+        }
+    }
+    inside as f64 * cell * cell * 1e-6
+}
