@@ -300,7 +300,7 @@ fn tracker(c: &mut Criterion) {
 }
 
 fn capture(c: &mut Criterion) {
-    use reachtab_runtime::capture::{Estimate, Intersection};
+    use reachtab_runtime::capture::{Estimate, Intersection, Override, Rule, Timing};
     // Hidden-mode capture sets (Verma & Del Vecchio, the paper's parameters): exact membership
     // by advancing the L/U sequences from the state; states spread over 2 m before the area.
     let m = Intersection::paper();
@@ -319,6 +319,25 @@ fn capture(c: &mut Criterion) {
             b.iter(|| {
                 i = (i + 1) % STATES;
                 black_box(m.in_capture(black_box(xs[i]), e))
+            })
+        });
+    }
+    // The swept sets, and the override's decision: the exact rule with 0 and 3 inputs in
+    // flight (up to four Pre evaluations per sample), the paper's 3-step prediction.
+    g.bench_function("in_capture AB swept", |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            black_box(m.in_capture_after(black_box(xs[i]), &[], Estimate::AB, Timing::Swept))
+        })
+    });
+    for (name, rule, delay) in
+        [("exact", Rule::Exact, 0), ("exact delay 3", Rule::Exact, 3), ("predict 3", Rule::Predict { steps: 3 }, 0)]
+    {
+        let mut ov = Override::new(m, Timing::Swept, rule, delay, 0.0).unwrap();
+        g.bench_function(format!("override {name}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % STATES;
+                black_box(ov.decide(black_box(xs[i]), Estimate::AB, 0.0))
             })
         });
     }

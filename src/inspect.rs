@@ -50,11 +50,53 @@ struct Report {
     disturbance_role: &'static str,
     scalars: BTreeMap<String, f64>,
     values: Option<ValueStats>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    capture: Option<CaptureReport>,
     metadata: Option<MetaReport>,
     /// Why the table is not valid (only when `valid` is false).
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<String>,
 }
+
+/// A capture-set table's parameters (units mm, s), as the runtime reads them.
+#[derive(Serialize)]
+struct CaptureReport {
+    timing: &'static str,
+    delay_steps: usize,
+    dt: f64,
+    speed: [f64; 2],
+    input: [f64; 2],
+    d_bar: f64,
+    bad: [[f64; 2]; 2],
+    mode_a: CaptureMode,
+    mode_b: CaptureMode,
+    band_ab: [f64; 2],
+    estimator_window: usize,
+    estimator_tolerance: f64,
+}
+
+#[derive(Serialize)]
+struct CaptureMode {
+    beta: f64,
+    gamma: f64,
+    band: [f64; 2],
+}
+
+/// Axis names of a capture-set table: the state, then the inputs in flight.
+const CAPTURE_AXES: [&str; 12] = [
+    "p1",
+    "v1",
+    "p2",
+    "v2",
+    "in_flight_1",
+    "in_flight_2",
+    "in_flight_3",
+    "in_flight_4",
+    "in_flight_5",
+    "in_flight_6",
+    "in_flight_7",
+    "in_flight_8",
+];
 
 #[derive(Serialize)]
 struct Version {
@@ -161,7 +203,11 @@ fn print_out(s: &str) -> std::io::Result<()> {
 
 fn report(table: &Table<'_>, path: String) -> Report {
     let model_id = ModelId::from_u32(table.model_id());
-    let names = model_id.map(|m| m.state_names());
+    let capture = reachtab_runtime::capture::CaptureTable::from_table(table).ok();
+    let names = match capture {
+        Some(_) => Some(&CAPTURE_AXES[..]),
+        None => model_id.map(|m| m.state_names()),
+    };
     let axes = table
         .axes()
         .iter()
@@ -221,6 +267,29 @@ fn report(table: &Table<'_>, path: String) -> Report {
         meta_error.map(|e| format!("metadata section: {e}"))
     };
     let (major, minor) = table.version();
+    let capture_error = match reachtab_runtime::capture::CaptureTable::from_table(table) {
+        Err(e) if table.kind() == reachtab_runtime::TableKind::CaptureSet => Some(e.to_string()),
+        _ => None,
+    };
+    let error = error.or(capture_error);
+    let capture = capture.map(|c| {
+        use reachtab_runtime::capture::Estimate;
+        let m = c.model;
+        CaptureReport {
+            timing: c.timing.name(),
+            delay_steps: c.delay,
+            dt: m.dt,
+            speed: [m.vmin, m.vmax],
+            input: [m.u_low, m.u_high],
+            d_bar: m.d_bar,
+            bad: m.bad,
+            mode_a: CaptureMode { beta: m.mode_a.beta, gamma: m.mode_a.gamma, band: m.band(Estimate::A) },
+            mode_b: CaptureMode { beta: m.mode_b.beta, gamma: m.mode_b.gamma, band: m.band(Estimate::B) },
+            band_ab: m.band(Estimate::AB),
+            estimator_window: c.window,
+            estimator_tolerance: c.tolerance,
+        }
+    });
     Report {
         path,
         valid: error.is_none(),
@@ -237,6 +306,7 @@ fn report(table: &Table<'_>, path: String) -> Report {
         disturbance_role: table.disturbance_role().name(),
         scalars,
         values,
+        capture,
         metadata,
         error,
     }
@@ -348,9 +418,42 @@ fn text(r: &Report) -> String {
             let _ = writeln!(s, "model: {} (id {})  {}", m.name.unwrap_or("unknown"), m.id, params.join(" "));
             let _ = writeln!(s, "roles: control {}, disturbance {}", r.control_role, r.disturbance_role);
         }
+        None if r.capture.is_some() => {}
         None => {
             let _ = writeln!(s, "model: none");
         }
+    }
+    if let Some(c) = &r.capture {
+        let band = |b: [f64; 2]| format!("[{}, {}]", num(b[0]), num(b[1]));
+        let _ = writeln!(
+            s,
+            "capture sets: {} timing, {} inputs in flight; dT {} s, speeds {} mm/s, vehicle 1 input {} mm/s², bad {} x {} mm",
+            c.timing,
+            c.delay_steps,
+            num(c.dt),
+            band(c.speed),
+            band(c.input),
+            band(c.bad[0]),
+            band(c.bad[1])
+        );
+        let _ = writeln!(
+            s,
+            "modes (a2 = beta + gamma d, |d| <= {}): A beta {} gamma {} band {}; B beta {} gamma {} band {}; AB band {}",
+            num(c.d_bar),
+            num(c.mode_a.beta),
+            num(c.mode_a.gamma),
+            band(c.mode_a.band),
+            num(c.mode_b.beta),
+            num(c.mode_b.gamma),
+            band(c.mode_b.band),
+            band(c.band_ab)
+        );
+        let _ = writeln!(
+            s,
+            "estimator: window {} samples, tolerance {} mm/s²",
+            c.estimator_window,
+            num(c.estimator_tolerance)
+        );
     }
     if !r.scalars.is_empty() {
         let sc: Vec<String> = r.scalars.iter().map(|(k, v)| format!("{k}={}", num(*v))).collect();

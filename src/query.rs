@@ -25,6 +25,22 @@ pub struct Args {
     /// What to answer outside the grid: an error, or the conservative value (see docs).
     #[arg(long, value_enum, default_value_t)]
     outside: Outside,
+    /// Capture-set tables: the mode estimate whose capture set to test (AB, A or B); states
+    /// are `p1,v1,p2,v2` and, with a delay, the inputs in flight (next first).
+    #[arg(long, value_parser = ["AB", "A", "B", "ab", "a", "b"])]
+    mode: Option<String>,
+}
+
+/// One capture-set answer.
+#[derive(Serialize)]
+struct CaptureAnswer<'a> {
+    state: &'a [f64],
+    mode: &'static str,
+    inside: bool,
+    in_pre_u_low: bool,
+    in_pre_u_high: bool,
+    bad: bool,
+    in_domain: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
@@ -72,6 +88,17 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         (None, None) => bail!("give --state or --states"),
     };
     let mut out = BufWriter::new(std::io::stdout().lock());
+    if let Ok(c) = reachtab_runtime::capture::CaptureTable::from_table(&table) {
+        let Some(mode) = args.mode.as_deref().and_then(reachtab_runtime::capture::Estimate::from_name) else {
+            bail!("a capture-set table needs --mode AB, A or B");
+        };
+        let failed = capture(&c, mode, args.outside, lines, &mut out, args.format)?;
+        out.flush()?;
+        return Ok(if failed { Outcome::BadInput } else { Outcome::Success });
+    }
+    if args.mode.is_some() {
+        bail!("--mode is for capture-set tables; this is a {} table", table.kind().name());
+    }
     let any_failed = match table.axes().len() {
         1 => answer::<1>(&table, policy, lines, &mut out, args.format)?,
         2 => answer::<2>(&table, policy, lines, &mut out, args.format)?,
@@ -182,4 +209,98 @@ fn text(a: &Answer<'_>) -> String {
         s += &format!(", disturbance ({})", list(d));
     }
     s
+}
+
+/// Capture-set membership at each state (exact: computed from the state by the runtime).
+fn capture(
+    c: &reachtab_runtime::capture::CaptureTable,
+    mode: reachtab_runtime::capture::Estimate,
+    outside: Outside,
+    lines: Box<dyn Iterator<Item = std::io::Result<String>> + '_>,
+    out: &mut impl Write,
+    format: Format,
+) -> anyhow::Result<bool> {
+    let m = &c.model;
+    let mut any_failed = false;
+    let want = 4 + c.delay;
+    for (i, line) in lines.enumerate() {
+        let line = line.context("reading states")?;
+        let trimmed = line.trim();
+        if trimmed.is_empty() || trimmed.starts_with('#') {
+            continue;
+        }
+        let parsed: Result<Vec<f64>, String> = trimmed
+            .split(',')
+            .map(str::trim)
+            .enumerate()
+            .map(|(i, t)| t.parse::<f64>().map_err(|_| format!("coordinate {i} `{t}` is not a number")))
+            .collect();
+        let result = parsed.as_ref().map_err(Clone::clone).and_then(|v| {
+            if v.len() != want {
+                let what = if c.delay > 0 { format!("p1,v1,p2,v2 and {} inputs in flight", c.delay) } else { "p1,v1,p2,v2".into() };
+                return Err(format!("{} coordinates, the table takes {want}: {what}", v.len()));
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err("coordinates must be finite".into());
+            }
+            let x = [v[0], v[1], v[2], v[3]];
+            let flight = &v[4..];
+            let speeds_ok = [x[1], x[3]].iter().all(|s| (m.vmin..=m.vmax).contains(s));
+            let inputs_ok = flight.iter().all(|u| (m.u_low..=m.u_high).contains(u));
+            let in_domain = speeds_ok && inputs_ok;
+            if !in_domain && outside == Outside::Reject {
+                return Err(format!(
+                    "speeds must lie in [{}, {}] mm/s and inputs in flight in [{}, {}] mm/s² (--outside conservative answers inside)",
+                    m.vmin, m.vmax, m.u_low, m.u_high
+                ));
+            }
+            let pre = |u: f64| m.in_pre_after(x, flight, u, mode, c.timing);
+            let (lo, hi) = if in_domain { (pre(m.u_low), pre(m.u_high)) } else { (true, true) };
+            Ok((lo, hi, m.is_bad(x[0], x[2]), in_domain))
+        });
+        match result {
+            Ok((lo, hi, bad, in_domain)) => {
+                let v = parsed.as_deref().unwrap_or(&[]);
+                let a = CaptureAnswer {
+                    state: v,
+                    mode: mode.name(),
+                    inside: lo && hi,
+                    in_pre_u_low: lo,
+                    in_pre_u_high: hi,
+                    bad,
+                    in_domain,
+                };
+                match format {
+                    Format::Json => writeln!(out, "{}", serde_json::to_string(&a)?)?,
+                    Format::Text => {
+                        let state: Vec<String> = v.iter().map(|x| format!("{x}")).collect();
+                        let escape = match (lo, hi) {
+                            (true, true) => "no input held is certain to avoid the area".to_string(),
+                            (false, true) => "holding uL avoids it".into(),
+                            (true, false) => "holding uH avoids it".into(),
+                            (false, false) => "holding uL or uH avoids it".into(),
+                        };
+                        writeln!(
+                            out,
+                            "state ({}): {} the capture set of {{{}}} ({escape}){}{}",
+                            state.join(", "),
+                            if a.inside { "inside" } else { "outside" },
+                            if mode.name() == "AB" { "A,B" } else { mode.name() },
+                            if bad { ", in the bad set now" } else { "" },
+                            if in_domain { "" } else { " (outside the domain: conservative)" }
+                        )?
+                    }
+                }
+            }
+            Err(error) => {
+                any_failed = true;
+                let f = Failure { line: i + 1, state: None, error };
+                match format {
+                    Format::Json => writeln!(out, "{}", serde_json::to_string(&f)?)?,
+                    Format::Text => writeln!(out, "line {}: error: {}", f.line, f.error)?,
+                }
+            }
+        }
+    }
+    Ok(any_failed)
 }

@@ -31,6 +31,14 @@ enum Study {
     /// run collides or leaves a table (the 5D car: or overshoots its start's value by more
     /// than 1.5 position cells, or leaves its speed or turn-rate limits by more than V/10).
     Fastrack(FtArgs),
+    /// Verma & Del Vecchio's intersection: vehicle 1 at a nominal 500 mm/s under the
+    /// least-restrictive override, vehicle 2's driver in a hidden mode (accelerate or brake)
+    /// that the mode estimator narrows from its positions. Collisions are overlaps in the
+    /// conflict area at any instant (not only at samples). By default the exact override on
+    /// the swept (continuous-time) sets, delay-aware for `--delay-steps`; `--predict K` runs
+    /// the paper's K-step prediction instead, and `--sets sampled` the paper's sets. Exit code
+    /// 1 if any trial collides.
+    Intersection(crate::intersection::Args),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -141,6 +149,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     match args.study {
         Study::PursuitEvasion(a) => pursuit_evasion(a),
         Study::Fastrack(a) => fastrack(a),
+        Study::Intersection(a) => crate::intersection::run(a),
     }
 }
 
@@ -536,20 +545,20 @@ fn draw_world(
 }
 
 /// A small RGB canvas with world coordinates.
-struct Canvas {
-    w: usize,
-    h: usize,
-    rgb: Vec<u8>,
-    lo: [f64; 2],
-    scale: f64,
+pub(crate) struct Canvas {
+    pub(crate) w: usize,
+    pub(crate) h: usize,
+    pub(crate) rgb: Vec<u8>,
+    pub(crate) lo: [f64; 2],
+    pub(crate) scale: f64,
 }
 
 impl Canvas {
-    fn px(&self, p: [f64; 2]) -> (f64, f64) {
+    pub(crate) fn px(&self, p: [f64; 2]) -> (f64, f64) {
         ((p[0] - self.lo[0]) * self.scale, self.h as f64 - 1.0 - (p[1] - self.lo[1]) * self.scale)
     }
 
-    fn dot(&mut self, x: f64, y: f64, r: f64, c: [u8; 3]) {
+    pub(crate) fn dot(&mut self, x: f64, y: f64, r: f64, c: [u8; 3]) {
         let ri = r.ceil() as i64 + 1;
         for dy in -ri..=ri {
             for dx in -ri..=ri {
@@ -563,7 +572,7 @@ impl Canvas {
         }
     }
 
-    fn line(&mut self, a: [f64; 2], b: [f64; 2], width: f64, c: [u8; 3]) {
+    pub(crate) fn line(&mut self, a: [f64; 2], b: [f64; 2], width: f64, c: [u8; 3]) {
         let ((x0, y0), (x1, y1)) = (self.px(a), self.px(b));
         let n = ((x1 - x0).hypot(y1 - y0).ceil() as usize).max(1);
         for i in 0..=n {
@@ -573,7 +582,7 @@ impl Canvas {
     }
 
     /// A box filled with `c`.
-    fn rect(&mut self, lo: [f64; 2], hi: [f64; 2], c: [u8; 3]) {
+    pub(crate) fn rect(&mut self, lo: [f64; 2], hi: [f64; 2], c: [u8; 3]) {
         let ((x0, y1), (x1, y0)) = (self.px(lo), self.px(hi));
         let clamp = |v: f64, n: usize| v.round().clamp(0.0, n as f64) as usize;
         for y in clamp(y0, self.h)..clamp(y1, self.h) {
@@ -584,7 +593,7 @@ impl Canvas {
         }
     }
 
-    fn save(&self, path: &Path) -> anyhow::Result<()> {
+    pub(crate) fn save(&self, path: &Path) -> anyhow::Result<()> {
         let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.w as u32, self.h as u32);
         enc.set_color(png::ColorType::Rgb);
@@ -595,7 +604,7 @@ impl Canvas {
         Ok(())
     }
 
-    fn ring(&mut self, p: [f64; 2], r: f64, c: [u8; 3]) {
+    pub(crate) fn ring(&mut self, p: [f64; 2], r: f64, c: [u8; 3]) {
         let (x, y) = self.px(p);
         for k in 0..64 {
             let t = k as f64 / 64.0 * std::f64::consts::TAU;

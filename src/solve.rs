@@ -4,6 +4,7 @@
 use crate::Outcome;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use reachtab_precompute::capture_spec::{self, CaptureProblem};
 use reachtab_precompute::{Control, Observer, Problem, Progress, RunInfo, SolveOptions, SolveState, checkpoint};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -50,6 +51,9 @@ impl Observer for Bar {
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    if std::fs::read_to_string(&args.spec).is_ok_and(|t| capture_spec::is_capture_spec(&t)) {
+        return solve_capture(&args);
+    }
     let problem = Problem::from_file(&args.spec)?;
     let out = args.output.unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
     let ckpt = checkpoint::path_for(&out);
@@ -158,4 +162,51 @@ fn save_checkpoint(problem: &Problem, state: &SolveState, path: &Path) {
     if let Err(e) = checkpoint::write(problem, state, path) {
         eprintln!("warning: checkpoint not written: {}", crate::chain(&e));
     }
+}
+
+/// A capture-set spec: check the sets on the spec's domain, record the slice areas, write the
+/// table (membership itself is computed from the state at query time).
+fn solve_capture(args: &Args) -> anyhow::Result<Outcome> {
+    let problem = CaptureProblem::from_file(&args.spec)?;
+    if args.resume {
+        anyhow::bail!("--resume: a capture-set spec has no checkpoints (it takes well under a second)");
+    }
+    let out = args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
+    let solution = capture_spec::solve(&problem);
+    let t = &problem.table;
+    if !args.quiet {
+        let [ra, rb] = solution.reductions();
+        eprintln!(
+            "solved {}: capture sets ({} timing, {} inputs in flight), checked at {} states ({} violations) in {:.3} s",
+            problem.name,
+            t.timing.name(),
+            t.delay,
+            solution.checked,
+            solution.violations,
+            solution.wall_time_s
+        );
+        eprintln!(
+            "slice (p1, p2) at v1 = {}, v2 = {} mm/s over [{}, {}] mm: area {{A,B}} {:.3} m², {{A}} {:.3} m² (-{:.0}%), {{B}} {:.3} m² (-{:.0}%)",
+            problem.slice_speeds[0],
+            problem.slice_speeds[1],
+            problem.position[0],
+            problem.position[1],
+            solution.areas[0],
+            solution.areas[1],
+            100.0 * ra,
+            solution.areas[2],
+            100.0 * rb
+        );
+    }
+    if solution.violations > 0 {
+        eprintln!("error: {} not written: {} states violate nesting", out.display(), solution.violations);
+        return Ok(Outcome::Shortfall);
+    }
+    capture_spec::table_builder(&problem, &solution)
+        .and_then(|b| b.write(&out))
+        .map_err(|e| anyhow::Error::new(e).context(format!("writing {}", out.display())))?;
+    if !args.quiet {
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(Outcome::Success)
 }

@@ -544,3 +544,112 @@ fn simulate_fastrack_plans_around_inflated_obstacles_without_collisions() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("tracking_error_bound"), "{}", stderr(&o));
 }
+
+#[test]
+fn intersection_specs_solve_inspect_query_and_simulate() {
+    let dir = Dir::new("ix");
+    let t = dir.path("ix.rtab");
+    let ts = t.to_str().unwrap();
+    let o = run(&["solve", "specs/intersection_delay3.toml", "-o", ts]);
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("0 violations"), "{}", stderr(&o));
+    let (o, v) = inspect_json(&t);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(v["kind"], "capture_set");
+    assert_eq!(v["capture"]["timing"], "swept");
+    assert_eq!(v["capture"]["delay_steps"], 3);
+    assert_eq!(v["capture"]["mode_b"]["band"][1].as_f64().unwrap(), -282.7 + 3.0 * 106.6);
+    assert_eq!(v["axes"].as_array().unwrap().len(), 7);
+    let (ab, a, b) = (
+        v["scalars"]["area_ab"].as_f64().unwrap(),
+        v["scalars"]["area_a"].as_f64().unwrap(),
+        v["scalars"]["area_b"].as_f64().unwrap(),
+    );
+    assert!(a < ab && b < ab && b > 0.0, "{ab} {a} {b}");
+
+    // Query: the state carries the 3 inputs in flight. Both 250 mm before the area at
+    // 500 mm/s: inside for every estimate; far apart: outside.
+    for mode in ["AB", "A", "B"] {
+        let o = run(&["query", ts, "--mode", mode, "--state=-250,500,-250,500,0,0,0", "--format", "json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let q: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(q["inside"], true, "{mode}: {q}");
+    }
+    let o = run(&["query", ts, "--mode", "AB", "--state=-2000,500,-100,1000,0,0,0"]);
+    assert!(stdout(&o).contains("outside"), "{}", stdout(&o));
+    // Wrong arity, speeds out of range, no mode, unknown mode: exit 2 with a message.
+    for (args, want) in [
+        (&["--mode", "A", "--state=-250,500,-250,500"][..], "inputs in flight"),
+        (&["--mode", "A", "--state=-250,50,-250,500,0,0,0"][..], "speeds must lie"),
+        (&["--state=-250,500,-250,500,0,0,0"][..], "needs --mode"),
+        (&["--mode", "C", "--state=-250,500,-250,500,0,0,0"][..], "invalid value 'C'"),
+    ] {
+        let o = run(&[&["query", ts][..], args].concat());
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let all = stdout(&o) + &stderr(&o);
+        assert!(all.contains(want), "{args:?}: {all}");
+    }
+
+    // The closed loop with the table's delay: JSON fields, zero collisions, a picture.
+    let png = dir.path("ix.png");
+    let o = run(&[
+        "simulate",
+        "intersection",
+        "--table",
+        ts,
+        "--trials",
+        "300",
+        "--seed",
+        "2",
+        "--format",
+        "json",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in [
+        "trials",
+        "collisions",
+        "capture_entries",
+        "overrides",
+        "estimated_A",
+        "estimated_B",
+        "estimated_AB",
+        "wrong_estimates",
+    ] {
+        assert!(j[key].is_number(), "{key} in {j}");
+    }
+    assert_eq!(j["trials"], 300);
+    assert_eq!(j["collisions"], 0);
+    assert_eq!(j["delay_steps"], 3);
+    assert_eq!(j["sets"], "swept");
+    assert!(j["overrides"].as_u64().unwrap() > 0, "{j}");
+    assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    // The paper's rule with 1-step prediction under the same delay collides: exit 1.
+    let o = run(&["simulate", "intersection", "--table", ts, "--trials", "300", "--predict", "1"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(stdout(&o).contains("1-step prediction, delay 3"), "{}", stdout(&o));
+
+    // Bad specs: clear errors naming the key.
+    let shipped = include_str!("../specs/intersection.toml");
+    for (from, to, want) in [
+        ("input = [-400.0, 400.0]", "input = [400.0, 400.0]", "intersection.input"),
+        ("speed = [350.0, 1100.0]", "speed = [1100.0, 350.0]", "intersection.speed"),
+        ("[intersection.modes.B]", "[intersection.modes.C]", "unknown field `C`"),
+        ("timing = \"sampled\"", "timing = \"later\"", "intersection.timing"),
+    ] {
+        let spec = shipped.replace(from, to);
+        assert_ne!(spec, shipped, "{from}");
+        let p = dir.path("bad.toml");
+        std::fs::write(&p, spec).unwrap();
+        let o = run(&["solve", p.to_str().unwrap(), "-o", dir.path("bad.rtab").to_str().unwrap()]);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(2), "{from}");
+        assert!(stderr(&o).contains(want), "{from}: {}", stderr(&o));
+        assert!(!dir.path("bad.rtab").exists());
+    }
+}

@@ -128,6 +128,8 @@ pub struct Trace {
     pub estimates: Vec<Estimate>,
     /// Whether the override replaced the nominal input there.
     pub overridden: Vec<bool>,
+    /// The inputs in flight there (the first `delay`).
+    pub in_flight: Vec<[f64; crate::intersection::MAX_DELAY]>,
     /// The driver's true mode.
     pub mode: Estimate,
     /// Whether the trial collided (continuous time).
@@ -182,9 +184,28 @@ fn inside_times(p: f64, v: f64, lo: f64, hi: f64, dt: f64) -> Option<(f64, f64)>
     (a <= b).then_some((a, b))
 }
 
-/// How far outside its bad interval a vehicle is at `p` (negative inside).
-fn outside(p: f64, b: [f64; 2]) -> f64 {
-    (b[0] - p).max(p - b[1])
+/// The smallest, over the step from `x` (each vehicle at its speed), of the larger of the two
+/// vehicles' distances outside their bad intervals (negative: both inside, that deep). Each
+/// distance `max(lo - p(t), p(t) - hi)` is the larger of two lines in `t`, so their maximum is
+/// convex and piecewise linear: its minimum over the step is at an end of the step or where
+/// two of the four lines cross.
+fn step_clearance(m: &Intersection, x: [f64; 4]) -> f64 {
+    let [p1, v1, p2, v2] = x;
+    // Lines a + b t.
+    let lines = [(m.bad[0][0] - p1, -v1), (p1 - m.bad[0][1], v1), (m.bad[1][0] - p2, -v2), (p2 - m.bad[1][1], v2)];
+    let f = |t: f64| lines.iter().map(|&(a, b)| a + b * t).fold(f64::NEG_INFINITY, f64::max);
+    let mut best = f(0.0).min(f(m.dt));
+    for (i, &(a0, b0)) in lines.iter().enumerate() {
+        for &(a1, b1) in &lines[i + 1..] {
+            if b0 != b1 {
+                let t = (a1 - a0) / (b0 - b1);
+                if (0.0..=m.dt).contains(&t) {
+                    best = best.min(f(t));
+                }
+            }
+        }
+    }
+    best
 }
 
 /// Runs one trial; `trace` collects the picture's data.
@@ -215,6 +236,10 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
         let e = est.push(m, p2);
         if ov.in_capture(x, e) {
             entered = true;
+        }
+        let mut flight_before = [0.0; crate::intersection::MAX_DELAY];
+        for (dst, src) in flight_before.iter_mut().zip(ov.in_flight()) {
+            *dst = *src;
         }
         let d = ov.decide(x, e, nominal(v1));
         if d.overridden {
@@ -250,6 +275,11 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
             t.states.push(x);
             t.estimates.push(e);
             t.overridden.push(d.overridden);
+            let mut f = [0.0; crate::intersection::MAX_DELAY];
+            for (dst, src) in f.iter_mut().zip(flight_before.iter()) {
+                *dst = *src;
+            }
+            t.in_flight.push(f);
         }
         // Collision in continuous time over this step, and at the sample.
         if m.is_bad(p1, p2) {
@@ -261,19 +291,7 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
         {
             collided = true;
         }
-        // Clearance at the sample and at the step's end (the pair's max is piecewise linear in
-        // time with kinks where each crosses an end of its interval: those instants too).
-        let mut times = [0.0, m.dt, 0.0, 0.0, 0.0, 0.0];
-        for (k, (p, v, end)) in
-            [(p1, v1, m.bad[0][0]), (p1, v1, m.bad[0][1]), (p2, v2, m.bad[1][0]), (p2, v2, m.bad[1][1])]
-                .into_iter()
-                .enumerate()
-        {
-            times[2 + k] = ((end - p) / v).clamp(0.0, m.dt);
-        }
-        for t in times {
-            clearance = clearance.min(outside(p1 + t * v1, m.bad[0]).max(outside(p2 + t * v2, m.bad[1])));
-        }
+        clearance = clearance.min(step_clearance(m, [p1, v1, p2, v2]));
         (p1, v1) = m.step(p1, v1, d.applied);
         (p2, v2) = m.step(p2, v2, a2);
         samples += 1;
@@ -313,21 +331,38 @@ pub fn run_study(cfg: &StudyConfig) -> Result<Report, StudyError> {
 /// Runs trial `i` alone and returns its trace.
 pub fn trace_trial(cfg: &StudyConfig, i: usize) -> Result<Trace, StudyError> {
     let mut report = Report { min_clearance: f64::INFINITY, ..Report::default() };
-    let mut t = Trace { states: vec![], estimates: vec![], overridden: vec![], mode: Estimate::AB, collided: false };
+    let mut t = Trace {
+        states: vec![],
+        estimates: vec![],
+        overridden: vec![],
+        in_flight: vec![],
+        mode: Estimate::AB,
+        collided: false,
+    };
     trial(cfg, i, &mut report, Some(&mut t))?;
     Ok(t)
 }
 
-/// Area (m²) of the capture set's `(p1, p2)` slice at speeds `(v1, v2)` over `[lo, hi]²` (mm),
-/// counted on square cells of `cell` mm at their centres.
-pub fn slice_area(m: &Intersection, e: Estimate, timing: Timing, speeds: [f64; 2], lo: f64, hi: f64, cell: f64) -> f64 {
+/// Area (m²) of the capture set's `(p1, p2)` slice at speeds `(v1, v2)` with `in_flight`
+/// inputs over `[lo, hi]²` (mm), counted on square cells of `cell` mm at their centres.
+#[allow(clippy::too_many_arguments)]
+pub fn slice_area(
+    m: &Intersection,
+    e: Estimate,
+    timing: Timing,
+    speeds: [f64; 2],
+    in_flight: &[f64],
+    lo: f64,
+    hi: f64,
+    cell: f64,
+) -> f64 {
     let n = ((hi - lo) / cell).round() as usize;
     let mut inside = 0usize;
     for i in 0..n {
         let p1 = lo + (i as f64 + 0.5) * cell;
         for j in 0..n {
             let p2 = lo + (j as f64 + 0.5) * cell;
-            inside += usize::from(m.in_capture_after([p1, speeds[0], p2, speeds[1]], &[], e, timing));
+            inside += usize::from(m.in_capture_after([p1, speeds[0], p2, speeds[1]], in_flight, e, timing));
         }
     }
     inside as f64 * cell * cell * 1e-6

@@ -372,6 +372,11 @@ fn split_key(key: &str) -> Vec<KeyPart<'_>> {
 
 /// Parses spec text. `path` is only used in messages.
 pub fn parse(text: &str, path: Option<&Path>) -> Result<SpecFile, SpecError> {
+    parse_as(text, path)
+}
+
+/// Parses spec text into any spec structure, with the same error positions as [`parse`].
+pub(crate) fn parse_as<T: serde::de::DeserializeOwned>(text: &str, path: Option<&Path>) -> Result<T, SpecError> {
     toml::from_str(text).map_err(|e: toml::de::Error| {
         let mut line = e.span().and_then(|s| text.get(..s.start)).map(|pre| pre.matches('\n').count() + 1);
         // Inside tagged tables (shapes) serde reports the table's span, not the key's: find the

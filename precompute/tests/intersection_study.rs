@@ -44,6 +44,8 @@ fn sample_time_sets_let_the_vehicles_overlap_between_samples() {
     let r = study(Timing::Sampled, Rule::Exact, 0, Driver::Mix);
     assert_eq!(r.sample_collisions, 0, "{r:?}");
     assert!(r.collisions >= 100, "{r:?}");
+    // Real overlaps, not touching: both vehicles well inside the area at once.
+    assert!(r.min_clearance < -20.0, "{r:?}");
 }
 
 #[test]

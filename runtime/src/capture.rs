@@ -2,8 +2,10 @@
 //! computation of the paper. No allocation and no table lookup: the sequences are advanced from
 //! the state itself, at most `(hi - p) / (dT vmin) + 1` steps per vehicle (72 from 2 m before
 //! the area with the paper's numbers), so membership is exact at every state, not only at
-//! grid nodes. (The estimator, the override map and the tables that record these parameters
-//! build on it: issue #6.)
+//! grid nodes. On it build the swept ([`Timing::Swept`]) and delay-aware sets
+//! ([`Intersection::in_capture_after`]), the [`ModeEstimator`], the least-restrictive
+//! [`Override`], and [`CaptureTable`], which reads the parameters a capture-set table records
+//! (docs/intersection.md).
 //!
 //! Two vehicles approach a shared conflict area along their own paths; `p_i` is measured
 //! along path `i` from the start of the shared section, so the bad set is

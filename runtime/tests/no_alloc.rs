@@ -331,3 +331,46 @@ fn capture_set_membership_and_the_mode_estimator_allocate_nothing() {
     assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "membership or the estimator allocated");
     assert!(inside > 100 && inside < total - 100, "both answers exercised: {inside} of {total}");
 }
+
+#[test]
+fn the_capture_override_and_table_view_allocate_nothing() {
+    use reachtab_runtime::capture::{CaptureTable, Estimate, Intersection, Override, Rule, Timing};
+    let m = Intersection::paper();
+    let c = CaptureTable { model: m, timing: Timing::Swept, delay: 3, window: 20, tolerance: 1e-6 };
+    let table_bytes = {
+        let axes = [reachtab_tables::Axis::bounded(-3000.0, 500.0, 2); 4];
+        let b =
+            reachtab_tables::TableBuilder::new(reachtab_tables::TableKind::CaptureSet, &axes).model(0, &c.to_params());
+        b.build().unwrap()
+    };
+    COUNTED.with(|k| k.set(true));
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let table = reachtab_runtime::Table::from_bytes(&table_bytes).unwrap();
+    let read = CaptureTable::from_table(&table).unwrap();
+    assert_eq!(read, c);
+    let mut est = read.estimator::<22>().unwrap();
+    let mut ovs = [
+        read.exact_override(0.0).unwrap(),
+        Override::new(m, Timing::Swept, Rule::Predict { steps: 3 }, 1, 0.0).unwrap(),
+    ];
+    let (mut overridden, mut total) = (0usize, 0usize);
+    for i in 0..5_000u32 {
+        let t = f64::from(i);
+        let x = [
+            -2000.0 + (t * 7.3) % 2600.0,
+            350.0 + (t * 3.1) % 750.0,
+            -2000.0 + (t * 11.7) % 2600.0,
+            350.0 + (t * 5.9) % 750.0,
+        ];
+        let e = est.push(&m, x[2]);
+        for ov in &mut ovs {
+            let d = ov.decide(x, e, 100.0);
+            overridden += usize::from(d.overridden);
+            total += 1;
+            std::hint::black_box(ov.in_capture(x, e));
+        }
+        std::hint::black_box(read.in_capture(x, &[0.0, 0.0, 0.0], Estimate::AB));
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "the override or the table view allocated");
+    assert!(overridden > 100 && overridden < total - 100, "both decisions exercised: {overridden} of {total}");
+}
