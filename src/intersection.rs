@@ -66,7 +66,8 @@ pub struct Args {
     /// Draw one trial over the (p1, p2) slices of C{A,B}, C{A} and C{B} (left to right) at the
     /// speeds and inputs in flight of its first override (or its start): capture set light
     /// red, bad set dark grey, the trajectory black (orange where overridden), its start a
-    /// ring, the sample where the estimate narrowed a blue dot, a collision a red dot.
+    /// ring, the sample where the estimate narrowed a blue dot, the first instant of overlap
+    /// a red dot.
     #[arg(long)]
     png: Option<PathBuf>,
     /// Which trial to draw [default: the first with an override].
@@ -121,13 +122,19 @@ const SLICE: [f64; 2] = [600.0, 600.0];
 const DOMAIN: [f64; 2] = [-3000.0, 500.0];
 
 pub fn run(a: Args) -> anyhow::Result<Outcome> {
-    let (model, timing, delay) = match &a.table {
+    let (model, timing, delay, tolerance) = match &a.table {
         Some(path) => {
             let file = TableFile::open(path)?;
             let c = CaptureTable::from_table(&file.table()).with_context(|| format!("{}", path.display()))?;
-            (c.model, c.timing, c.delay)
+            anyhow::ensure!(
+                c.window + 2 == reachtab_precompute::intersection_study::WINDOW_POSITIONS,
+                "{}: the study's estimator has the paper's window of 20 samples, the table {}",
+                path.display(),
+                c.window
+            );
+            (c.model, c.timing, c.delay, c.tolerance)
         }
-        None => (Intersection::paper(), Timing::Swept, 0),
+        None => (Intersection::paper(), Timing::Swept, 0, 1e-6),
     };
     let timing = match a.sets {
         Some(SetsArg::Sampled) => Timing::Sampled,
@@ -169,7 +176,7 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
         seed: a.seed,
         nominal_speed: a.nominal_speed,
         driver,
-        ..StudyConfig::paper(a.trials, a.seed)
+        tolerance,
     };
     let started = Instant::now();
     let r = run_study(&cfg).map_err(anyhow::Error::msg)?;
@@ -251,7 +258,8 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
                 r.estimated_a, r.estimated_b, r.estimated_ab, r.wrong_estimates, r.faults
             );
             println!(
-                "  (p1, p2) slice at v1 = v2 = 600 mm/s over [-3000, 500]²: C{{A,B}} {:.3} m², C{{A}} {:.3} m² (-{:.0}%), C{{B}} {:.3} m² (-{:.0}%)",
+                "  (p1, p2) slice at v1 = v2 = 600 mm/s{} over [-3000, 500]²: C{{A,B}} {:.3} m², C{{A}} {:.3} m² (-{:.0}%), C{{B}} {:.3} m² (-{:.0}%)",
+                if delay > 0 { ", zero inputs in flight," } else { "" },
                 areas[0],
                 areas[1],
                 100.0 * reduction(areas[1]),
@@ -318,10 +326,8 @@ fn draw(m: &Intersection, timing: Timing, delay: usize, t: &Trace, path: &Path) 
             let (x, y) = c.px([t.states[s][0] + dx, t.states[s][2]]);
             c.dot(x, y, 5.0, [33, 102, 172]);
         }
-        if t.collided
-            && let Some(s) = t.states.iter().position(|x| m.is_bad(x[0], x[2]))
-        {
-            let (x, y) = c.px([t.states[s][0] + dx, t.states[s][2]]);
+        if let Some(q) = t.collision {
+            let (x, y) = c.px([q[0] + dx, q[1]]);
             c.dot(x, y, 7.0, [215, 48, 39]);
         }
     }

@@ -88,7 +88,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         (None, None) => bail!("give --state or --states"),
     };
     let mut out = BufWriter::new(std::io::stdout().lock());
-    if let Ok(c) = reachtab_runtime::capture::CaptureTable::from_table(&table) {
+    if table.kind() == reachtab_runtime::TableKind::CaptureSet {
+        let c = reachtab_runtime::capture::CaptureTable::from_table(&table)
+            .with_context(|| format!("{}", args.table.display()))?;
         let Some(mode) = args.mode.as_deref().and_then(reachtab_runtime::capture::Estimate::from_name) else {
             bail!("a capture-set table needs --mode AB, A or B");
         };

@@ -88,6 +88,10 @@ struct FtArgs {
     /// Which run to draw.
     #[arg(long, default_value_t = 0)]
     png_run: usize,
+    /// The 5D car: the open-space study (worst-case planner turns, no world) instead of
+    /// planning through worlds.
+    #[arg(long)]
+    open_space: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -217,7 +221,10 @@ fn pursuit_evasion(a: PeArgs) -> anyhow::Result<Outcome> {
 fn fastrack_car(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Result<Outcome> {
     use reachtab_precompute::car_study::run_car_study;
     use reachtab_precompute::tracking_study::{Adversary, StudyConfig};
-    anyhow::ensure!(a.png.is_none(), "--png: the 5D car's study has no world to draw yet");
+    if !a.open_space {
+        return fastrack_car_world(a, table);
+    }
+    anyhow::ensure!(a.png.is_none(), "--png: the open-space study has no world to draw (leave out --open-space)");
     let cfg = StudyConfig {
         runs: a.runs,
         seed: a.seed,
@@ -273,6 +280,37 @@ fn fastrack_car(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Resu
     Ok(if r.left_grid == 0 && r.max_excess <= 1.5 * cell && limits { Outcome::Success } else { Outcome::Shortfall })
 }
 
+/// The 5D car planning through random worlds behind a Dubins planner.
+fn fastrack_car_world(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Result<Outcome> {
+    use reachtab_precompute::car_world::{CarWorldConfig, run_car_worlds};
+    use reachtab_precompute::fastrack_world::{Disturbance, RunTrace};
+    let cfg = CarWorldConfig {
+        runs: a.runs,
+        seed: a.seed,
+        disturbance: match a.adversary {
+            AdversaryArg::Optimal => Disturbance::Optimal,
+            AdversaryArg::Random => Disturbance::Random,
+        },
+        obstacles: a.obstacles.unwrap_or(8),
+        margin: a.margin,
+        ..CarWorldConfig::default()
+    };
+    let mut trace = RunTrace::default();
+    let t0 = Instant::now();
+    let report = run_car_worlds(table, &cfg, a.png.as_ref().map(|_| (a.png_run, &mut trace)))
+        .with_context(|| format!("{}", a.table.display()))?;
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(png) = &a.png {
+        draw_world(&trace, report.level, report.teb, png)?;
+    }
+    let title = format!(
+        "fastrack (5D car behind a Dubins planner): {} runs in {:.0} x {:.0} m worlds with {} boxes, {:?} disturbance",
+        report.runs, cfg.size[0], cfg.size[1], cfg.obstacles, cfg.disturbance
+    );
+    print_world_report(&report, &title, a.format, wall);
+    Ok(if report.collisions == 0 && report.left_table == 0 { Outcome::Success } else { Outcome::Shortfall })
+}
+
 fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
     use reachtab_precompute::fastrack_world::{Disturbance, RunTrace, WorldConfig, run_worlds};
     anyhow::ensure!(a.runs > 0, "--runs must be at least 1");
@@ -318,7 +356,22 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
     if let Some(png) = &a.png {
         draw_world(&trace, report.level, report.teb, png)?;
     }
-    match a.format {
+    let title = format!(
+        "fastrack: {} runs in {:.0} x {:.0} m worlds with {} boxes, {:?} disturbance",
+        report.runs, cfg.size[0], cfg.size[1], cfg.obstacles, cfg.disturbance
+    );
+    print_world_report(&report, &title, a.format, wall);
+    Ok(if report.collisions == 0 && report.left_table == 0 { Outcome::Success } else { Outcome::Shortfall })
+}
+
+/// A 2D planning study's report (the Dubins car's and the 5D car's).
+fn print_world_report(
+    report: &reachtab_precompute::fastrack_world::WorldReport,
+    title: &str,
+    format: Format,
+    wall: f64,
+) {
+    match format {
         Format::Json => println!(
             "{}",
             serde_json::json!({
@@ -336,10 +389,7 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
             })
         ),
         Format::Text => {
-            println!(
-                "fastrack: {} runs in {:.0} x {:.0} m worlds with {} boxes, {:?} disturbance",
-                report.runs, cfg.size[0], cfg.size[1], cfg.obstacles, cfg.disturbance
-            );
+            println!("{title}");
             println!("  collisions           {}", report.collisions);
             println!("  goals reached        {} (mean {:.1} s)", report.goals_reached, report.mean_time_to_goal);
             println!("  max tracking error   {:.4} m", report.max_tracking_error);
@@ -355,7 +405,6 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
             );
         }
     }
-    Ok(if report.collisions == 0 && report.left_table == 0 { Outcome::Success } else { Outcome::Shortfall })
 }
 
 /// The last lines of a planning study's text report (2D and 3D alike).

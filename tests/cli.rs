@@ -577,7 +577,7 @@ fn intersection_specs_solve_inspect_query_and_simulate() {
         assert_eq!(q["inside"], true, "{mode}: {q}");
     }
     let o = run(&["query", ts, "--mode", "AB", "--state=-2000,500,-100,1000,0,0,0"]);
-    assert!(stdout(&o).contains("outside"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("outside the capture set"), "{}", stdout(&o));
     // Wrong arity, speeds out of range, no mode, unknown mode: exit 2 with a message.
     for (args, want) in [
         (&["--mode", "A", "--state=-250,500,-250,500"][..], "inputs in flight"),

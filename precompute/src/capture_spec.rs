@@ -224,6 +224,20 @@ impl CaptureProblem {
         if !(c.cell.is_finite() && c.cell > 0.0) || (c.position[1] - c.position[0]) / c.cell > 4000.0 {
             return Err(err("check.cell", "positive, at most 4000 cells across check.position".into()));
         }
+        if !(1..=10_000_000).contains(&c.samples) {
+            return Err(err("check.samples", "1 to 10 000 000 random states".into()));
+        }
+        // Every checked state within the membership test's reach (MAX_STEPS samples).
+        let reach = crate::intersection::MAX_STEPS as f64 * model.dt * model.vmin;
+        if model.bad[0][1].max(model.bad[1][1]) - c.position[0] > 0.5 * reach {
+            return Err(err(
+                "check.position",
+                format!(
+                    "starts more than {:.0} mm before the area's end: beyond half the membership test's reach",
+                    0.5 * reach
+                ),
+            ));
+        }
         let name = f
             .name
             .clone()

@@ -50,8 +50,9 @@ fn envelope(table: &Table<'_>) -> Option<(f64, f64, f64)> {
     ))
 }
 
-/// World dynamics of car `c = (x, y, θ, v, ω)` and planner `p = (x̂, ŷ, θ̂)`.
-fn world(
+/// World dynamics of car `c = (x, y, θ, v, ω)` and planner `p = (x̂, ŷ, θ̂)`: car inputs `u`,
+/// planner turn rate `w`, disturbances `d` (position in the planner's frame, then dv, dω).
+pub(crate) fn world_rates(
     m: &DynamicCarRelative<f64>,
     c: &[f64; 5],
     p: &[f64; 3],
@@ -150,7 +151,7 @@ pub fn run_car_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<CarReport, 
                 // Car and planner as one 8-state system.
                 let both: [f64; 8] = std::array::from_fn(|i| if i < 5 { c[i] } else { p[i - 5] });
                 let next = rk4_step(&both, h, |s| {
-                    let (fc, fp) = world(&m, &[s[0], s[1], s[2], s[3], s[4]], &[s[5], s[6], s[7]], u, w, d);
+                    let (fc, fp) = world_rates(&m, &[s[0], s[1], s[2], s[3], s[4]], &[s[5], s[6], s[7]], u, w, d);
                     std::array::from_fn(|i| if i < 5 { fc[i] } else { fp[i - 5] })
                 });
                 c = [next[0], next[1], next[2], next[3], next[4]];

@@ -134,6 +134,8 @@ pub struct Trace {
     pub mode: Estimate,
     /// Whether the trial collided (continuous time).
     pub collided: bool,
+    /// `(p1, p2)` at the first instant of overlap.
+    pub collision: Option<[f64; 2]>,
 }
 
 /// Why a study cannot run.
@@ -229,6 +231,7 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
     let [mut p1, mut v1, mut p2, mut v2] = x0;
     let (mut collided, mut sample_hit, mut entered, mut was_over, mut any_over) = (false, false, false, false, false);
     let mut clearance = f64::INFINITY;
+    let mut first_overlap = None;
     let mut samples = 0usize;
     // Until both are through (or 60 s): the estimator sees its window in every trial.
     while (p1 <= m.bad[0][1] || p2 <= m.bad[1][1]) && samples < 600 {
@@ -289,6 +292,10 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
             (inside_times(p1, v1, m.bad[0][0], m.bad[0][1], m.dt), inside_times(p2, v2, m.bad[1][0], m.bad[1][1], m.dt))
             && a.0.max(b.0) <= a.1.min(b.1)
         {
+            if !collided {
+                let t = a.0.max(b.0);
+                first_overlap = Some([p1 + t * v1, p2 + t * v2]);
+            }
             collided = true;
         }
         clearance = clearance.min(step_clearance(m, [p1, v1, p2, v2]));
@@ -314,13 +321,14 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
     if let Some(t) = trace {
         t.mode = truth;
         t.collided = collided;
+        t.collision = first_overlap;
     }
     Ok(())
 }
 
 /// Runs the study.
 pub fn run_study(cfg: &StudyConfig) -> Result<Report, StudyError> {
-    cfg.model.validate().map_err(|e| StudyError(e.to_string()))?;
+    check(cfg)?;
     let mut report = Report { min_clearance: f64::INFINITY, ..Report::default() };
     for i in 0..cfg.trials {
         trial(cfg, i, &mut report, None)?;
@@ -328,8 +336,24 @@ pub fn run_study(cfg: &StudyConfig) -> Result<Report, StudyError> {
     Ok(report)
 }
 
+fn check(cfg: &StudyConfig) -> Result<(), StudyError> {
+    let m = &cfg.model;
+    m.validate().map_err(|e| StudyError(e.to_string()))?;
+    if cfg.delay > crate::intersection::MAX_DELAY {
+        return Err(StudyError(format!("delay {}: at most {}", cfg.delay, crate::intersection::MAX_DELAY)));
+    }
+    if !(cfg.nominal_speed.is_finite() && (m.vmin..=m.vmax).contains(&cfg.nominal_speed)) {
+        return Err(StudyError(format!("nominal speed {} outside [{}, {}]", cfg.nominal_speed, m.vmin, m.vmax)));
+    }
+    if !(cfg.tolerance.is_finite() && cfg.tolerance >= 0.0) {
+        return Err(StudyError("estimator tolerance must be finite and >= 0".into()));
+    }
+    Ok(())
+}
+
 /// Runs trial `i` alone and returns its trace.
 pub fn trace_trial(cfg: &StudyConfig, i: usize) -> Result<Trace, StudyError> {
+    check(cfg)?;
     let mut report = Report { min_clearance: f64::INFINITY, ..Report::default() };
     let mut t = Trace {
         states: vec![],
@@ -338,6 +362,7 @@ pub fn trace_trial(cfg: &StudyConfig, i: usize) -> Result<Trace, StudyError> {
         in_flight: vec![],
         mode: Estimate::AB,
         collided: false,
+        collision: None,
     };
     trial(cfg, i, &mut report, Some(&mut t))?;
     Ok(t)

@@ -6,6 +6,7 @@
 
 pub mod capture_spec;
 pub mod car_study;
+pub mod car_world;
 pub mod checkpoint;
 pub mod fastrack_world;
 pub mod grid;

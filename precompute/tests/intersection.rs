@@ -267,6 +267,31 @@ fn the_estimator_keeps_band_edges_and_flags_impossible_drivers() {
     // Faster than either mode allows: flagged, estimate kept at {A, B}.
     let (e, fault, _) = run(1500.0, 1e-9);
     assert_eq!((e, fault), (Estimate::AB, true));
+    // A narrowed estimate contradicted later (an accelerating driver who then brakes hard):
+    // a fault, and the estimate falls back to {A, B} for good.
+    let mut est = ModeEstimator::<5>::new(1e-9);
+    let (mut p, mut v) = (-800.0, 400.0);
+    for k in 0..12 {
+        let a = if k < 5 { 500.0 } else { -600.0 };
+        let e = est.push(&m, p);
+        if k == 4 {
+            assert_eq!(e, Estimate::A);
+        }
+        (p, v) = m.step(p, v, a);
+    }
+    assert_eq!((est.estimate(), est.fault()), (Estimate::AB, true));
+    // Positions far from the area (a wild measurement) and speeds <= 0 are answered inside,
+    // promptly: never optimistic, never a long loop.
+    for x in [[-1e18, 500.0, -1e18, 500.0], [-1e9, 350.0, -1e9, 350.0], [510.0, -200.0, 250.0, 600.0]] {
+        for e in Estimate::ALL {
+            assert!(m.in_capture(x, e), "{x:?}");
+            for t in [Timing::Sampled, Timing::Swept] {
+                assert!(m.in_pre_after(x, &[], m.u_low, e, t) && m.in_pre_after(x, &[], m.u_high, e, t), "{x:?}");
+            }
+        }
+    }
+    // Within reach (MAX_STEPS samples) a far state is still answered exactly: outside.
+    assert!(!m.in_capture([-100_000.0, 500.0, -250.0, 500.0], Estimate::AB));
     // Before the window is full there is no estimate.
     let mut est = ModeEstimator::<22>::new(0.0);
     for k in 0..21 {
@@ -383,4 +408,29 @@ fn one_step_on_the_remaining_sequence_stays_outside() {
         }
     }
     assert!(checked > 10_000, "{checked}");
+}
+
+#[test]
+fn the_override_applies_each_command_delay_samples_later() {
+    use reachtab_precompute::intersection::{Override, Rule};
+    let m = Intersection::paper();
+    // With vehicle 2 through the area every nominal input passes: the applied inputs are the initial one
+    // for `delay` samples, then the commands in order.
+    for delay in 0..=3 {
+        let mut ov = Override::new(m, Timing::Swept, Rule::Exact, delay, 7.0).unwrap();
+        let x = [-3000.0, 500.0, 600.0, 500.0]; // vehicle 2 already through
+        let mut applied = Vec::new();
+        for k in 0..8 {
+            let d = ov.decide(x, Estimate::AB, 10.0 * k as f64);
+            assert!(!d.overridden && d.commanded == 10.0 * k as f64, "{d:?}");
+            applied.push(d.applied);
+        }
+        let want: Vec<f64> = (0..8).map(|k| if k < delay { 7.0 } else { 10.0 * (k - delay) as f64 }).collect();
+        assert_eq!(applied, want, "delay {delay}");
+        assert_eq!(ov.in_flight().len(), delay);
+    }
+    // Bad settings are refused.
+    assert!(Override::new(m, Timing::Swept, Rule::Exact, 9, 0.0).is_err());
+    assert!(Override::new(m, Timing::Swept, Rule::Predict { steps: 0 }, 0, 0.0).is_err());
+    assert!(Override::new(m, Timing::Swept, Rule::Exact, 0, f64::NAN).is_err());
 }

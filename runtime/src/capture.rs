@@ -40,6 +40,11 @@
 //! step moves a vehicle by at least `dT vmin > 0`, so the sequences strictly decrease and the
 //! search over `k` stops once `U1^k < p1` or `U2^k < p2`.
 
+/// The most samples the membership test advances the sequences; a state that would need more
+/// (a vehicle more than `MAX_STEPS dT vmin` before the end of the area: 350 m with the paper's
+/// numbers) is answered inside, so a wild measurement cannot make a query run long.
+pub const MAX_STEPS: usize = 10_000;
+
 /// The mode estimate of vehicle 2.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Estimate {
@@ -231,8 +236,9 @@ impl Intersection {
     /// anywhere in the band of `estimate`, they can be in the bad set at the same sample (the
     /// paper's set: [`Timing::Sampled`], no inputs in flight).
     ///
-    /// Speeds are meant to lie in `[vmin, vmax]`; one outside is used for the first step and
-    /// clamped after it, as the update does. A state with a non-finite coordinate is answered
+    /// Speeds are meant to lie in `[vmin, vmax]`; a positive one outside is used for the first
+    /// step and clamped after it, as the update does. A state with a non-finite coordinate or
+    /// a speed <= 0, or one farther than [`MAX_STEPS`] samples from the area, is answered
     /// `true` (never optimistic).
     pub fn in_pre(&self, x: [f64; 4], u: f64, estimate: Estimate) -> bool {
         self.in_pre_after(x, &[], u, estimate, Timing::Sampled)
@@ -252,6 +258,11 @@ impl Intersection {
         if x.iter().any(|c| !c.is_finite()) || !hold.is_finite() || first.iter().any(|u| !u.is_finite()) {
             return true;
         }
+        // The stopping rule needs displacements that grow every step: a speed <= 0 (outside
+        // the model) is answered inside, never optimistic.
+        if x[1] <= 0.0 || x[3] <= 0.0 {
+            return true;
+        }
         let [amin, amax] = self.band(estimate);
         let [[lo1, hi1], [lo2, hi2]] = self.bad;
         let [p1, v1_0, p2, v2_0] = x;
@@ -261,8 +272,7 @@ impl Intersection {
         let (mut s1, mut v1) = (0.0, v1_0);
         let (mut s2lo, mut w_lo) = (0.0, v2_0);
         let (mut s2hi, mut w_hi) = (0.0, v2_0);
-        let mut k = 0usize;
-        loop {
+        for k in 0..MAX_STEPS {
             // U1^k = hi1 - S1^k < p1 or U2^k = hi2 - S2^k(amin) < p2: no later step can meet.
             if hi1 - s1 < p1 || hi2 - s2lo < p2 {
                 return false;
@@ -277,8 +287,9 @@ impl Intersection {
             (s1, v1) = self.step(s1, v1, u);
             (s2lo, w_lo) = self.step(s2lo, w_lo, amin);
             (s2hi, w_hi) = self.step(s2hi, w_hi, amax);
-            k = k.saturating_add(1);
         }
+        // Farther than MAX_STEPS samples from the area: inside (never optimistic).
+        true
     }
 
     /// Whether `x` is in the capture set `C(q̂) = Pre_uL ∩ Pre_uH` (the paper's, sampled).
@@ -308,8 +319,10 @@ impl Intersection {
 /// rules out (`|β̂ - βq| > γq d̄ + tolerance`). The estimate starts at `{A, B}` and narrows to
 /// `{A}` or `{B}` when exactly one mode stays consistent; the narrowed estimate is kept (the
 /// driver does not change mode after the decision point). Evidence against every mode, or
-/// against the narrowed one, sets [`ModeEstimator::fault`] and leaves the estimate as it is
-/// (the capture sets of a wider estimate contain the narrower ones, so staying is safe).
+/// against the narrowed one, means the driver left the model: it sets
+/// [`ModeEstimator::fault`] and the estimate falls back to `{A, B}` for good, the widest (most
+/// cautious) sets. Nothing is guaranteed for a driver outside the model; the caller should
+/// treat a fault as such.
 ///
 /// `W` is the ring buffer's capacity: the paper's window of N = 20 accelerations needs
 /// `W = 22` positions. No allocation.
@@ -372,10 +385,17 @@ impl<const W: usize> ModeEstimator<W> {
         };
         let fits = |q: Mode| (beta - q.beta).abs() <= q.gamma * m.d_bar + self.tolerance;
         let (a, b) = (fits(m.mode_a), fits(m.mode_b));
+        if self.fault {
+            return self.estimate;
+        }
         match (self.estimate, a, b) {
             (Estimate::AB, true, false) => self.estimate = Estimate::A,
             (Estimate::AB, false, true) => self.estimate = Estimate::B,
-            (Estimate::AB, false, false) | (Estimate::A, false, _) | (Estimate::B, _, false) => self.fault = true,
+            (Estimate::AB, false, false) | (Estimate::A, false, _) | (Estimate::B, _, false) => {
+                // The driver left the model: fall back to the widest estimate for good.
+                self.fault = true;
+                self.estimate = Estimate::AB;
+            }
             _ => {}
         }
         self.estimate
@@ -420,8 +440,9 @@ pub struct Decision {
     pub captured: bool,
 }
 
-/// The least-restrictive override of Verma & Del Vecchio for vehicle 1, with the inputs a
-/// delay of `delay` samples keeps in flight. Fixed size, no allocation.
+/// The override of Verma & Del Vecchio for vehicle 1 (nominal input unless it would give up
+/// every certain escape), with the inputs a delay of `delay` samples keeps in flight. Fixed
+/// size, no allocation.
 ///
 /// With [`Rule::Exact`] the pair never meets (in the sense of its [`Timing`]) once started
 /// outside the capture set of its delay and timing, as long as vehicle 2 accelerates inside
@@ -623,7 +644,11 @@ impl CaptureTable {
         }
         let p: &[f64; CAPTURE_PARAMS] =
             t.params().try_into().map_err(|_| CaptureTableError::Params { why: "expected 18 parameters" })?;
-        Self::from_params(p)
+        let c = Self::from_params(p)?;
+        if t.axes().len() != 4 + c.delay {
+            return Err(CaptureTableError::Params { why: "expected 4 axes plus one per input in flight" });
+        }
+        Ok(c)
     }
 
     /// From the stored parameters: `[dt, vmin, vmax, u_low, u_high, beta_a, gamma_a, beta_b,

@@ -338,7 +338,7 @@ fn the_capture_override_and_table_view_allocate_nothing() {
     let m = Intersection::paper();
     let c = CaptureTable { model: m, timing: Timing::Swept, delay: 3, window: 20, tolerance: 1e-6 };
     let table_bytes = {
-        let axes = [reachtab_tables::Axis::bounded(-3000.0, 500.0, 2); 4];
+        let axes = [reachtab_tables::Axis::bounded(-3000.0, 500.0, 2); 7];
         let b =
             reachtab_tables::TableBuilder::new(reachtab_tables::TableKind::CaptureSet, &axes).model(0, &c.to_params());
         b.build().unwrap()
