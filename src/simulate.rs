@@ -26,10 +26,11 @@ enum Study {
     /// specs/fastrack_dubins*.toml); or the 10D near-hover quadrotor through random 3D rooms,
     /// obstacles inflated by the box of its chain bounds (`--table` from
     /// specs/fastrack_quad10d_x.toml, `--table-z` from specs/fastrack_quad10d_z.toml); or the
-    /// 5D car against a Dubins planner in open space (a table from specs/fastrack_car5d.toml:
-    /// worst-case or random planner turns and disturbances, no world yet). Exit code 1 if any
-    /// run collides or leaves a table (the 5D car: or overshoots its start's value by more
-    /// than 1.5 position cells, or leaves its speed or turn-rate limits by more than V/10).
+    /// 5D car behind a Dubins planner (a table from specs/fastrack_car5d.toml) through random
+    /// 8 x 5 m worlds, the planner running hybrid A* over Dubins arcs; with `--open-space`, in
+    /// open space against worst-case or random planner turns. Exit code 1 if any run collides
+    /// or leaves a table (the open-space car: or overshoots its start's value by more than
+    /// 1.5 position cells, or leaves its speed or turn-rate limits by more than V/10).
     Fastrack(FtArgs),
     /// Verma & Del Vecchio's intersection: vehicle 1 at a nominal 500 mm/s under the
     /// least-restrictive override, vehicle 2's driver in a hidden mode (accelerate or brake)
@@ -74,8 +75,9 @@ struct FtArgs {
     obstacles: Option<usize>,
     /// The tracker keeps V <= teb + MARGIN, and obstacles are inflated by that (m); the
     /// quadrotor keeps each chain's value_at_origin (it starts at rest at the planner) and
-    /// obstacles are inflated by that plus MARGIN; the 5D car's runs start where
-    /// V <= teb + MARGIN.
+    /// obstacles are inflated by that plus MARGIN; the 5D car starts at the planner's pose and
+    /// speed and obstacles are inflated by its start's value plus MARGIN (with
+    /// `--open-space`: its runs start where V <= teb + MARGIN).
     #[arg(long, default_value_t = 0.05)]
     margin: f64,
     /// Output format.
