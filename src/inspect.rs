@@ -18,7 +18,8 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t)]
     format: Format,
     /// Also draw a 2D slice of the value as a PNG (blue where V <= the level, red above, the
-    /// level's contour black).
+    /// level's contour black). For a capture-set table: the (p1, p2) slices of C{A,B}, C{A},
+    /// C{B} side by side (capture set light red, bad set dark grey).
     #[arg(long, value_name = "FILE")]
     png: Option<PathBuf>,
     /// The slice's horizontal and vertical axes [default: 0,1].
@@ -181,6 +182,30 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if let Some(e) = &report.error {
         eprintln!("error: {}: {e}", report.path);
         return Ok(Outcome::BadInput);
+    }
+    if let Some(png) = &args.png
+        && let Ok(c) = reachtab_runtime::capture::CaptureTable::from_table(&table)
+    {
+        // Capture sets: the (p1, p2) slices of C{A,B}, C{A}, C{B} at the speeds of `--at 1=V1
+        // --at 3=V2` (default: the table's slice_v1, slice_v2) and inputs in flight `--at 4=U`
+        // ... (default 0).
+        let slice =
+            crate::picture::Slice::parse(Some(args.axes.as_deref().unwrap_or("0,2")), &args.at, table.axes().len())?;
+        anyhow::ensure!(slice.axes == (0, 2), "--axes: a capture-set picture is the (p1, p2) slice, --axes 0,2");
+        let get = |k: usize, default: f64| slice.at.iter().find(|(a, _)| *a == k).map_or(default, |(_, v)| *v);
+        let speeds =
+            [get(1, table.scalar("slice_v1").unwrap_or(600.0)), get(3, table.scalar("slice_v2").unwrap_or(600.0))];
+        let m = &c.model;
+        anyhow::ensure!(
+            speeds.iter().all(|v| (m.vmin..=m.vmax).contains(v)),
+            "--at 1=, 3=: speeds within [{}, {}] mm/s",
+            m.vmin,
+            m.vmax
+        );
+        let flight: Vec<f64> = (0..c.delay).map(|i| get(4 + i, 0.0f64.clamp(m.u_low, m.u_high))).collect();
+        crate::intersection::draw_slices(m, c.timing, speeds, &flight, None, png)?;
+        eprintln!("drew {} (C{{A,B}}, C{{A}}, C{{B}} at v1 = {}, v2 = {} mm/s)", png.display(), speeds[0], speeds[1]);
+        return Ok(Outcome::Success);
     }
     if let Some(png) = &args.png {
         let slice = crate::picture::Slice::parse(args.axes.as_deref(), &args.at, table.axes().len())?;

@@ -284,6 +284,23 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
 }
 
 fn draw(m: &Intersection, timing: Timing, delay: usize, t: &Trace, path: &Path) -> anyhow::Result<()> {
+    let at = t.overridden.iter().position(|&o| o).unwrap_or(0);
+    let x_at = t.states.get(at).copied().unwrap_or([0.0, 500.0, 0.0, 500.0]);
+    let flight: Vec<f64> = t.in_flight.get(at).map(|f| f[..delay].to_vec()).unwrap_or_default();
+    draw_slices(m, timing, [x_at[1], x_at[3]], &flight, Some(t), path)
+}
+
+/// The `(p1, p2)` slices of C{A,B}, C{A} and C{B} (left to right) at `speeds` and `in_flight`
+/// over [-3, 1] m on each path, with a trial's trajectory when given (`inspect --png` draws
+/// them alone).
+pub fn draw_slices(
+    m: &Intersection,
+    timing: Timing,
+    speeds: [f64; 2],
+    flight: &[f64],
+    trace: Option<&Trace>,
+    path: &Path,
+) -> anyhow::Result<()> {
     let (lo, hi) = (-3000.0f64, 1000.0f64);
     let span = hi - lo;
     let gap = 100.0;
@@ -291,9 +308,7 @@ fn draw(m: &Intersection, timing: Timing, delay: usize, t: &Trace, path: &Path) 
     let w = ((3.0 * span + 2.0 * gap) * scale).round() as usize;
     let h = (span * scale).round() as usize;
     let mut c = Canvas { w, h, rgb: vec![255; w * h * 3], lo: [lo, lo], scale };
-    let at = t.overridden.iter().position(|&o| o).unwrap_or(0);
-    let x_at = t.states.get(at).copied().unwrap_or([0.0, 500.0, 0.0, 500.0]);
-    let flight: Vec<f64> = t.in_flight.get(at).map(|f| f[..delay].to_vec()).unwrap_or_default();
+    let x_at = [0.0, speeds[0], 0.0, speeds[1]];
     let cell = 1.0 / scale;
     for (k, e) in Estimate::ALL.into_iter().enumerate() {
         let dx = k as f64 * (span + gap);
@@ -302,7 +317,7 @@ fn draw(m: &Intersection, timing: Timing, delay: usize, t: &Trace, path: &Path) 
             let p1 = lo + (i as f64 + 0.5) * cell;
             for j in 0..n {
                 let p2 = lo + (j as f64 + 0.5) * cell;
-                if m.in_capture_after([p1, x_at[1], p2, x_at[3]], &flight, e, timing) {
+                if m.in_capture_after([p1, x_at[1], p2, x_at[3]], flight, e, timing) {
                     c.rect(
                         [p1 - 0.5 * cell + dx, p2 - 0.5 * cell],
                         [p1 + 0.5 * cell + dx, p2 + 0.5 * cell],
@@ -315,6 +330,7 @@ fn draw(m: &Intersection, timing: Timing, delay: usize, t: &Trace, path: &Path) 
         // Axes through the area's start on each path.
         c.line([lo + dx, 0.0], [hi + dx, 0.0], 1.0, [200, 200, 200]);
         c.line([dx, lo], [dx, hi], 1.0, [200, 200, 200]);
+        let Some(t) = trace else { continue };
         for (s, pair) in t.states.windows(2).enumerate() {
             let col = if t.overridden.get(s).copied().unwrap_or(false) { [230, 120, 0] } else { [0, 0, 0] };
             c.line([pair[0][0] + dx, pair[0][2]], [pair[1][0] + dx, pair[1][2]], 2.0, col);

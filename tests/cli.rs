@@ -629,6 +629,13 @@ fn intersection_specs_solve_inspect_query_and_simulate() {
     assert_eq!(j["sets"], "swept");
     assert!(j["overrides"].as_u64().unwrap() > 0, "{j}");
     assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    // inspect draws the three slices (speeds and inputs in flight from --at).
+    let slices = dir.path("slices.png");
+    let o = run(&["inspect", ts, "--png", slices.to_str().unwrap(), "--at", "1=800", "--at", "4=-400"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(&std::fs::read(&slices).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    let o = run(&["inspect", ts, "--png", slices.to_str().unwrap(), "--at", "1=2000"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     // The paper's rule with 1-step prediction under the same delay collides: exit 1.
     let o = run(&["simulate", "intersection", "--table", ts, "--trials", "300", "--predict", "1"]);
     assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
