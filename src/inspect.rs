@@ -203,6 +203,12 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             m.vmax
         );
         let flight: Vec<f64> = (0..c.delay).map(|i| get(4 + i, 0.0f64.clamp(m.u_low, m.u_high))).collect();
+        anyhow::ensure!(
+            flight.iter().all(|u| (m.u_low..=m.u_high).contains(u)),
+            "--at 4=...: inputs in flight within [{}, {}] mm/s²",
+            m.u_low,
+            m.u_high
+        );
         crate::intersection::draw_slices(m, c.timing, speeds, &flight, None, png)?;
         eprintln!("drew {} (C{{A,B}}, C{{A}}, C{{B}} at v1 = {}, v2 = {} mm/s)", png.display(), speeds[0], speeds[1]);
         return Ok(Outcome::Success);

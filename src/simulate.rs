@@ -27,7 +27,7 @@ enum Study {
     /// obstacles inflated by the box of its chain bounds (`--table` from
     /// specs/fastrack_quad10d_x.toml, `--table-z` from specs/fastrack_quad10d_z.toml); or the
     /// 5D car behind a Dubins planner (a table from specs/fastrack_car5d.toml) through random
-    /// 8 x 5 m worlds, the planner running hybrid A* over Dubins arcs; with `--open-space`, in
+    /// 8 x 5 m worlds (8 boxes of 0.27-1 m), the planner running hybrid A* over Dubins arcs; with `--open-space`, in
     /// open space against worst-case or random planner turns. Exit code 1 if any run collides
     /// or leaves a table (the open-space car: or overshoots its start's value by more than
     /// 1.5 position cells, or leaves its speed or turn-rate limits by more than V/10).

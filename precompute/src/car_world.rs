@@ -9,8 +9,9 @@
 //! collision is the car's position inside an obstacle or beyond a wall at any substep.
 //!
 //! The car starts at the planner's pose at the planner's speed, so its relative state is the
-//! table's origin and `V(r0) = value_at_origin`: the level kept, and the inflation, is that
-//! plus a margin (the bound from a start is `V(r0)`, not the smallest invariant level `teb`).
+//! table's origin with zero relative heading: the level kept, and the inflation, is `V` there
+//! plus a margin (the bound from a start is `V(r0)`, not the smallest invariant level `teb`;
+//! `value_at_origin` is the largest `V` over relative headings).
 
 use crate::car_study::{SUBSTEPS, world_rates};
 use crate::fastrack_world::{Disturbance, Rect, RunTrace, World, WorldReport, summary};
@@ -48,7 +49,7 @@ pub struct CarWorldConfig {
     pub period: f64,
     /// Longest run (s).
     pub max_time: f64,
-    /// Level kept (and obstacle inflation) = value_at_origin + margin (m).
+    /// Level kept (and obstacle inflation) = V(start) + margin (m).
     pub margin: f64,
     /// Position cell of the search's closed set (m).
     pub cell: f64,
@@ -66,7 +67,7 @@ impl Default for CarWorldConfig {
             replan_every: 2.0,
             period: 0.01,
             max_time: 400.0,
-            margin: 0.02,
+            margin: 0.05,
             cell: 0.05,
         }
     }
@@ -266,7 +267,11 @@ impl<'w> DubinsPlanner<'w> {
                 self.into = 0.0;
                 true
             }
-            None => false,
+            None => {
+                // Keep the old plan and try again in 0.25 s (not only at the next schedule).
+                self.since_replan = (self.cfg.replan_every - 0.25).max(0.0);
+                false
+            }
         }
     }
 
@@ -316,9 +321,10 @@ pub fn run_car_worlds(
     let mut replan_ms = Vec::new();
     let mut goal_times = Vec::new();
     let h = cfg.period / SUBSTEPS as f64;
-    // Worlds of the point-planner study, scaled to `size`: boxes 0.8-3 m there.
-    let base = [24.0, 16.0];
-    let scale = cfg.size[0] / base[0];
+    // Worlds of the point-planner study's kind drawn at 3x `size` (boxes 0.8-3 m there), then
+    // scaled to `size`.
+    let base = [3.0 * cfg.size[0], 3.0 * cfg.size[1]];
+    let scale = 1.0 / 3.0;
     let prims = primitives(m.planner_max_turn_rate);
     for run in 0..cfg.runs {
         let mut rng = SplitMix64::for_stream(cfg.seed, run as u64);
@@ -465,14 +471,14 @@ mod tests {
         let (v, m) = (0.1, 0.35);
         let mut found = 0;
         for seed in 0..12u64 {
-            let w = World::random(seed, 8, [24.0, 16.0], [(m + 0.25) / 0.333 + 0.5; 2]).unwrap();
-            let s = 8.0 / 24.0;
+            let w = World::random(seed, 8, [24.0, 15.0], [(m + 0.25) * 3.0 + 0.5; 2]).unwrap();
+            let s = 1.0 / 3.0;
             let obstacles: Vec<Rect> = w
                 .obstacles
                 .iter()
                 .map(|o| Rect { lo: [o.lo[0] * s, o.lo[1] * s], hi: [o.hi[0] * s, o.hi[1] * s] })
                 .collect();
-            let size = [8.0, 16.0 * s];
+            let size = [8.0, 5.0];
             let start = [w.start[0] * s, w.start[1] * s, 0.3];
             let goal = [w.goal[0] * s, w.goal[1] * s];
             let Some(plan) = plan_dubins(size, &obstacles, m, v, &prims, 0.05, start, goal, 0.1) else { continue };

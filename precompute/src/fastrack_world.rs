@@ -530,7 +530,7 @@ pub enum WorldError {
         size: Vec<f64>,
         /// Boxes asked for.
         obstacles: usize,
-        /// Clearance needed (level + 0.5 m).
+        /// Clearance needed around the start and goal (m).
         clearance: f64,
     },
 }

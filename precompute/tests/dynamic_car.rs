@@ -112,11 +112,11 @@ fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds(
     assert!(r.max_excess <= 1.5 * cell, "{r:?}");
     let slack = b.value_at_origin / ENVELOPE_WEIGHT;
     assert!(r.max_speed_excess <= slack && r.max_turn_excess <= slack, "{r:?}");
-    // Planning through 100 random worlds behind the Dubins planner, obstacles inflated by
-    // value_at_origin + 0.02 m, worst-case disturbances: no collision, every goal reached, the
-    // car never farther from the planner than the value it started at.
+    // Planning through 100 random worlds behind the Dubins planner, obstacles inflated by the
+    // level V(start) + 0.05 m, worst-case disturbances: no collision, every goal reached, the
+    // car never farther from the planner than the inflation.
     use reachtab_precompute::car_world::{CarWorldConfig, run_car_worlds};
     let w = run_car_worlds(&table, &CarWorldConfig::default(), None).unwrap();
     assert_eq!((w.runs, w.collisions, w.left_table, w.goals_reached), (100, 0, 0, 100), "{w:?}");
-    assert!(w.max_tracking_error <= b.value_at_origin + 1.5 * cell, "{w:?} vs {b:?}");
+    assert!(w.max_tracking_error <= w.level, "{w:?}");
 }
