@@ -50,6 +50,17 @@ enum AdversaryArg {
     Random,
 }
 
+impl AdversaryArg {
+    /// The planning studies' disturbance.
+    fn disturbance(self) -> reachtab_precompute::fastrack_world::Disturbance {
+        use reachtab_precompute::fastrack_world::Disturbance;
+        match self {
+            AdversaryArg::Optimal => Disturbance::Optimal,
+            AdversaryArg::Random => Disturbance::Random,
+        }
+    }
+}
+
 #[derive(clap::Args)]
 struct FtArgs {
     /// The tracking-error-bound table (.rtab); for the quadrotor, its x chain.
@@ -285,14 +296,11 @@ fn fastrack_car(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Resu
 /// The 5D car planning through random worlds behind a Dubins planner.
 fn fastrack_car_world(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Result<Outcome> {
     use reachtab_precompute::car_world::{CarWorldConfig, run_car_worlds};
-    use reachtab_precompute::fastrack_world::{Disturbance, RunTrace};
+    use reachtab_precompute::fastrack_world::RunTrace;
     let cfg = CarWorldConfig {
         runs: a.runs,
         seed: a.seed,
-        disturbance: match a.adversary {
-            AdversaryArg::Optimal => Disturbance::Optimal,
-            AdversaryArg::Random => Disturbance::Random,
-        },
+        disturbance: a.adversary.disturbance(),
         obstacles: a.obstacles.unwrap_or(8),
         margin: a.margin,
         ..CarWorldConfig::default()
@@ -314,7 +322,7 @@ fn fastrack_car_world(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow
 }
 
 fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
-    use reachtab_precompute::fastrack_world::{Disturbance, RunTrace, WorldConfig, run_worlds};
+    use reachtab_precompute::fastrack_world::{RunTrace, WorldConfig, run_worlds};
     anyhow::ensure!(a.runs > 0, "--runs must be at least 1");
     anyhow::ensure!(a.margin.is_finite() && a.margin >= 0.0, "--margin must be finite and >= 0");
     anyhow::ensure!(a.png.is_none() || a.png_run < a.runs, "--png-run {} but only {} runs", a.png_run, a.runs);
@@ -342,10 +350,7 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
     let cfg = WorldConfig {
         runs: a.runs,
         seed: a.seed,
-        disturbance: match a.adversary {
-            AdversaryArg::Optimal => Disturbance::Optimal,
-            AdversaryArg::Random => Disturbance::Random,
-        },
+        disturbance: a.adversary.disturbance(),
         obstacles: a.obstacles.unwrap_or(8),
         margin: a.margin,
         ..WorldConfig::default()
@@ -419,7 +424,6 @@ fn print_planning_tail(replans: usize, (median, max): (f64, f64), left_table: us
 }
 
 fn fastrack_quad(a: &FtArgs, x: &TableFile) -> anyhow::Result<Outcome> {
-    use reachtab_precompute::fastrack_world::Disturbance;
     use reachtab_precompute::quad_world::{QuadConfig, QuadTrace, run_quad_worlds};
     let z_path = a.table_z.as_ref().context(
         "the quadrotor needs its z chain: --table-z TABLE (from specs/fastrack_quad10d_z.toml), with --table the x chain",
@@ -431,10 +435,7 @@ fn fastrack_quad(a: &FtArgs, x: &TableFile) -> anyhow::Result<Outcome> {
     let cfg = QuadConfig {
         runs: a.runs,
         seed: a.seed,
-        disturbance: match a.adversary {
-            AdversaryArg::Optimal => Disturbance::Optimal,
-            AdversaryArg::Random => Disturbance::Random,
-        },
+        disturbance: a.adversary.disturbance(),
         obstacles: a.obstacles.unwrap_or(12),
         margin: a.margin,
         ..QuadConfig::default()

@@ -52,7 +52,7 @@ fn envelope(table: &Table<'_>) -> Option<(f64, f64, f64)> {
 
 /// World dynamics of car `c = (x, y, θ, v, ω)` and planner `p = (x̂, ŷ, θ̂)`: car inputs `u`,
 /// planner turn rate `w`, disturbances `d` (position in the planner's frame, then dv, dω).
-pub(crate) fn world_rates(
+fn world_rates(
     m: &DynamicCarRelative<f64>,
     c: &[f64; 5],
     p: &[f64; 3],
@@ -66,6 +66,42 @@ pub(crate) fn world_rates(
     let car = [c[3] * c[2].cos() + dxw, c[3] * c[2].sin() + dyw, c[4], u[0] + d[2], u[1] + d[3]];
     let planner = [m.planner_speed * co, m.planner_speed * s, w];
     (car, planner)
+}
+
+/// The table's worst case at the pair: the planner's turn rate and the disturbances on the
+/// car (position in the planner's frame, then dv, dω), bang-bang from the gradient.
+pub(crate) fn worst_case(
+    view: &reachtab_runtime::ValueTable<'_, 5>,
+    car: &[f32; 5],
+    planner: &[f32; 3],
+) -> Result<(f64, [f64; 4]), QueryError> {
+    let rel = DynamicCarTracker::relative(car, planner);
+    let g = view.gradient(&rel)?;
+    let o = view.optimal_disturbance_for(&rel, &g)?;
+    let o = o.as_slice();
+    let at = |k: usize| f64::from(o.get(k).copied().unwrap_or(0.0));
+    Ok((at(0), [at(1), at(2), at(3), at(4)]))
+}
+
+/// Moves car and planner (one 8-state system) through one control period in [`SUBSTEPS`] RK4
+/// steps of `h`, inputs `(u, w, d)` held, calling `each` after every substep.
+pub(crate) fn advance_pair(
+    m: &DynamicCarRelative<f64>,
+    (c, p): (&mut [f64; 5], &mut [f64; 3]),
+    (u, w, d): ([f64; 2], f64, [f64; 4]),
+    h: f64,
+    mut each: impl FnMut(&[f64; 5], &[f64; 3]),
+) {
+    for _ in 0..SUBSTEPS {
+        let both: [f64; 8] = std::array::from_fn(|i| if i < 5 { c[i] } else { p[i - 5] });
+        let next = rk4_step(&both, h, |s| {
+            let (fc, fp) = world_rates(m, &[s[0], s[1], s[2], s[3], s[4]], &[s[5], s[6], s[7]], u, w, d);
+            std::array::from_fn(|i| if i < 5 { fc[i] } else { fp[i - 5] })
+        });
+        *c = [next[0], next[1], next[2], next[3], next[4]];
+        *p = [next[5], next[6], next[7]];
+        each(c, p);
+    }
 }
 
 /// Runs the study on a `dynamic_car_relative` tracking table.
@@ -124,14 +160,7 @@ pub fn run_car_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<CarReport, 
             rise = rise.max(f64::from(step.value - v0));
             let u = [f64::from(step.control.as_slice()[0]), f64::from(step.control.as_slice()[1])];
             match cfg.adversary {
-                Adversary::Optimal => {
-                    let rel = DynamicCarTracker::relative(&c32, &p32);
-                    let g = view.gradient(&rel)?;
-                    let o = view.optimal_disturbance_for(&rel, &g)?;
-                    let o = o.as_slice();
-                    w = f64::from(o[0]);
-                    d = [f64::from(o[1]), f64::from(o[2]), f64::from(o[3]), f64::from(o[4])];
-                }
+                Adversary::Optimal => (w, d) = worst_case(&view, &c32, &p32)?,
                 Adversary::Random => {
                     hold -= cfg.period;
                     if hold <= 0.0 {
@@ -147,19 +176,11 @@ pub fn run_car_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<CarReport, 
                     }
                 }
             }
-            for _ in 0..SUBSTEPS {
-                // Car and planner as one 8-state system.
-                let both: [f64; 8] = std::array::from_fn(|i| if i < 5 { c[i] } else { p[i - 5] });
-                let next = rk4_step(&both, h, |s| {
-                    let (fc, fp) = world_rates(&m, &[s[0], s[1], s[2], s[3], s[4]], &[s[5], s[6], s[7]], u, w, d);
-                    std::array::from_fn(|i| if i < 5 { fc[i] } else { fp[i - 5] })
-                });
-                c = [next[0], next[1], next[2], next[3], next[4]];
-                p = [next[5], next[6], next[7]];
+            advance_pair(&m, (&mut c, &mut p), (u, w, d), h, |c, p| {
                 worst = worst.max((c[0] - p[0]).hypot(c[1] - p[1]));
                 rep.max_speed_excess = rep.max_speed_excess.max(c[3] - vmax).max(vmin - c[3]);
                 rep.max_turn_excess = rep.max_turn_excess.max(c[4].abs() - wmax);
-            }
+            });
         }
         rep.max_tracking_error = rep.max_tracking_error.max(worst);
         rep.max_excess = rep.max_excess.max(worst - f64::from(v0));

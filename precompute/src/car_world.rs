@@ -13,9 +13,8 @@
 //! plus a margin (the bound from a start is `V(r0)`, not the smallest invariant level `teb`;
 //! `value_at_origin` is the largest `V` over relative headings).
 
-use crate::car_study::{SUBSTEPS, world_rates};
+use crate::car_study::{SUBSTEPS, advance_pair, worst_case};
 use crate::fastrack_world::{Disturbance, Rect, RunTrace, World, WorldReport, summary};
-use crate::ode::rk4_step;
 use crate::rng::SplitMix64;
 use reachtab_runtime::models::{DynamicCarRelative, Model};
 use reachtab_runtime::tracker::{DynamicCarTracker, Tracker};
@@ -400,13 +399,8 @@ pub fn run_car_worlds(
             };
             let u = [f64::from(s.control.as_slice()[0]), f64::from(s.control.as_slice()[1])];
             match cfg.disturbance {
-                Disturbance::Optimal => {
-                    let rel = DynamicCarTracker::relative(&c32, &p32);
-                    let g = view.gradient(&rel)?;
-                    let o = view.optimal_disturbance_for(&rel, &g)?;
-                    let o = o.as_slice();
-                    d = [f64::from(o[1]), f64::from(o[2]), f64::from(o[3]), f64::from(o[4])];
-                }
+                // The planner's turn is its plan's, not the worst case's.
+                Disturbance::Optimal => d = worst_case(&view, &c32, &p32)?.1,
                 Disturbance::Random => {
                     hold -= cfg.period;
                     if hold <= 0.0 {
@@ -421,19 +415,12 @@ pub fn run_car_worlds(
                     }
                 }
             }
-            for _ in 0..SUBSTEPS {
-                let both: [f64; 8] = std::array::from_fn(|i| if i < 5 { c[i] } else { p[i - 5] });
-                let next = rk4_step(&both, h, |s| {
-                    let (fc, fp) = world_rates(&m, &[s[0], s[1], s[2], s[3], s[4]], &[s[5], s[6], s[7]], u, w_turn, d);
-                    std::array::from_fn(|i| if i < 5 { fc[i] } else { fp[i - 5] })
-                });
-                c = [next[0], next[1], next[2], next[3], next[4]];
-                p = [next[5], next[6], next[7]];
+            advance_pair(&m, (&mut c, &mut p), (u, w_turn, d), h, |c, p| {
                 worst = worst.max((c[0] - p[0]).hypot(c[1] - p[1]));
                 if collided.is_none() && world.collides([c[0], c[1]]) {
                     collided = Some([c[0], c[1]]);
                 }
-            }
+            });
             planner.advance(cfg.period);
             if collided.is_some() {
                 break;
@@ -443,14 +430,7 @@ pub fn run_car_worlds(
                 break;
             }
         }
-        report.runs += 1;
-        report.collisions += usize::from(collided.is_some());
-        report.left_table += usize::from(left);
-        report.max_tracking_error = report.max_tracking_error.max(worst);
-        if let Some(t) = reached {
-            report.goals_reached += 1;
-            goal_times.push(t);
-        }
+        report.add_run(collided.is_some(), left, worst, reached, &mut goal_times);
         if record && let Some((_, out)) = trace.as_mut() {
             tr.collision = collided;
             **out = tr;

@@ -511,6 +511,28 @@ pub struct WorldReport {
     pub mean_time_to_goal: f64,
 }
 
+impl WorldReport {
+    /// Counts one finished run: whether it collided or left the table, its largest tracking
+    /// error, and when its planner reached the goal.
+    pub(crate) fn add_run(
+        &mut self,
+        collided: bool,
+        left: bool,
+        worst: f64,
+        reached: Option<f64>,
+        goal_times: &mut Vec<f64>,
+    ) {
+        self.runs += 1;
+        self.collisions += usize::from(collided);
+        self.left_table += usize::from(left);
+        self.max_tracking_error = self.max_tracking_error.max(worst);
+        if let Some(t) = reached {
+            self.goals_reached += 1;
+            goal_times.push(t);
+        }
+    }
+}
+
 /// Why a planning study cannot run.
 #[derive(Debug, thiserror::Error)]
 pub enum WorldError {
@@ -651,14 +673,7 @@ pub fn run_worlds(
                 break;
             }
         }
-        report.runs += 1;
-        report.collisions += usize::from(collided.is_some());
-        report.left_table += usize::from(left);
-        report.max_tracking_error = report.max_tracking_error.max(worst);
-        if let Some(t) = reached {
-            report.goals_reached += 1;
-            goal_times.push(t);
-        }
+        report.add_run(collided.is_some(), left, worst, reached, &mut goal_times);
         if record && let Some((_, out)) = trace.as_mut() {
             tr.collision = collided;
             **out = tr;
