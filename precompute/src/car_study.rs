@@ -83,6 +83,19 @@ pub(crate) fn worst_case(
     Ok((at(0), [at(1), at(2), at(3), at(4)]))
 }
 
+/// Random disturbances on the car, uniform in their box (position, position, dv, dω), and
+/// how long to hold them (exponential, mean 0.5 s).
+pub(crate) fn random_disturbance(m: &DynamicCarRelative<f64>, rng: &mut SplitMix64) -> ([f64; 4], f64) {
+    let mut draw = |b: f64| (2.0 * rng.next_f64() - 1.0) * b;
+    let d = [
+        draw(m.max_position_disturbance),
+        draw(m.max_position_disturbance),
+        draw(m.max_accel_disturbance),
+        draw(m.max_angular_disturbance),
+    ];
+    (d, -0.5 * (1.0 - rng.next_f64()).ln())
+}
+
 /// Moves car and planner (one 8-state system) through one control period in [`SUBSTEPS`] RK4
 /// steps of `h`, inputs `(u, w, d)` held, calling `each` after every substep.
 pub(crate) fn advance_pair(
@@ -164,15 +177,8 @@ pub fn run_car_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<CarReport, 
                 Adversary::Random => {
                     hold -= cfg.period;
                     if hold <= 0.0 {
-                        let mut draw = |b: f64| (2.0 * rng.next_f64() - 1.0) * b;
-                        w = draw(m.planner_max_turn_rate);
-                        d = [
-                            draw(m.max_position_disturbance),
-                            draw(m.max_position_disturbance),
-                            draw(m.max_accel_disturbance),
-                            draw(m.max_angular_disturbance),
-                        ];
-                        hold = -0.5 * (1.0 - rng.next_f64()).ln();
+                        w = (2.0 * rng.next_f64() - 1.0) * m.planner_max_turn_rate;
+                        (d, hold) = random_disturbance(&m, &mut rng);
                     }
                 }
             }

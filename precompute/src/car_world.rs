@@ -13,7 +13,7 @@
 //! plus a margin (the bound from a start is `V(r0)`, not the smallest invariant level `teb`;
 //! `value_at_origin` is the largest `V` over relative headings).
 
-use crate::car_study::{SUBSTEPS, advance_pair, worst_case};
+use crate::car_study::{SUBSTEPS, advance_pair, random_disturbance, worst_case};
 use crate::fastrack_world::{Disturbance, Rect, RunTrace, World, WorldReport, summary};
 use crate::rng::SplitMix64;
 use reachtab_runtime::models::{DynamicCarRelative, Model};
@@ -404,14 +404,7 @@ pub fn run_car_worlds(
                 Disturbance::Random => {
                     hold -= cfg.period;
                     if hold <= 0.0 {
-                        let mut draw = |b: f64| (2.0 * rng.next_f64() - 1.0) * b;
-                        d = [
-                            draw(m.max_position_disturbance),
-                            draw(m.max_position_disturbance),
-                            draw(m.max_accel_disturbance),
-                            draw(m.max_angular_disturbance),
-                        ];
-                        hold = -0.5 * (1.0 - rng.next_f64()).ln();
+                        (d, hold) = random_disturbance(&m, &mut rng);
                     }
                 }
             }

@@ -70,12 +70,7 @@ impl Ctx<'_> {
 impl Problem {
     /// Reads and validates a spec file.
     pub fn from_file(path: &Path) -> Result<Self, SpecError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
-            path: Some(path.to_path_buf()),
-            key: String::new(),
-            line: None,
-            message: format!("cannot read spec: {e}"),
-        })?;
+        let text = crate::spec::read(path)?;
         Self::from_str(&text, Some(path))
     }
 

@@ -370,6 +370,16 @@ fn split_key(key: &str) -> Vec<KeyPart<'_>> {
     parts
 }
 
+/// Reads a spec file's text (an unreadable file is a spec error naming the path).
+pub(crate) fn read(path: &Path) -> Result<String, SpecError> {
+    std::fs::read_to_string(path).map_err(|e| SpecError {
+        path: Some(path.to_path_buf()),
+        key: String::new(),
+        line: None,
+        message: format!("cannot read spec: {e}"),
+    })
+}
+
 /// Parses spec text. `path` is only used in messages.
 pub fn parse(text: &str, path: Option<&Path>) -> Result<SpecFile, SpecError> {
     parse_as(text, path)
