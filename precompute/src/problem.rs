@@ -125,6 +125,14 @@ impl Problem {
         }
         let obstacle = file.obstacle.as_ref().map(|o| shape(&cx, o, "obstacle", grid.ndim())).transpose()?;
         let solve = solve(&cx, &solve_spec, model.is_some(), obstacle.is_some())?;
+        if solve.dissipation == crate::spec::DissipationSpec::Godunov
+            && let Some(why) = model.as_ref().and_then(|m| crate::solver::model_inseparable(m, &grid))
+        {
+            return Err(cx.err(
+                "solve.dissipation",
+                format!("godunov needs a Hamiltonian separable by axis, and this one is not: {why}; use local"),
+            ));
+        }
         let name = match &file.name {
             Some(n) if n.trim().is_empty() => return Err(cx.err("name", "must not be empty")),
             Some(n) => n.clone(),

@@ -230,7 +230,7 @@ pub enum IntegratorSpec {
     Rk3,
 }
 
-/// Lax–Friedrichs dissipation.
+/// The numerical Hamiltonian's dissipation: Lax–Friedrichs (three ways) or Godunov.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum DissipationSpec {
@@ -241,6 +241,10 @@ pub enum DissipationSpec {
     Local,
     /// Bounds at each node, per axis.
     LocalLocal,
+    /// Godunov's flux, exact for a Hamiltonian that is a sum of one term per axis (every
+    /// input moves one axis only): the extremum of each term over [p⁻, p⁺]. No dissipation
+    /// at a kink that the dynamics do not move (Lax–Friedrichs raises a valley's bottom).
+    Godunov,
 }
 
 /// What the solve computes.

@@ -39,7 +39,7 @@ fn min_time(x: f64, v: f64) -> f64 {
     }
 }
 
-fn di_spec(n: usize, horizon: f64) -> String {
+fn di_spec(n: usize, horizon: f64, dissipation: &str) -> String {
     format!(
         r#"
 [grid]
@@ -59,6 +59,7 @@ radius = 0.1
 [solve]
 mode = "brt"
 horizon = {horizon}
+dissipation = "{dissipation}"
 "#
     )
 }
@@ -85,9 +86,9 @@ fn min_time_level(t1: f64) -> Vec<(f64, f64)> {
 /// {t* <= T0 + T}. Returns the largest distance, in grid cells, from a misclassified node to
 /// that set's boundary. (Distances, not times: t* has an infinite slope across the switching
 /// curve, so a time error says little there.)
-fn di_worst_error(n: usize) -> f64 {
+fn di_worst_error(n: usize, dissipation: &str) -> f64 {
     let (t0, horizon) = (0.5, 1.0);
-    let p = problem(&di_spec(n, horizon));
+    let p = problem(&di_spec(n, horizon, dissipation));
     let mut state = solver::initial_state(&p);
     let mut x = [0.0; 2];
     for (i, v) in state.value.iter_mut().enumerate() {
@@ -110,14 +111,20 @@ fn di_worst_error(n: usize) -> f64 {
 
 #[test]
 fn double_integrator_tube_matches_the_minimum_time_set_and_converges() {
-    let cells: Vec<f64> = [41, 81, 161].iter().map(|&n| di_worst_error(n)).collect();
-    let dist: Vec<f64> = cells.iter().zip([41, 81, 161]).map(|(c, n)| c * 4.0 / (n - 1) as f64).collect();
-    eprintln!("double integrator: misclassified nodes lie within {cells:?} cells ({dist:?}) of the true boundary");
-    // The value has an infinite slope across the switching curve (t* ~ sqrt there), so the
-    // zero level converges slower than first order near where it meets the curve; elsewhere
-    // nodes are classified right. Bound the worst distance and require it to shrink.
-    assert!(dist[2] < 0.2, "{dist:?}");
-    assert!(dist[1] < dist[0] && dist[2] < dist[1], "{dist:?}");
+    // Global Lax–Friedrichs (the default) and Godunov's flux (the double integrator's
+    // Hamiltonian is separable: u moves v only).
+    for dissipation in ["global", "godunov"] {
+        let cells: Vec<f64> = [41, 81, 161].iter().map(|&n| di_worst_error(n, dissipation)).collect();
+        let dist: Vec<f64> = cells.iter().zip([41, 81, 161]).map(|(c, n)| c * 4.0 / (n - 1) as f64).collect();
+        eprintln!(
+            "double integrator, {dissipation}: misclassified nodes lie within {cells:?} cells ({dist:?}) of the true boundary"
+        );
+        // The value has an infinite slope across the switching curve (t* ~ sqrt there), so the
+        // zero level converges slower than first order near where it meets the curve; elsewhere
+        // nodes are classified right. Bound the worst distance and require it to shrink.
+        assert!(dist[2] < 0.2, "{dissipation}: {dist:?}");
+        assert!(dist[1] < dist[0] && dist[2] < dist[1], "{dissipation}: {dist:?}");
+    }
 }
 
 #[test]
@@ -125,7 +132,7 @@ fn double_integrator_reach_from_a_small_ball_contains_the_analytic_set_with_marg
     // The shipped kind of problem: target a small ball; the tube at T must contain every
     // state whose minimum time to the origin is <= T (reaching the origin reaches the ball),
     // away from the grid's resolution.
-    let p = problem(&di_spec(121, 1.0));
+    let p = problem(&di_spec(121, 1.0, "global"));
     let sol = solve(&p, &SolveOptions { threads: Some(2) }).unwrap();
     let mut x = [0.0; 2];
     let dx = 4.0 / 120.0;
@@ -257,8 +264,14 @@ fn translation_converges_at_the_schemes_orders() {
     // along x get y-dissipation of speed 1); local dissipation restores the order.
     let eno2: Vec<f64> = [41, 81, 161].iter().map(|&n| translation_error(n, "eno2", "rk2", "local")).collect();
     let eno3: Vec<f64> = [41, 81, 161].iter().map(|&n| translation_error(n, "eno3", "rk3", "local")).collect();
+    let god: Vec<f64> = [41, 81, 161].iter().map(|&n| translation_error(n, "weno5", "rk3", "godunov")).collect();
     let (o1, o2, o3, o5) = (orders(&first), orders(&eno2), orders(&eno3), orders(&high));
-    eprintln!("translation orders: upwind1 {o1:?} eno2 {o2:?} eno3 {o3:?} weno5 {o5:?}; weno5 errors {high:?}");
+    let og = orders(&god);
+    eprintln!(
+        "translation orders: upwind1 {o1:?} eno2 {o2:?} eno3 {o3:?} weno5 {o5:?}, weno5 godunov {og:?}; weno5 errors \
+         {high:?}, godunov {god:?}"
+    );
+    assert!(og.iter().all(|o| *o >= 2.5), "weno5 + godunov orders {og:?}");
     assert!(o1.iter().all(|o| (0.75..=1.25).contains(o)), "upwind1 orders {o1:?}");
     assert!(o2.iter().all(|o| *o >= 1.6), "eno2 orders {o2:?}");
     assert!(o3.iter().all(|o| *o >= 2.5), "eno3 orders {o3:?}");
@@ -410,6 +423,42 @@ fn one_and_two_threads_give_bit_identical_tables() {
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(one.values()), bits(two.values()));
     }
+}
+
+/// A Dubins car that avoids a disc: separable, so Godunov's flux applies.
+fn dubins_godunov_spec(n: [u64; 3]) -> String {
+    format!(
+        "[grid]\nlo = [-2.0, -2.0, 0.0]\nhi = [2.0, 2.0, 6.283185307179586]\nn = [{}, {}, {}]\nperiodic = [false, false, true]\n\
+         [model]\ntype = \"dubins_car\"\nspeed = 1.0\nmax_turn_rate = 1.0\nmax_disturbance = 0.1\n[game]\ncontrol = \
+         \"maximize\"\ndisturbance = \"minimize\"\n[target]\ntype = \"ball\"\naxes = [0, 1]\ncenter = [0.0, 0.0]\nradius = \
+         0.5\n[solve]\nhorizon = 0.5\ndissipation = \"godunov\"\n",
+        n[0], n[1], n[2]
+    )
+}
+
+#[test]
+fn godunov_gives_bit_identical_tables_on_any_threads_and_kernel_build() {
+    // Rows of 37 nodes: a 16-node block, an overlapping one and an 8-node tail (AVX-512).
+    let p = problem(&dubins_godunov_spec([31, 29, 37]));
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let one = solve(&p, &SolveOptions { threads: Some(1) }).unwrap();
+    let two = solve(&p, &SolveOptions { threads: Some(2) }).unwrap();
+    assert_eq!(bits(one.values()), bits(two.values()));
+    for level in solver::simd_levels() {
+        let mut silent = Silent;
+        let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: Some(level) };
+        let out = solver::run(&p, solver::initial_state(&p), 2, &mut control);
+        assert_eq!(bits(&out.state.value), bits(one.values()), "{level:?}");
+    }
+}
+
+#[test]
+fn godunov_is_refused_for_a_hamiltonian_that_couples_axes() {
+    // air3D's turn rates move x, y and the heading at once.
+    let err = Problem::from_str(&air3d_spec([27, 21, 20], 0.6, "dissipation = \"godunov\""), None).unwrap_err();
+    assert_eq!(err.key, "solve.dissipation", "{err}");
+    assert!(err.to_string().contains("separable"), "{err}");
+    Problem::from_str(&dubins_godunov_spec([21, 21, 20]), None).expect("the Dubins car is separable");
 }
 
 #[test]

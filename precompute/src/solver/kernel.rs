@@ -21,12 +21,14 @@ pub(crate) enum Clamp {
     NonPositive,
 }
 
-/// Dissipation coefficients.
+/// Dissipation coefficients of Lax–Friedrichs, or Godunov's flux (no coefficients).
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Alpha<const N: usize> {
     Global([f32; N]),
     Local,
     LocalLocal,
+    /// For Hamiltonians separable by axis (checked when the kernel is made).
+    Godunov,
 }
 
 /// Instruction sets the row loop is compiled for; the best the CPU has is used. Every build
@@ -147,6 +149,63 @@ fn ghost(b0: f32, b1: f32, d: f32) -> f32 {
         0.0
     };
     b0 + d * (b0 - b1).abs() * s
+}
+
+/// `opt over u in [lo, hi]` of `c u`, as the role says (the runtime's `optimal_term`, one input).
+#[inline(always)]
+fn optimal_one<const W: usize>(c: Lanes<W>, lo: Lanes<W>, hi: Lanes<W>, role: Role) -> Lanes<W> {
+    let (a, b) = (c * lo, c * hi);
+    match role {
+        Role::Maximize => a.maximum(b),
+        Role::Minimize => a.minimum(b),
+        Role::Absent => (a + b) * Lanes::HALF,
+    }
+}
+
+/// Godunov's numerical Hamiltonian for `V_τ = G(∇V)` with `G(p) = Σ_k G_k(p_k)` separable by
+/// axis: per axis the maximum of `G_k` over `[p⁻, p⁺]` where `p⁻ <= p⁺`, else the minimum
+/// over `[p⁺, p⁻]` (Osher's formula for `V_t + H = 0`, `H = -G`). Each `G_k` is linear in
+/// `p_k` on either side of 0 (drift plus bang-bang inputs), so its extremum over an interval
+/// lies at an end or at 0, where `G_k(0) = 0`. A NaN derivative gives NaN, never a silent 0.
+#[inline(always)]
+fn godunov<const W: usize, const N: usize, const M: usize, const K: usize>(
+    parts: &Parts<Lanes<W>, N, M, K>,
+    pl: &[Lanes<W>; N],
+    pr: &[Lanes<W>; N],
+    bounds: (&Bounds<Lanes<W>, M>, &Bounds<Lanes<W>, K>),
+    roles: (Role, Role),
+) -> Lanes<W> {
+    let term = |k: usize, q: Lanes<W>| {
+        let mut g = parts.drift[k] * q;
+        for j in 0..M {
+            g = g + optimal_one(parts.control[k][j] * q, bounds.0.lo[j], bounds.0.hi[j], roles.0);
+        }
+        for d in 0..K {
+            g = g + optimal_one(parts.disturbance[k][d] * q, bounds.1.lo[d], bounds.1.hi[d], roles.1);
+        }
+        g
+    };
+    let mut sum = Lanes::<W>::ZERO;
+    for k in 0..N {
+        let (gl, gr) = (term(k, pl[k]), term(k, pr[k]));
+        let mut e = [0.0f32; W];
+        for (b, e) in e.iter_mut().enumerate() {
+            let (a, c) = (pl[k].0[b], pr[k].0[b]);
+            let straddles = (a < 0.0 && c > 0.0) || (c < 0.0 && a > 0.0);
+            let (x, y) = (gl.0[b], gr.0[b]);
+            *e = if a.is_nan() || c.is_nan() {
+                f32::NAN
+            } else if a <= c {
+                let m = if x > y { x } else { y };
+                if straddles && m < 0.0 { 0.0 } else { m }
+            } else {
+                let m = if x < y { x } else { y };
+                if straddles && m > 0.0 { 0.0 } else { m }
+            };
+        }
+        sum = sum + Lanes(e);
+    }
+    sum
 }
 
 /// Block starts for `n` nodes in blocks of `W`: `0, W, 2W, ...` and, if `W` does not divide
@@ -326,8 +385,18 @@ where
                 pr[k] = Lanes::load(prs, k * lp + i0);
                 p[k] = (pl[k] + pr[k]) * Lanes::HALF;
             }
+            if let Alpha::Godunov = self.alpha {
+                let mut r = godunov(&parts, &pl, &pr, (&ub, &db), self.roles);
+                if self.clamp == Clamp::NonPositive {
+                    r = Lanes(r.0.map(|v| if v > 0.0 { 0.0 } else { v }));
+                }
+                s.rate[i0..i0 + W].copy_from_slice(&r.0);
+                i0 += W;
+                continue;
+            }
             let h = hamiltonian_from_parts(&parts, &p, (&ub, &db), self.roles);
             let alpha: [Lanes<W>; N] = match self.alpha {
+                Alpha::Godunov => unreachable!("handled above"),
                 Alpha::Global(a) => a.map(Lanes::<W>::splat),
                 Alpha::Local => max_abs_partials_from_parts(&parts, (&ub, &db)),
                 Alpha::LocalLocal => {
@@ -503,5 +572,95 @@ where
             }
         }
         if nan_seen { f32::NAN } else { max_change }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use reachtab_runtime::models::DubinsCar;
+
+    const W: usize = 8;
+
+    fn lanes(f: impl Fn(usize) -> f32) -> Lanes<W> {
+        Lanes(std::array::from_fn(f))
+    }
+
+    /// A separable model's pieces at `W` headings, on lanes.
+    fn dubins_parts() -> (Parts<Lanes<W>, 3, 1, 2>, Bounds<Lanes<W>, 1>, Bounds<Lanes<W>, 2>) {
+        let m = DubinsCar { speed: 1.0f32, max_turn_rate: 1.5, max_disturbance: 0.3 };
+        let parts: Vec<Parts<f32, 3, 1, 2>> = (0..W).map(|b| Parts::of(&m, &[0.2, -0.1, 0.8 * b as f32])).collect();
+        let p = Parts {
+            drift: std::array::from_fn(|k| lanes(|b| parts[b].drift[k])),
+            control: std::array::from_fn(|k| [lanes(|b| parts[b].control[k][0])]),
+            disturbance: std::array::from_fn(|k| std::array::from_fn(|q| lanes(|b| parts[b].disturbance[k][q]))),
+        };
+        let (ub, db) = (m.control_bounds(), m.disturbance_bounds());
+        let ub = Bounds { lo: [Lanes::splat(ub.lo[0])], hi: [Lanes::splat(ub.hi[0])] };
+        let db = Bounds { lo: db.lo.map(Lanes::splat), hi: db.hi.map(Lanes::splat) };
+        (p, ub, db)
+    }
+
+    /// Consistency: with p⁻ = p⁺ = p, Godunov's flux is the Hamiltonian itself.
+    #[test]
+    fn godunov_is_the_hamiltonian_where_both_sides_agree() {
+        let (parts, ub, db) = dubins_parts();
+        let roles = (Role::Minimize, Role::Maximize);
+        for s in [-1.3f32, -0.2, 0.0, 0.7] {
+            let p: [Lanes<W>; 3] =
+                [lanes(|b| s + 0.1 * b as f32), lanes(|b| 0.4 - 0.2 * b as f32), lanes(|b| s * b as f32)];
+            let g = godunov(&parts, &p, &p, (&ub, &db), roles);
+            let h = hamiltonian_from_parts(&parts, &p, (&ub, &db), roles);
+            for b in 0..W {
+                assert!((g.0[b] - h.0[b]).abs() <= 1e-6 * (1.0 + h.0[b].abs()), "{} vs {}", g.0[b], h.0[b]);
+            }
+        }
+    }
+
+    /// Each axis term's extremum over [p⁻, p⁺], against a dense scan of the interval, and the
+    /// valley case: where only the minimizing turn rate acts on the heading, a minimum of V in
+    /// the heading (p⁻ < 0 < p⁺) gets rate 0 (Lax–Friedrichs would raise it).
+    #[test]
+    fn godunov_takes_each_terms_extremum_over_the_derivative_interval() {
+        let (parts, ub, db) = dubins_parts();
+        let roles = (Role::Minimize, Role::Maximize);
+        let zero = [Lanes::<W>::ZERO; 3];
+        let term = |k: usize, q: f32, b: usize| {
+            let mut p = [0.0f32; 3];
+            p[k] = q;
+            let pick = |a: &Lanes<W>| a.0[b];
+            let one = Parts {
+                drift: parts.drift.each_ref().map(pick),
+                control: parts.control.each_ref().map(|r| r.each_ref().map(pick)),
+                disturbance: parts.disturbance.each_ref().map(|r| r.each_ref().map(pick)),
+            };
+            let ub1 = Bounds { lo: [ub.lo[0].0[b]], hi: [ub.hi[0].0[b]] };
+            let db1 = Bounds { lo: db.lo.map(|l| l.0[b]), hi: db.hi.map(|h| h.0[b]) };
+            hamiltonian_from_parts(&one, &p, (&ub1, &db1), roles)
+        };
+        for (lo, hi) in [(-0.8f32, 0.5f32), (0.5, -0.8), (0.2, 0.9), (0.9, 0.2), (-0.9, -0.1), (-0.1, -0.9)] {
+            for k in 0..3 {
+                let (mut pl, mut pr) = (zero, zero);
+                pl[k] = Lanes::splat(lo);
+                pr[k] = Lanes::splat(hi);
+                let g = godunov(&parts, &pl, &pr, (&ub, &db), roles);
+                for b in 0..W {
+                    let (a, c) = (lo.min(hi), lo.max(hi));
+                    let zero_inside = (a < 0.0 && c > 0.0).then_some(0.0);
+                    let qs = (0..=1000).map(|i| a + (c - a) * i as f32 / 1000.0).chain(zero_inside);
+                    let scan = qs.map(|q| term(k, q, b));
+                    let want = if lo <= hi { scan.fold(f32::MIN, f32::max) } else { scan.fold(f32::MAX, f32::min) };
+                    assert!((g.0[b] - want).abs() < 1e-5, "axis {k} [{lo}, {hi}] lane {b}: {} vs {want}", g.0[b]);
+                }
+            }
+        }
+        let (mut pl, mut pr) = (zero, zero);
+        pl[2] = Lanes::splat(-0.6);
+        pr[2] = Lanes::splat(0.4);
+        assert_eq!(godunov(&parts, &pl, &pr, (&ub, &db), roles).0, [0.0; W]);
+        let (mut pl, mut pr) = (zero, zero);
+        pl[0] = Lanes::splat(f32::NAN);
+        pr[0] = Lanes::splat(0.4);
+        assert!(godunov(&parts, &pl, &pr, (&ub, &db), roles).0.iter().all(|v| v.is_nan()));
     }
 }

@@ -186,6 +186,66 @@ pub fn initial_state(problem: &Problem) -> SolveState {
     }
 }
 
+/// Why `model`'s Hamiltonian is not a sum of one term per axis on `grid`, if it is not: an
+/// input whose column of G or E has non-zero entries in two rows at some node (such an input
+/// couples the axes, and Godunov's flux then has no closed form). Every node is checked up
+/// to 2^20 nodes, else an evenly strided subset of about that many (the models' sparsity
+/// patterns do not depend on the state beyond isolated zeros).
+pub fn inseparable<S, const N: usize, const M: usize, const K: usize>(
+    model: &S,
+    grid: &crate::grid::Grid,
+) -> Option<String>
+where
+    S: ControlAffine<f32, N, M, K>,
+{
+    let stride = grid.len().div_ceil(1 << 20).max(1);
+    let mut x = vec![0.0f64; N];
+    for node in (0..grid.len()).step_by(stride) {
+        grid.coords(node, &mut x);
+        let xs: [f32; N] = std::array::from_fn(|k| x[k] as f32);
+        let parts: Parts<f32, N, M, K> = Parts::of(model, &xs);
+        let rows = |col: &dyn Fn(usize) -> f32| (0..N).filter(|&k| col(k) != 0.0).collect::<Vec<_>>();
+        for j in 0..M {
+            let r = rows(&|k| parts.control[k][j]);
+            if r.len() > 1 {
+                return Some(format!("control {j} moves axes {r:?} at x = {xs:?}"));
+            }
+        }
+        for q in 0..K {
+            let r = rows(&|k| parts.disturbance[k][q]);
+            if r.len() > 1 {
+                return Some(format!("disturbance {q} moves axes {r:?} at x = {xs:?}"));
+            }
+        }
+    }
+    None
+}
+
+/// [`inseparable`] for a registered model on `grid`.
+pub fn model_inseparable(spec: &crate::problem::ModelSpec, grid: &crate::grid::Grid) -> Option<String> {
+    let p = &spec.params;
+    macro_rules! go {
+        ($t:ty, $n:literal, $m:literal, $k:literal) => {
+            match <$t>::from_params(p) {
+                Ok(model) => inseparable::<$t, $n, $m, $k>(&model, grid),
+                Err(_) => unreachable!("model parameters validated with the same constructor"),
+            }
+        };
+    }
+    match spec.id {
+        ModelId::DoubleIntegrator => go!(DoubleIntegrator<f32>, 2, 1, 1),
+        ModelId::Air3d => go!(Air3d<f32>, 3, 1, 1),
+        ModelId::PlanarPointMass => go!(PlanarPointMass<f32>, 4, 2, 2),
+        ModelId::SpatialPointMass => go!(SpatialPointMass<f32>, 6, 3, 3),
+        ModelId::DubinsCar => go!(DubinsCar<f32>, 3, 1, 2),
+        ModelId::TrackingIntegrator => go!(TrackingIntegrator<f32>, 2, 1, 2),
+        ModelId::PlanarTrackingIntegrator => go!(PlanarTrackingIntegrator<f32>, 4, 2, 4),
+        ModelId::QuadrotorLateral => go!(QuadrotorLateral<f32>, 4, 1, 1),
+        ModelId::QuadrotorVertical => go!(QuadrotorVertical<f32>, 2, 1, 1),
+        ModelId::DynamicCarRelative => go!(DynamicCarRelative<f32>, 5, 2, 5),
+    }
+}
+
 /// Integrates `problem` from `state` to its horizon (or convergence, or interrupt).
 pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut Control<'_>) -> Outcome {
     let Some(spec) = &problem.model else {
@@ -281,7 +341,7 @@ where
     // α_i / dx_i can far exceed max_x Σ a_i(x) / dx_i when the maxima sit in different places.
     let rate = match settings.dissipation {
         DissipationSpec::Global => alpha_max.iter().zip(&inv_dx).map(|(a, d)| f64::from(*a) * f64::from(*d)).sum(),
-        DissipationSpec::Local | DissipationSpec::LocalLocal => cfl_rate,
+        DissipationSpec::Local | DissipationSpec::LocalLocal | DissipationSpec::Godunov => cfl_rate,
     };
     let dt_cfl = if rate > 0.0 { settings.cfl / rate } else { f64::INFINITY };
 
@@ -289,6 +349,14 @@ where
         DissipationSpec::Global => Alpha::Global(alpha_max),
         DissipationSpec::Local => Alpha::Local,
         DissipationSpec::LocalLocal => Alpha::LocalLocal,
+        DissipationSpec::Godunov => {
+            // Registered models are checked when the problem is made; this catches an
+            // explicit model passed here.
+            if let Some(why) = inseparable(model, grid) {
+                panic!("dissipation = \"godunov\" needs a Hamiltonian separable by axis: {why}");
+            }
+            Alpha::Godunov
+        }
     };
     let (clamp, target_op) = match (settings.mode, settings.tube) {
         (ModeSpec::Brs, _) => (Clamp::None, TargetOp::None),
