@@ -107,6 +107,64 @@ where
         }
     }
 
+    /// [`fill_row`](Self::fill_row) for `g` consecutive rows along axis N-2, starting at the
+    /// row whose leading indices are `lead` (the kernel's row groups): `konst[e] = Some(v)`
+    /// where the entry is constant over all of them, else `out[e][s * len + i]` for node `i`
+    /// of the group's row `s`. With `g = 1` it is `fill_row`.
+    pub(crate) fn fill_rows(
+        &self,
+        lead: &[usize],
+        g: usize,
+        len: usize,
+        out: &mut [Vec<f32>],
+        konst: &mut [Option<f32>],
+    ) {
+        if g == 1 {
+            return self.fill_row(lead, len, out, konst);
+        }
+        let a = N - 2; // the axis the group's rows run along (g > 1 needs N >= 2)
+        match &self.entries {
+            Some(entries) => {
+                for ((entry, row), k) in entries.iter().zip(out.iter_mut()).zip(konst.iter_mut()) {
+                    let base: usize = lead.iter().zip(&entry.strides).map(|(i, s)| i * s).sum();
+                    let step = entry.strides[a];
+                    if !entry.along_row && step == 0 {
+                        *k = Some(entry.table[base]);
+                        continue;
+                    }
+                    *k = None;
+                    for (sub, dst) in row[..g * len].chunks_mut(len).enumerate() {
+                        let at = base + sub * step;
+                        if entry.along_row {
+                            dst.copy_from_slice(&entry.table[at..at + len]);
+                        } else {
+                            dst.fill(entry.table[at]);
+                        }
+                    }
+                }
+            }
+            None => {
+                konst.fill(None);
+                let mut x = [0.0f32; N];
+                for (k, &i) in lead.iter().enumerate() {
+                    x[k] = self.nodes[k][i];
+                }
+                for sub in 0..g {
+                    x[a] = self.nodes[a][lead[a] + sub];
+                    for i in 0..len {
+                        x[N - 1] = self.nodes[N - 1][i];
+                        let p = Parts::of(self.model, &x);
+                        let values =
+                            p.drift.iter().chain(p.control.iter().flatten()).chain(p.disturbance.iter().flatten());
+                        for (row, v) in out.iter_mut().zip(values) {
+                            row[sub * len + i] = *v;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Entry `e` at node `i` of a row filled by `fill_row`.
     #[inline(always)]
     pub(crate) fn entry_at(rows: &[Vec<f32>], konst: &[Option<f32>], e: usize, i: usize) -> f32 {
@@ -244,6 +302,39 @@ mod tests {
                 let want = Parts::of(model, &x);
                 let got = Coefficients::<S, N, M, K>::parts_at(&rows, &konst, i);
                 assert_eq!(got, want, "row {row} node {i}");
+            }
+        }
+        // Row groups of up to 3 rows along axis N-2 (clipped at each line's end), from the
+        // tables and evaluated per node, equal the rows one at a time.
+        if N < 2 {
+            return;
+        }
+        let direct = Coefficients { entries: None, ..Coefficients::new(model, grid) };
+        let line = grid.axes()[N - 2].n as usize;
+        let mut group = vec![vec![0.0f32; 3 * row_len]; Coefficients::<S, N, M, K>::ENTRIES];
+        let mut gk = vec![None; Coefficients::<S, N, M, K>::ENTRIES];
+        for cc in [&c, &direct] {
+            let mut row = 0;
+            while row < grid.len() / row_len {
+                let g = 3.min(line - row % line);
+                let mut lead = vec![0usize; N - 1];
+                let mut r = row;
+                for k in (0..N - 1).rev() {
+                    let n = grid.axes()[k].n as usize;
+                    lead[k] = r % n;
+                    r /= n;
+                }
+                cc.fill_rows(&lead, g, row_len, &mut group, &mut gk);
+                for sub in 0..g {
+                    lead[N - 2] = (row + sub) % line;
+                    c.fill_row(&lead, row_len, &mut rows, &mut konst);
+                    for i in 0..row_len {
+                        let want = Coefficients::<S, N, M, K>::parts_at(&rows, &konst, i);
+                        let got = Coefficients::<S, N, M, K>::parts_at(&group, &gk, sub * row_len + i);
+                        assert_eq!(got, want, "group at row {row}, sub-row {sub}, node {i}");
+                    }
+                }
+                row += g;
             }
         }
     }

@@ -104,38 +104,61 @@ pub(crate) struct Kernel<'a, 'm, S, const N: usize, const M: usize, const K: usi
     pub simd: Simd,
 }
 
-/// Per-task working memory: O(row length), reused across rows. Arrays of one kind are stored
-/// back to back with stride `lp`, the row length rounded up to whole blocks of `W`
-/// (`pl[k * lp + i]`), so every block load is a full one; lanes past the row are ignored.
+/// Per-task working memory: O(group length), reused across row groups. Arrays of one kind are
+/// stored back to back with stride `lp`, the largest group's length rounded up to whole
+/// blocks of `W` (`pl[k * lp + i]`), so every block load is a full one; lanes past the group
+/// are ignored.
 pub(crate) struct Scratch {
+    /// Row length.
     len: usize,
+    /// Nodes in the current group (`g * len`).
+    glen: usize,
     lp: usize,
     pl: Vec<f32>,
     pr: Vec<f32>,
     coef: Vec<Vec<f32>>,
     konst: Vec<Option<f32>>,
+    /// The group's rows, each padded with `HALO` ghost nodes a side (row-axis stencils).
     padded: Vec<f32>,
+    /// Row-axis derivatives at every position of `padded` (before they are gathered).
+    wide_l: Vec<f32>,
+    wide_r: Vec<f32>,
+    /// The group's rows with `HALO` rows either side along axis N-2 (its stencils).
+    around: Vec<f32>,
     ghosts: Vec<Vec<f32>>,
     rate: Vec<f32>,
     lead: Vec<usize>,
 }
 
 impl Scratch {
-    pub(crate) fn new(n: usize, entries: usize, row: usize) -> Self {
+    /// For rows of `row` nodes in groups of up to `group` rows.
+    pub(crate) fn new(n: usize, entries: usize, row: usize, group: usize) -> Self {
+        let cap = row * group;
+        let lp = cap.div_ceil(MAX_W) * MAX_W;
+        let wide = group * (row + 2 * HALO);
         Self {
             len: row,
-            lp: row.div_ceil(MAX_W) * MAX_W,
-            pl: vec![0.0; n * row.div_ceil(MAX_W) * MAX_W],
-            pr: vec![0.0; n * row.div_ceil(MAX_W) * MAX_W],
-            coef: vec![vec![0.0; row.div_ceil(MAX_W) * MAX_W]; entries],
+            glen: row,
+            lp,
+            pl: vec![0.0; n * lp],
+            pr: vec![0.0; n * lp],
+            coef: vec![vec![0.0; lp]; entries],
             konst: vec![None; entries],
-            padded: vec![0.0; row + 2 * HALO],
-            ghosts: vec![vec![0.0; row]; 2 * HALO + 1],
-            rate: vec![0.0; row.div_ceil(MAX_W) * MAX_W],
+            padded: vec![0.0; wide.max(cap)],
+            wide_l: vec![0.0; wide],
+            wide_r: vec![0.0; wide],
+            around: vec![0.0; (group + 2 * HALO) * row],
+            ghosts: vec![vec![0.0; cap]; 2 * HALO + 1],
+            rate: vec![0.0; lp],
             lead: vec![0; n],
         }
     }
 }
+
+/// Nodes a row group aims at: rows of a short last axis (the 5D car's 17 nodes, air3D's 50)
+/// are swept together, so the 16-node blocks run full (17 nodes took two blocks) and the
+/// per-row work is shared; about 512 nodes keep a group's scratch in the L2 cache.
+pub(crate) const GROUP_NODES: usize = 512;
 
 /// Ghost value `d` nodes beyond boundary value `b0` whose inner neighbour is `b1`:
 /// linear extrapolation away from zero, so no spurious zero level enters from the boundary.
@@ -275,14 +298,25 @@ where
         }
     }
 
-    /// One-sided derivatives of `src` along every axis, for row `row`.
+    /// Rows per group: as many as make about [`GROUP_NODES`] nodes, at most a line of axis
+    /// N-2 (a group's rows are consecutive along it).
+    pub(crate) fn group_rows(&self) -> usize {
+        if N < 2 { 1 } else { (GROUP_NODES / self.row_len()).clamp(1, self.shape[N - 2]) }
+    }
+
+    /// One-sided derivatives of `src` along every axis, for the `g` rows from `row` on (one
+    /// line of axis N-2: the same leading indices but for that axis, whose index runs on).
     #[inline(always)]
-    fn derivatives<D: Scheme, const W: usize>(&self, src: &[f32], row: usize, s: &mut Scratch) {
+    fn derivatives<D: Scheme, const W: usize>(&self, src: &[f32], row: usize, g: usize, s: &mut Scratch) {
         let len = self.row_len();
+        let glen = g * len;
         let lp = s.lp;
-        let Scratch { pl, pr, padded, ghosts, lead, .. } = s;
-        let at = |r: usize| &src[r * len..(r + 1) * len];
-        for k in 0..N - 1 {
+        let Scratch { pl, pr, padded, wide_l, wide_r, around, ghosts, lead, .. } = s;
+        let at = |r: usize| &src[r * len..r * len + glen];
+        let one = |r: usize| &src[r * len..(r + 1) * len];
+        // Axes before N-2: every row of the group has the same index on them, so the group
+        // shifts as one block (stride `rs` rows).
+        for k in 0..N.saturating_sub(2) {
             let (idx, n, rs) = (lead[k] as isize, self.shape[k] as isize, self.row_stride(k) as isize);
             // Fill ghost rows where the stencil leaves a non-periodic axis.
             for (slot, m) in (-(HALO as isize)..=HALO as isize).enumerate() {
@@ -293,7 +327,7 @@ where
                 let (b0, b1, d) = if t < 0 { (0, 1, -t) } else { (n - 1, n - 2, t - (n - 1)) };
                 let r0 = at((row as isize + (b0 - idx) * rs) as usize);
                 let r1 = at((row as isize + (b1 - idx) * rs) as usize);
-                for ((g, &a), &b) in ghosts[slot].iter_mut().zip(r0).zip(r1) {
+                for ((g, &a), &b) in ghosts[slot][..glen].iter_mut().zip(r0).zip(r1) {
                     *g = ghost(a, b, d as f32);
                 }
             }
@@ -305,49 +339,84 @@ where
                 } else if self.periodic[k] {
                     at((row as isize + (t.rem_euclid(n) - idx) * rs) as usize)
                 } else {
-                    &ghosts[slot][..]
+                    &ghosts[slot][..glen]
                 };
             }
-            sweep::<D, W>(rows, &mut pl[k * lp..k * lp + len], &mut pr[k * lp..k * lp + len], self.inv_dx[k]);
+            sweep::<D, W>(rows, &mut pl[k * lp..k * lp + glen], &mut pr[k * lp..k * lp + glen], self.inv_dx[k]);
         }
-        // The row axis: pad the row with ghost nodes.
-        let r = at(row);
-        padded[HALO..HALO + len].copy_from_slice(r);
-        for d in 1..=HALO {
-            let (lo, hi) = if self.periodic[N - 1] {
-                (r[(len as isize - d as isize).rem_euclid(len as isize) as usize], r[(d - 1) % len])
-            } else {
-                (ghost(r[0], r[1], d as f32), ghost(r[len - 1], r[len - 2], d as f32))
-            };
-            padded[HALO - d] = lo;
-            padded[HALO + len - 1 + d] = hi;
+        // Axis N-2 (stride one row): the group's rows with HALO rows either side, real,
+        // wrapped or ghost, back to back; stencil m of node i is then `around[m * len + i]`.
+        if N >= 2 {
+            let k = N - 2;
+            let (j0, n) = (lead[k] as isize, self.shape[k] as isize);
+            let first = row as isize - j0; // the line's row 0
+            for (t, dst) in around[..(g + 2 * HALO) * len].chunks_mut(len).enumerate() {
+                let j = j0 + t as isize - HALO as isize;
+                if (0..n).contains(&j) {
+                    dst.copy_from_slice(one((first + j) as usize));
+                } else if self.periodic[k] {
+                    dst.copy_from_slice(one((first + j.rem_euclid(n)) as usize));
+                } else {
+                    let (b0, b1, d) = if j < 0 { (0, 1, -j) } else { (n - 1, n - 2, j - (n - 1)) };
+                    let (r0, r1) = (one((first + b0) as usize), one((first + b1) as usize));
+                    for ((o, &a), &b) in dst.iter_mut().zip(r0).zip(r1) {
+                        *o = ghost(a, b, d as f32);
+                    }
+                }
+            }
+            let rows: [&[f32]; 7] = std::array::from_fn(|m| &around[m * len..m * len + glen]);
+            sweep::<D, W>(rows, &mut pl[k * lp..k * lp + glen], &mut pr[k * lp..k * lp + glen], self.inv_dx[k]);
         }
-        let last = (N - 1) * lp..(N - 1) * lp + len;
-        sweep_padded::<D, W>(padded, &mut pl[last.clone()], &mut pr[last], self.inv_dx[N - 1]);
+        // The row axis: pad each row with ghost nodes, sweep the padded rows back to back
+        // (positions straddling two rows are computed and dropped), gather.
+        let stride = len + 2 * HALO;
+        for sub in 0..g {
+            let r = one(row + sub);
+            let p = &mut padded[sub * stride..(sub + 1) * stride];
+            p[HALO..HALO + len].copy_from_slice(r);
+            for d in 1..=HALO {
+                let (lo, hi) = if self.periodic[N - 1] {
+                    (r[(len as isize - d as isize).rem_euclid(len as isize) as usize], r[(d - 1) % len])
+                } else {
+                    (ghost(r[0], r[1], d as f32), ghost(r[len - 1], r[len - 2], d as f32))
+                };
+                p[HALO - d] = lo;
+                p[HALO + len - 1 + d] = hi;
+            }
+        }
+        let span = g * stride - 2 * HALO;
+        sweep_padded::<D, W>(&padded[..g * stride], &mut wide_l[..span], &mut wide_r[..span], self.inv_dx[N - 1]);
+        let last = (N - 1) * lp;
+        for sub in 0..g {
+            let (from, to) = (sub * stride, last + sub * len);
+            pl[to..to + len].copy_from_slice(&wide_l[from..from + len]);
+            pr[to..to + len].copy_from_slice(&wide_r[from..from + len]);
+        }
     }
 
-    /// dV/dτ at every node of `row`, into `s.rate`. The runtime's formulas run on blocks of
-    /// `W` nodes (`Lanes`), which the compiler vectorizes.
+    /// dV/dτ at every node of the `g` rows from `row` on, into `s.rate`. The runtime's
+    /// formulas run on blocks of `W` nodes (`Lanes`), which the compiler vectorizes.
     #[inline(always)]
-    fn rates<D: Scheme, const W: usize>(&self, src: &[f32], row: usize, s: &mut Scratch) {
+    fn rates<D: Scheme, const W: usize>(&self, src: &[f32], row: usize, g: usize, s: &mut Scratch) {
         let mut lead = std::mem::take(&mut s.lead);
         self.decompose(row, &mut lead);
         s.lead = lead;
-        self.derivatives::<D, W>(src, row, s);
-        self.coef.fill_row(&s.lead[..N - 1], s.len, &mut s.coef, &mut s.konst);
+        s.glen = g * s.len;
+        self.derivatives::<D, W>(src, row, g, s);
+        self.coef.fill_rows(&s.lead[..N - 1], g, s.len, &mut s.coef, &mut s.konst);
         // Whole blocks of `W` nodes, then the rest in blocks of 8: a 16-lane build would
-        // otherwise waste up to 15 lanes per row (28 % on rows of 50 nodes).
-        let len = s.len;
-        let wide = if W > 8 { len / W * W } else { 0 };
+        // otherwise waste up to 15 lanes per group.
+        let glen = s.glen;
+        let wide = if W > 8 { glen / W * W } else { 0 };
         self.rate_blocks::<W>(s, 0, wide);
-        self.rate_blocks::<8>(s, wide, len);
+        self.rate_blocks::<8>(s, wide, glen);
     }
 
-    /// The rates of the nodes `from..to` of the current row in blocks of `W` (the last block
-    /// may run past `to` into the padding).
+    /// The rates of the nodes `from..to` of the current group in blocks of `W` (the last
+    /// block may run past `to` into the padding).
     #[inline(always)]
     fn rate_blocks<const W: usize>(&self, s: &mut Scratch, from: usize, to: usize) {
-        let (len, lp) = (s.len, s.lp);
+        let (glen, lp) = (s.glen, s.lp);
         let (cb, dbb) = (&self.coef.control_bounds, &self.coef.disturbance_bounds);
         let mut ub = Bounds { lo: [Lanes::<W>::ZERO; M], hi: [Lanes::ZERO; M] };
         for j in 0..M {
@@ -402,7 +471,7 @@ where
                 Alpha::LocalLocal => {
                     // Sign tests per input: per node, with the scalar formula.
                     let mut out = [Lanes::ZERO; N];
-                    for b in 0..W.min(len - i0) {
+                    for b in 0..W.min(glen - i0) {
                         let node = Coefficients::<S, N, M, K>::parts_at(coef, konst, i0 + b);
                         let lo = std::array::from_fn(|k| pl[k].0[b].min(pr[k].0[b]));
                         let hi = std::array::from_fn(|k| pl[k].0[b].max(pr[k].0[b]));
@@ -497,21 +566,29 @@ where
     ) -> f32 {
         let Stage { src, old, first_row, a, b, dt, finish } = *stage;
         let len = self.row_len();
+        let (rows, group) = (out.len() / len, self.group_rows());
+        let line = if N >= 2 { self.shape[N - 2] } else { 1 };
         let mut max_change = 0.0f32;
         let mut nan_seen = false;
-        for (j, out_row) in out.chunks_mut(len).enumerate() {
+        let mut j = 0;
+        while j < rows {
+            // A group: up to `group` rows, within this task's rows and one line of axis N-2.
             let row = first_row + j;
-            let base = row * len;
-            self.rates::<D, W>(src, row, s);
-            let src_row = &src[base..base + len];
-            let rate = &s.rate[..len];
+            let g = group.min(rows - j).min(line - row % line);
+            let (base, glen) = (row * len, g * len);
+            let out_row = &mut out[j * len..j * len + glen];
+            let ttr_rows = ttr.as_deref_mut().map(|t| &mut t[j * len..j * len + glen]);
+            j += g;
+            self.rates::<D, W>(src, row, g, s);
+            let src_row = &src[base..base + glen];
+            let rate = &s.rate[..glen];
             // The step's starting value, kept for the change measure when updating in place.
             let keep = finish.is_some();
             let old_row: &[f32] = match old {
-                Some(o) => &o[base..base + len],
+                Some(o) => &o[base..base + glen],
                 None if keep => {
-                    s.padded[..len].copy_from_slice(out_row);
-                    &s.padded[..len]
+                    s.padded[..glen].copy_from_slice(out_row);
+                    &s.padded[..glen]
                 }
                 None => &[],
             };
@@ -531,7 +608,7 @@ where
             }
             let Some(f) = finish else { continue };
             if let Some((l, op)) = f.target {
-                let l = &l[base..base + len];
+                let l = &l[base..base + glen];
                 match op {
                     TargetOp::None => {}
                     TargetOp::Min => out_row.iter_mut().zip(l).for_each(|(v, &t)| *v = v.min(t)),
@@ -539,7 +616,7 @@ where
                 }
             }
             if let Some(g) = f.obstacle {
-                out_row.iter_mut().zip(&g[base..base + len]).for_each(|(v, &g)| *v = v.max(g));
+                out_row.iter_mut().zip(&g[base..base + glen]).for_each(|(v, &g)| *v = v.max(g));
             }
             // Largest change, in eight independent lanes so it vectorizes; a NaN anywhere must
             // reach the divergence check, so it is tracked on the side.
@@ -563,8 +640,8 @@ where
             if max_change.is_nan() {
                 nan_seen = true;
             }
-            if let Some(t) = ttr.as_deref_mut() {
-                for (t, &v) in t[j * len..(j + 1) * len].iter_mut().zip(out_row.iter()) {
+            if let Some(t) = ttr_rows {
+                for (t, &v) in t.iter_mut().zip(out_row.iter()) {
                     if v <= 0.0 && *t == f32::INFINITY {
                         *t = f.tau;
                     }

@@ -422,7 +422,7 @@ where
             let stage = Stage { src, old, first_row: t * rows_per_task, a, b, dt, finish };
             kernel.stage_rows(&stage, out, ttr, scratch)
         };
-        let init = || Scratch::new(N, entries, row_len);
+        let init = || Scratch::new(N, entries, row_len, kernel.group_rows());
         match ttr {
             Some(ttr) => out
                 .par_chunks_mut(chunk)
