@@ -126,7 +126,9 @@ impl Problem {
         let obstacle = file.obstacle.as_ref().map(|o| shape(&cx, o, "obstacle", grid.ndim())).transpose()?;
         let solve = solve(&cx, &solve_spec, model.is_some(), obstacle.is_some())?;
         if solve.dissipation == crate::spec::DissipationSpec::Godunov
-            && let Some(why) = model.as_ref().and_then(|m| crate::solver::model_inseparable(m, &grid))
+            && let Some(why) = model
+                .as_ref()
+                .and_then(|m| crate::solver::model_inseparable(m, &grid, (control_role, disturbance_role)))
         {
             return Err(cx.err(
                 "solve.dissipation",

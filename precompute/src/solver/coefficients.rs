@@ -67,6 +67,12 @@ where
         }
     }
 
+    /// The same pieces evaluated per node (as for grids whose tables would be too large).
+    #[cfg(test)]
+    pub(crate) fn untabulated(self) -> Self {
+        Self { entries: None, ..self }
+    }
+
     /// Whether the pieces are tabulated (rather than evaluated per node).
     pub(crate) fn tabulated(&self) -> bool {
         self.entries.is_some()

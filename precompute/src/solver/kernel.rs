@@ -1,8 +1,9 @@
-//! The row kernel: for one row of the grid (all nodes along the last axis), the one-sided
-//! derivatives along every axis, the Lax–Friedrichs numerical Hamiltonian from the runtime's
-//! model formulas, and the Runge–Kutta stage update with the mode's post-processing, fused in
-//! one pass. Rows are independent, so rows in parallel give bit-identical results on any
-//! number of threads.
+//! The row kernel: for a group of rows of the grid (a row: all nodes along the last axis; a
+//! group: consecutive rows along axis N-2, about 512 nodes), the one-sided derivatives along
+//! every axis, the numerical Hamiltonian (Lax–Friedrichs or Godunov) from the runtime's model
+//! formulas, and the Runge–Kutta stage update with the mode's post-processing, fused in one
+//! pass. Nodes are independent, so groups in parallel give bit-identical results on any
+//! number of threads and any group size.
 
 use super::coefficients::Coefficients;
 use super::lanes::{Lanes, MAX_W};
@@ -37,10 +38,10 @@ pub(crate) enum Alpha<const N: usize> {
 pub enum Simd {
     /// Whatever the target's baseline is (SSE2 on x86-64; fused multiply-adds in software).
     Baseline,
-    /// AVX2 + FMA: 16-node blocks in two registers, an 8-node tail per row.
+    /// AVX2 + FMA: 16-node blocks in two registers, an 8-node tail per row group.
     Avx2,
-    /// AVX-512 (F + VL): 16-node blocks in one register, an 8-node tail per row
-    /// (specs/air3d.toml: 0.71 s against 0.96 s with AVX2 on 2 threads).
+    /// AVX-512 (F + VL): 16-node blocks in one register, an 8-node tail per row group
+    /// (before row groups, specs/air3d.toml: 0.71 s against 0.96 s with AVX2 on 2 threads).
     Avx512,
 }
 
@@ -102,6 +103,8 @@ pub(crate) struct Kernel<'a, 'm, S, const N: usize, const M: usize, const K: usi
     pub clamp: Clamp,
     /// Which build of the row loop to run (detected at run time).
     pub simd: Simd,
+    /// Nodes a row group aims at ([`GROUP_NODES`]; tests vary it: results do not depend on it).
+    pub group_nodes: usize,
 }
 
 /// Per-task working memory: O(group length), reused across row groups. Arrays of one kind are
@@ -144,7 +147,7 @@ impl Scratch {
             pr: vec![0.0; n * lp],
             coef: vec![vec![0.0; lp]; entries],
             konst: vec![None; entries],
-            padded: vec![0.0; wide.max(cap)],
+            padded: vec![0.0; wide],
             wide_l: vec![0.0; wide],
             wide_r: vec![0.0; wide],
             around: vec![0.0; (group + 2 * HALO) * row],
@@ -189,7 +192,8 @@ fn optimal_one<const W: usize>(c: Lanes<W>, lo: Lanes<W>, hi: Lanes<W>, role: Ro
 /// axis: per axis the maximum of `G_k` over `[p⁻, p⁺]` where `p⁻ <= p⁺`, else the minimum
 /// over `[p⁺, p⁻]` (Osher's formula for `V_t + H = 0`, `H = -G`). Each `G_k` is linear in
 /// `p_k` on either side of 0 (drift plus bang-bang inputs), so its extremum over an interval
-/// lies at an end or at 0, where `G_k(0) = 0`. A NaN derivative gives NaN, never a silent 0.
+/// lies at an end or at 0, where `G_k(0) = 0`. A NaN derivative or term gives NaN, never a
+/// silent 0 or the other side.
 #[inline(always)]
 fn godunov<const W: usize, const N: usize, const M: usize, const K: usize>(
     parts: &Parts<Lanes<W>, N, M, K>,
@@ -216,7 +220,7 @@ fn godunov<const W: usize, const N: usize, const M: usize, const K: usize>(
             let (a, c) = (pl[k].0[b], pr[k].0[b]);
             let straddles = (a < 0.0 && c > 0.0) || (c < 0.0 && a > 0.0);
             let (x, y) = (gl.0[b], gr.0[b]);
-            *e = if a.is_nan() || c.is_nan() {
+            *e = if a.is_nan() || c.is_nan() || x.is_nan() || y.is_nan() {
                 f32::NAN
             } else if a <= c {
                 let m = if x > y { x } else { y };
@@ -301,7 +305,7 @@ where
     /// Rows per group: as many as make about [`GROUP_NODES`] nodes, at most a line of axis
     /// N-2 (a group's rows are consecutive along it).
     pub(crate) fn group_rows(&self) -> usize {
-        if N < 2 { 1 } else { (GROUP_NODES / self.row_len()).clamp(1, self.shape[N - 2]) }
+        if N < 2 { 1 } else { (self.group_nodes / self.row_len()).clamp(1, self.shape[N - 2]) }
     }
 
     /// One-sided derivatives of `src` along every axis, for the `g` rows from `row` on (one
@@ -655,7 +659,99 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use reachtab_runtime::models::DubinsCar;
+    use crate::grid::Grid;
+    use reachtab_runtime::models::{Air3d, DoubleIntegrator, DubinsCar, PlanarPointMass};
+    use reachtab_tables::Axis;
+
+    /// One RK1 stage over the whole grid, in tasks of 7 rows, with rows grouped to about
+    /// `group_nodes` nodes: the new value and the time-to-reach record.
+    fn one_stage<S, const N: usize, const M: usize, const K: usize>(
+        model: &S,
+        axes: Vec<Axis>,
+        alpha: Alpha<N>,
+        group_nodes: usize,
+        per_node: bool,
+    ) -> (Vec<f32>, Vec<f32>)
+    where
+        S: ControlAffine<f32, N, M, K> + Sync,
+    {
+        let grid = Grid::new(axes);
+        let coef = Coefficients::new(model, &grid);
+        assert!(coef.tabulated());
+        let coef = if per_node { coef.untabulated() } else { coef };
+        let ax = grid.axes();
+        let kernel = Kernel {
+            coef: &coef,
+            shape: std::array::from_fn(|k| ax[k].n as usize),
+            periodic: std::array::from_fn(|k| ax[k].periodic),
+            inv_dx: std::array::from_fn(|k| (1.0 / ax[k].spacing()) as f32),
+            scheme: SchemeSpec::Weno5,
+            alpha,
+            roles: (Role::Minimize, Role::Maximize),
+            clamp: Clamp::None,
+            simd: crate::solver::simd_level(),
+            group_nodes,
+        };
+        // A value with kinks and both signs.
+        let src: Vec<f32> =
+            (0..grid.len()).map(|i| ((i as f32 * 0.37).sin() * 1.3 + (i % 11) as f32 * 0.05) - 0.4).collect();
+        let len = kernel.row_len();
+        let mut out = vec![0.0f32; grid.len()];
+        let mut ttr = vec![f32::INFINITY; grid.len()];
+        let finish = Finish { target: Some((&src, TargetOp::Max)), obstacle: None, tau: 0.01 };
+        let mut scratch = Scratch::new(N, Coefficients::<S, N, M, K>::ENTRIES, len, kernel.group_rows());
+        let task = 7 * len;
+        for (t, (o, r)) in out.chunks_mut(task).zip(ttr.chunks_mut(task)).enumerate() {
+            let stage =
+                Stage { src: &src, old: Some(&src), first_row: 7 * t, a: 0.0, b: 1.0, dt: 0.01, finish: Some(&finish) };
+            kernel.stage_rows(&stage, o, Some(r), &mut scratch);
+        }
+        (out, ttr)
+    }
+
+    /// Row groups of any size give the row-by-row kernel's values bit for bit: periodic and
+    /// bounded axes N-2, groups cut by task boundaries and line ends, N = 2, 3 and 4, per-node
+    /// and tabulated pieces, local-local dissipation (its per-node path) and Godunov's.
+    #[test]
+    fn row_groups_of_any_size_give_the_same_bits() {
+        fn same<const N: usize>(f: impl Fn(usize) -> (Vec<f32>, Vec<f32>)) {
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let (v1, t1) = f(1);
+            assert!(t1.iter().any(|t| t.is_finite()) && t1.iter().any(|t| t.is_infinite()));
+            for g in [37, 100, GROUP_NODES, 1 << 20] {
+                let (v, t) = f(g);
+                assert_eq!(bits(&v), bits(&v1), "{N}D, group of {g} nodes");
+                assert_eq!(bits(&t), bits(&t1), "{N}D, group of {g} nodes (time to reach)");
+            }
+        }
+        let air = Air3d { evader_speed: 5.0f32, pursuer_speed: 4.0, evader_turn_rate: 1.0, pursuer_turn_rate: 0.5 };
+        let air_axes = || {
+            vec![
+                Axis::bounded(-6.0, 20.0, 9),
+                Axis::periodic(-10.0, 10.0, 13),
+                Axis::periodic(0.0, std::f64::consts::TAU, 20),
+            ]
+        };
+        same::<3>(|g| one_stage(&air, air_axes(), Alpha::Local, g, false));
+        same::<3>(|g| one_stage(&air, air_axes(), Alpha::LocalLocal, g, false));
+        let pm = PlanarPointMass { max_accel: 1.0f32, max_disturbance: 0.2 };
+        let pm_axes = || {
+            vec![
+                Axis::bounded(-1.0, 1.0, 6),
+                Axis::bounded(-1.0, 1.0, 7),
+                Axis::periodic(-1.0, 1.0, 5),
+                Axis::bounded(-2.0, 2.0, 9),
+            ]
+        };
+        same::<4>(|g| one_stage(&pm, pm_axes(), Alpha::Godunov, g, false));
+        same::<4>(|g| one_stage(&pm, pm_axes(), Alpha::Global([1.0, 1.5, 1.0, 1.5]), g, true));
+        let di = DoubleIntegrator { max_accel: 1.0f32, max_disturbance: 0.1 };
+        let di_axes = || vec![Axis::bounded(-2.0, 2.0, 11), Axis::bounded(-2.0, 2.0, 13)];
+        same::<2>(|g| one_stage(&di, di_axes(), Alpha::Local, g, false));
+        let car = DubinsCar { speed: 1.0f32, max_turn_rate: 1.5, max_disturbance: 0.1 };
+        let car_axes = || vec![Axis::bounded(-1.0, 1.0, 8), Axis::bounded(-1.0, 1.0, 12), Axis::periodic(0.0, 6.3, 19)];
+        same::<3>(|g| one_stage(&car, car_axes(), Alpha::Godunov, g, true));
+    }
 
     const W: usize = 8;
 

@@ -188,33 +188,45 @@ pub fn initial_state(problem: &Problem) -> SolveState {
 
 /// Why `model`'s Hamiltonian is not a sum of one term per axis on `grid`, if it is not: an
 /// input whose column of G or E has non-zero entries in two rows at some node (such an input
-/// couples the axes, and Godunov's flux then has no closed form). Every node is checked up
-/// to 2^20 nodes, else an evenly strided subset of about that many (the models' sparsity
-/// patterns do not depend on the state beyond isolated zeros).
+/// couples the axes, and Godunov's flux then has no closed form). An input whose role is
+/// `Absent` enters linearly and never couples. Every node is checked up to 2^20 nodes, else
+/// 2^20 nodes drawn at random (the models' sparsity patterns do not depend on the state beyond
+/// isolated zeros).
 pub fn inseparable<S, const N: usize, const M: usize, const K: usize>(
     model: &S,
     grid: &crate::grid::Grid,
+    roles: (reachtab_runtime::Role, reachtab_runtime::Role),
 ) -> Option<String>
 where
     S: ControlAffine<f32, N, M, K>,
 {
-    let stride = grid.len().div_ceil(1 << 20).max(1);
+    use reachtab_runtime::Role;
+    let all = grid.len() <= 1 << 20;
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
     let mut x = vec![0.0f64; N];
-    for node in (0..grid.len()).step_by(stride) {
+    for i in 0..grid.len().min(1 << 20) {
+        let node = if all {
+            i
+        } else {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % grid.len() as u64) as usize
+        };
         grid.coords(node, &mut x);
         let xs: [f32; N] = std::array::from_fn(|k| x[k] as f32);
         let parts: Parts<f32, N, M, K> = Parts::of(model, &xs);
-        let rows = |col: &dyn Fn(usize) -> f32| (0..N).filter(|&k| col(k) != 0.0).collect::<Vec<_>>();
+        let coupled = |col: &dyn Fn(usize) -> f32| (0..N).filter(|&k| col(k) != 0.0).count() > 1;
+        let axes = |col: &dyn Fn(usize) -> f32| (0..N).filter(|&k| col(k) != 0.0).collect::<Vec<_>>();
         for j in 0..M {
-            let r = rows(&|k| parts.control[k][j]);
-            if r.len() > 1 {
-                return Some(format!("control {j} moves axes {r:?} at x = {xs:?}"));
+            if roles.0 != Role::Absent && coupled(&|k| parts.control[k][j]) {
+                return Some(format!("control {j} moves axes {:?} at x = {xs:?}", axes(&|k| parts.control[k][j])));
             }
         }
         for q in 0..K {
-            let r = rows(&|k| parts.disturbance[k][q]);
-            if r.len() > 1 {
-                return Some(format!("disturbance {q} moves axes {r:?} at x = {xs:?}"));
+            if roles.1 != Role::Absent && coupled(&|k| parts.disturbance[k][q]) {
+                let a = axes(&|k| parts.disturbance[k][q]);
+                return Some(format!("disturbance {q} moves axes {a:?} at x = {xs:?}"));
             }
         }
     }
@@ -222,12 +234,16 @@ where
 }
 
 /// [`inseparable`] for a registered model on `grid`.
-pub fn model_inseparable(spec: &crate::problem::ModelSpec, grid: &crate::grid::Grid) -> Option<String> {
+pub fn model_inseparable(
+    spec: &crate::problem::ModelSpec,
+    grid: &crate::grid::Grid,
+    roles: (reachtab_runtime::Role, reachtab_runtime::Role),
+) -> Option<String> {
     let p = &spec.params;
     macro_rules! go {
         ($t:ty, $n:literal, $m:literal, $k:literal) => {
             match <$t>::from_params(p) {
-                Ok(model) => inseparable::<$t, $n, $m, $k>(&model, grid),
+                Ok(model) => inseparable::<$t, $n, $m, $k>(&model, grid, roles),
                 Err(_) => unreachable!("model parameters validated with the same constructor"),
             }
         };
@@ -352,7 +368,7 @@ where
         DissipationSpec::Godunov => {
             // Registered models are checked when the problem is made; this catches an
             // explicit model passed here.
-            if let Some(why) = inseparable(model, grid) {
+            if let Some(why) = inseparable(model, grid, (problem.control_role, problem.disturbance_role)) {
                 panic!("dissipation = \"godunov\" needs a Hamiltonian separable by axis: {why}");
             }
             Alpha::Godunov
@@ -377,6 +393,7 @@ where
             None => simd_level(),
             Some(want) => simd_levels().into_iter().filter(|l| *l <= want).max().unwrap_or(Simd::Baseline),
         },
+        group_nodes: kernel::GROUP_NODES,
     };
 
     // Buffers: the value and RK stages, and only what the mode reads.
