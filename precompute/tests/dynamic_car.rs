@@ -1,7 +1,8 @@
 //! FaSTrack's 5D car tracking a Dubins planner: the spec is read the way the docs say (the
 //! relative model, the envelope in l, the planner's speed as the rest state), and specs that
-//! cannot give a bound are refused at the key. The closed loop on the shipped table is the
-//! ignored test at the end (its 5D solve takes 10 minutes) and `reachtab simulate fastrack`.
+//! cannot give a bound are refused at the key. The closed loops on the shipped tables are the
+//! ignored tests at the end (their 5D solves take 3.5 and 9.5 minutes) and `reachtab simulate
+//! fastrack`.
 
 use reachtab_precompute::Problem;
 use reachtab_precompute::tracking::ENVELOPE_WEIGHT;
@@ -9,6 +10,23 @@ use reachtab_runtime::models::ModelId;
 
 fn shipped() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/fastrack_car5d.toml")).unwrap()
+}
+
+fn fine() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/fastrack_car5d_fine.toml")).unwrap()
+}
+
+#[test]
+fn the_fine_spec_is_the_shipped_one_on_a_finer_grid() {
+    let (p, f) = (Problem::from_str(&shipped(), None).unwrap(), Problem::from_str(&fine(), None).unwrap());
+    assert_eq!(p.model, f.model);
+    assert_eq!(p.tracking, f.tracking);
+    let (a, b) = (p.grid.axes(), f.grid.axes());
+    for k in 0..5 {
+        assert_eq!((a[k].lo, a[k].hi, a[k].periodic), (b[k].lo, b[k].hi, b[k].periodic), "axis {k}");
+        let ratio = a[k].spacing() / b[k].spacing();
+        assert!((1.4..=1.6).contains(&ratio), "axis {k}: {ratio}");
+    }
 }
 
 #[test]
@@ -87,19 +105,18 @@ fn car_specs_that_cannot_give_a_bound_are_refused_at_the_key() {
     assert!(e.contains("max_angular_accel"), "{e}");
 }
 
-/// The shipped 5D solve (about 10 min on 2 cores, so not in the suite: run it with
-/// `cargo test --release -p reachtab-precompute --test dynamic_car -- --ignored`), then 1000
-/// closed-loop runs against the table's worst-case planner turn and disturbances, in world
-/// coordinates. Every run stays in the table, inside the car's limits (to within
-/// `V / ENVELOPE_WEIGHT`), below the checked level `value_at_origin`, and within 1.5 position
-/// cells of the value it started at (measured: 0.049 m, 1.2 cells; docs/fastrack.md).
-#[test]
-#[ignore = "10 min 5D solve; run with --ignored"]
-fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
+/// Solves a car spec, then 1000 closed-loop runs against the table's worst-case planner turn
+/// and disturbances, in world coordinates: every run stays in the table, inside the car's
+/// limits (to within `V / ENVELOPE_WEIGHT`), below the checked level `value_at_origin`, and
+/// within `over` position cells of the value it started at. Then 100 random worlds behind the
+/// Dubins planner, obstacles inflated by the level V(start) + 0.05 m, worst-case disturbances:
+/// no collision, every goal reached, the car never farther from the planner than the level.
+fn car_table_holds_its_bound(text: &str, over: f64) {
     use reachtab_precompute::car_study::run_car_study;
+    use reachtab_precompute::car_world::{CarWorldConfig, run_car_worlds};
     use reachtab_precompute::tracking_study::{Adversary, StudyConfig};
     use reachtab_precompute::{SolveOptions, solve, table_builder, tracking};
-    let p = Problem::from_str(&shipped(), None).unwrap();
+    let p = Problem::from_str(text, None).unwrap();
     let sol = solve(&p, &SolveOptions::default()).unwrap();
     let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();
     let bytes = table_builder(&p, &sol).unwrap().build().unwrap();
@@ -109,14 +126,28 @@ fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds(
     let cell = p.grid.spacing()[0];
     assert_eq!((r.runs, r.left_grid), (1000, 0), "{r:?}");
     assert!(r.max_tracking_error <= b.value_at_origin, "{r:?} vs {b:?}");
-    assert!(r.max_excess <= 1.5 * cell, "{r:?}");
+    assert!(r.max_excess <= over * cell, "{r:?}");
     let slack = b.value_at_origin / ENVELOPE_WEIGHT;
     assert!(r.max_speed_excess <= slack && r.max_turn_excess <= slack, "{r:?}");
-    // Planning through 100 random worlds behind the Dubins planner, obstacles inflated by the
-    // level V(start) + 0.05 m, worst-case disturbances: no collision, every goal reached, the
-    // car never farther from the planner than the inflation.
-    use reachtab_precompute::car_world::{CarWorldConfig, run_car_worlds};
     let w = run_car_worlds(&table, &CarWorldConfig::default(), None).unwrap();
     assert_eq!((w.runs, w.collisions, w.left_table, w.goals_reached), (100, 0, 0, 100), "{w:?}");
     assert!(w.max_tracking_error <= w.level, "{w:?}");
+}
+
+/// The shipped 5D solve (about 3.5 min on 2 cores, so not in the suite: run it with
+/// `cargo test --release -p reachtab-precompute --test dynamic_car -- --ignored`). Measured:
+/// 0.049 m, 1.2 cells, over the start's value (docs/fastrack.md); allowed 1.5 cells.
+#[test]
+#[ignore = "3.5 min 5D solve; run with --ignored"]
+fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
+    car_table_holds_its_bound(&shipped(), 1.5);
+}
+
+/// The fine grid (12.3 M nodes, about 9.5 min). Measured: no run above the value it started
+/// at (-0.0002 m); its teb (0.083) is far below the shipped grid's, so the closed loop is what
+/// shows it is not optimistic. Allowed: a quarter of its 2.7 cm cell.
+#[test]
+#[ignore = "9.5 min 5D solve; run with --ignored"]
+fn the_fine_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
+    car_table_holds_its_bound(&fine(), 0.25);
 }

@@ -1,6 +1,7 @@
 //! FaSTrack's 10D near-hover quadrotor by decomposition, end to end: each chain's bound holds
 //! in 1000 closed-loop runs against the table's worst-case adversary, the vertical bound moves
-//! the right way with the thrust and the planner's speed, the 10D
+//! the right way with the thrust and the planner's speed, the lateral one with the tilt and
+//! the planner's speed, the 10D
 //! quadrotor flies 3D rooms on the three chain tables without a collision, and specs that do
 //! not fit are refused at the key.
 
@@ -37,12 +38,21 @@ const THRUST: f64 = 14.715;
 /// about the shipped resolution (23 nodes each): with 15-17 nodes the closed loop ran 0.17 m
 /// past V(0), and the bound moved by 0.2 m between two such grids (docs/fastrack.md).
 fn lateral(max_angle: f64, planner: f64) -> String {
+    lateral_on(max_angle, planner, 0)
+}
+
+/// [`lateral`] with the attitude axes widened by `more` nodes a side at the same spacing (a
+/// larger tilt needs a larger attitude box).
+fn lateral_on(max_angle: f64, planner: f64, more: usize) -> String {
+    let (dth, dom) = (1.1 / 22.0, 8.0 / 22.0);
+    let (th, om) = (0.55 + more as f64 * dth, 4.0 + more as f64 * dom);
+    let n = 23 + 2 * more;
     format!(
         r#"
 [grid]
-lo = [-1.125, -1.5, -0.55, -4.0]
-hi = [1.125, 1.5, 0.55, 4.0]
-n = [31, 31, 23, 23]
+lo = [-1.125, -1.5, -{th:?}, -{om:?}]
+hi = [1.125, 1.5, {th:?}, {om:?}]
+n = [31, 31, {n}, {n}]
 [tracking]
 disturbance = [0.1, 0.1, 0.1]
 {}
@@ -183,12 +193,26 @@ fn each_chain_bound_holds_in_1000_runs_against_the_worst_case_adversary() {
 
 #[test]
 fn more_thrust_or_a_slower_planner_gives_a_smaller_vertical_bound() {
-    // The z chain (cheap); the lateral chain's 4D solves are too slow for the suite at the
-    // resolution its bound needs (measured by hand: docs/fastrack.md).
+    // The z chain; the lateral chain's test is the next one.
     let (_, z) = &base().1;
     let thrust = solved(&vertical(1.8 * 9.81, 0.5)).1;
     let slow = solved(&vertical(THRUST, 0.3)).1;
     assert!(thrust.teb < z.teb - 0.005 && slow.teb < z.teb - 0.02, "base {z:?}, thrust {thrust:?}, slow {slow:?}");
+}
+
+#[test]
+fn more_tilt_or_a_slower_planner_gives_a_smaller_lateral_bound() {
+    // The lateral chain on the test grid (its spacing is the shipped one's): a planner at
+    // 0.3 m/s instead of 0.5, and a tilt of 25 degrees instead of 20 (its attitude box,
+    // 0.45 rad and 3.6 rad/s, needs two more nodes a side on the attitude axes). Measured
+    // on the shipped grid by hand before: 0.3506 and 0.5645 against 0.6179 m; here (test
+    // grid): 0.3294 and 0.5428 against 0.6083.
+    let (_, x) = &base().0;
+    let slow = solved(&lateral(ANGLE, 0.3)).1;
+    let tilt = solved(&lateral_on(25f64.to_radians(), 0.5, 2)).1;
+    eprintln!("lateral teb: base {}, planner 0.3 m/s {}, tilt 25 deg {}", x.teb, slow.teb, tilt.teb);
+    assert!(slow.teb < x.teb - 0.1, "base {x:?}, slow {slow:?}");
+    assert!(tilt.teb < x.teb - 0.02, "base {x:?}, tilt {tilt:?}");
 }
 
 #[test]
