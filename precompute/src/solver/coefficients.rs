@@ -83,40 +83,13 @@ where
     /// its value at node `i`. `out` holds `ENTRIES` slices of the row's length.
     /// Only the first `len` values of each row are written (rows may be longer).
     pub(crate) fn fill_row(&self, lead: &[usize], len: usize, out: &mut [Vec<f32>], konst: &mut [Option<f32>]) {
-        match &self.entries {
-            Some(entries) => {
-                for ((entry, row), k) in entries.iter().zip(out.iter_mut()).zip(konst.iter_mut()) {
-                    let base: usize = lead.iter().zip(&entry.strides).map(|(i, s)| i * s).sum();
-                    if entry.along_row {
-                        row[..len].copy_from_slice(&entry.table[base..base + len]);
-                        *k = None;
-                    } else {
-                        *k = Some(entry.table[base]);
-                    }
-                }
-            }
-            None => {
-                konst.fill(None);
-                let mut x = [0.0f32; N];
-                for (k, &i) in lead.iter().enumerate() {
-                    x[k] = self.nodes[k][i];
-                }
-                for i in 0..len {
-                    x[N - 1] = self.nodes[N - 1][i];
-                    let p = Parts::of(self.model, &x);
-                    let values = p.drift.iter().chain(p.control.iter().flatten()).chain(p.disturbance.iter().flatten());
-                    for (row, v) in out.iter_mut().zip(values) {
-                        row[i] = *v;
-                    }
-                }
-            }
-        }
+        self.fill_rows(lead, 1, len, out, konst);
     }
 
     /// [`fill_row`](Self::fill_row) for `g` consecutive rows along axis N-2, starting at the
     /// row whose leading indices are `lead` (the kernel's row groups): `konst[e] = Some(v)`
     /// where the entry is constant over all of them, else `out[e][s * len + i]` for node `i`
-    /// of the group's row `s`. With `g = 1` it is `fill_row`.
+    /// of the group's row `s`. `fill_row` is the case `g = 1`.
     pub(crate) fn fill_rows(
         &self,
         lead: &[usize],
@@ -125,15 +98,13 @@ where
         out: &mut [Vec<f32>],
         konst: &mut [Option<f32>],
     ) {
-        if g == 1 {
-            return self.fill_row(lead, len, out, konst);
-        }
-        let a = N - 2; // the axis the group's rows run along (g > 1 needs N >= 2)
+        // The axis the group's rows run along (g > 1 needs N >= 2).
+        let a = N.saturating_sub(2);
         match &self.entries {
             Some(entries) => {
                 for ((entry, row), k) in entries.iter().zip(out.iter_mut()).zip(konst.iter_mut()) {
                     let base: usize = lead.iter().zip(&entry.strides).map(|(i, s)| i * s).sum();
-                    let step = entry.strides[a];
+                    let step = if g > 1 { entry.strides[a] } else { 0 };
                     if !entry.along_row && step == 0 {
                         *k = Some(entry.table[base]);
                         continue;
@@ -156,7 +127,9 @@ where
                     x[k] = self.nodes[k][i];
                 }
                 for sub in 0..g {
-                    x[a] = self.nodes[a][lead[a] + sub];
+                    if g > 1 {
+                        x[a] = self.nodes[a][lead[a] + sub];
+                    }
                     for i in 0..len {
                         x[N - 1] = self.nodes[N - 1][i];
                         let p = Parts::of(self.model, &x);

@@ -160,7 +160,8 @@ impl Scratch {
 
 /// Nodes a row group aims at: rows of a short last axis (the 5D car's 17 nodes, air3D's 50)
 /// are swept together, so the 16-node blocks run full (17 nodes took two blocks) and the
-/// per-row work is shared; about 512 nodes keep a group's scratch in the L2 cache.
+/// per-row work is shared. 512 is not tuned: it keeps a group's scratch near 100 KB (the 5D
+/// car's 40 model entries included).
 pub(crate) const GROUP_NODES: usize = 512;
 
 /// Ghost value `d` nodes beyond boundary value `b0` whose inner neighbour is `b1`:

@@ -186,6 +186,25 @@ pub fn initial_state(problem: &Problem) -> SolveState {
     }
 }
 
+/// `$go!(Type, N, M, K)` for the registered model `$id`: the one list of the registered
+/// models and their dimensions, for the solver's entry points.
+macro_rules! for_each_model {
+    ($id:expr, $go:ident) => {
+        match $id {
+            ModelId::DoubleIntegrator => $go!(DoubleIntegrator<f32>, 2, 1, 1),
+            ModelId::Air3d => $go!(Air3d<f32>, 3, 1, 1),
+            ModelId::PlanarPointMass => $go!(PlanarPointMass<f32>, 4, 2, 2),
+            ModelId::SpatialPointMass => $go!(SpatialPointMass<f32>, 6, 3, 3),
+            ModelId::DubinsCar => $go!(DubinsCar<f32>, 3, 1, 2),
+            ModelId::TrackingIntegrator => $go!(TrackingIntegrator<f32>, 2, 1, 2),
+            ModelId::PlanarTrackingIntegrator => $go!(PlanarTrackingIntegrator<f32>, 4, 2, 4),
+            ModelId::QuadrotorLateral => $go!(QuadrotorLateral<f32>, 4, 1, 1),
+            ModelId::QuadrotorVertical => $go!(QuadrotorVertical<f32>, 2, 1, 1),
+            ModelId::DynamicCarRelative => $go!(DynamicCarRelative<f32>, 5, 2, 5),
+        }
+    };
+}
+
 /// Why `model`'s Hamiltonian is not a sum of one term per axis on `grid`, if it is not: an
 /// input whose column of G or E has non-zero entries in two rows at some node (such an input
 /// couples the axes, and Godunov's flux then has no closed form). An input whose role is
@@ -248,18 +267,7 @@ pub fn model_inseparable(
             }
         };
     }
-    match spec.id {
-        ModelId::DoubleIntegrator => go!(DoubleIntegrator<f32>, 2, 1, 1),
-        ModelId::Air3d => go!(Air3d<f32>, 3, 1, 1),
-        ModelId::PlanarPointMass => go!(PlanarPointMass<f32>, 4, 2, 2),
-        ModelId::SpatialPointMass => go!(SpatialPointMass<f32>, 6, 3, 3),
-        ModelId::DubinsCar => go!(DubinsCar<f32>, 3, 1, 2),
-        ModelId::TrackingIntegrator => go!(TrackingIntegrator<f32>, 2, 1, 2),
-        ModelId::PlanarTrackingIntegrator => go!(PlanarTrackingIntegrator<f32>, 4, 2, 4),
-        ModelId::QuadrotorLateral => go!(QuadrotorLateral<f32>, 4, 1, 1),
-        ModelId::QuadrotorVertical => go!(QuadrotorVertical<f32>, 2, 1, 1),
-        ModelId::DynamicCarRelative => go!(DynamicCarRelative<f32>, 5, 2, 5),
-    }
+    for_each_model!(spec.id, go)
 }
 
 /// Integrates `problem` from `state` to its horizon (or convergence, or interrupt).
@@ -286,18 +294,7 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
             }
         };
     }
-    match spec.id {
-        ModelId::DoubleIntegrator => go!(DoubleIntegrator<f32>, 2, 1, 1),
-        ModelId::Air3d => go!(Air3d<f32>, 3, 1, 1),
-        ModelId::PlanarPointMass => go!(PlanarPointMass<f32>, 4, 2, 2),
-        ModelId::SpatialPointMass => go!(SpatialPointMass<f32>, 6, 3, 3),
-        ModelId::DubinsCar => go!(DubinsCar<f32>, 3, 1, 2),
-        ModelId::TrackingIntegrator => go!(TrackingIntegrator<f32>, 2, 1, 2),
-        ModelId::PlanarTrackingIntegrator => go!(PlanarTrackingIntegrator<f32>, 4, 2, 4),
-        ModelId::QuadrotorLateral => go!(QuadrotorLateral<f32>, 4, 1, 1),
-        ModelId::QuadrotorVertical => go!(QuadrotorVertical<f32>, 2, 1, 1),
-        ModelId::DynamicCarRelative => go!(DynamicCarRelative<f32>, 5, 2, 5),
-    }
+    for_each_model!(spec.id, go)
 }
 
 /// Integrates `problem` with an explicit model (any `ControlAffine` type, registered or not;
