@@ -254,6 +254,19 @@ mod tests {
         ])
     }
 
+    /// The leading indices (axes 0..N-1) of row `row`.
+    fn lead_of(grid: &Grid, row: usize) -> Vec<usize> {
+        let n = grid.ndim();
+        let mut lead = vec![0usize; n - 1];
+        let mut r = row;
+        for k in (0..n - 1).rev() {
+            let len = grid.axes()[k].n as usize;
+            lead[k] = r % len;
+            r /= len;
+        }
+        lead
+    }
+
     /// Every node's cached pieces equal the model evaluated there, bit for bit.
     fn check_against_model<S, const N: usize, const M: usize, const K: usize>(model: &S, grid: &Grid)
     where
@@ -265,13 +278,7 @@ mod tests {
         let mut konst = vec![None; Coefficients::<S, N, M, K>::ENTRIES];
         let mut x64 = vec![0.0; N];
         for row in 0..grid.len() / row_len {
-            let mut lead = vec![0usize; N - 1];
-            let mut r = row;
-            for k in (0..N - 1).rev() {
-                let n = grid.axes()[k].n as usize;
-                lead[k] = r % n;
-                r /= n;
-            }
+            let lead = lead_of(grid, row);
             c.fill_row(&lead, row_len, &mut rows, &mut konst);
             for i in 0..row_len {
                 grid.coords(row * row_len + i, &mut x64);
@@ -288,7 +295,7 @@ mod tests {
         if N < 2 {
             return;
         }
-        let direct = Coefficients { entries: None, ..Coefficients::new(model, grid) };
+        let direct = Coefficients::new(model, grid).untabulated();
         let line = grid.axes()[N - 2].n as usize;
         let mut group = vec![vec![0.0f32; 3 * row_len]; Coefficients::<S, N, M, K>::ENTRIES];
         let mut gk = vec![None; Coefficients::<S, N, M, K>::ENTRIES];
@@ -296,13 +303,7 @@ mod tests {
             let mut row = 0;
             while row < grid.len() / row_len {
                 let g = 3.min(line - row % line);
-                let mut lead = vec![0usize; N - 1];
-                let mut r = row;
-                for k in (0..N - 1).rev() {
-                    let n = grid.axes()[k].n as usize;
-                    lead[k] = r % n;
-                    r /= n;
-                }
+                let mut lead = lead_of(grid, row);
                 cc.fill_rows(&lead, g, row_len, &mut group, &mut gk);
                 for sub in 0..g {
                     lead[N - 2] = (row + sub) % line;
