@@ -126,7 +126,8 @@ pub(crate) struct Scratch {
     /// Row-axis derivatives at every position of `padded` (before they are gathered).
     wide_l: Vec<f32>,
     wide_r: Vec<f32>,
-    /// The group's rows with `HALO` rows either side along axis N-2 (its stencils).
+    /// The group's rows with `HALO` rows either side along axis N-2 (its stencils), for
+    /// groups within `HALO` rows of that axis' ends (elsewhere they are read from the source).
     around: Vec<f32>,
     ghosts: Vec<Vec<f32>>,
     rate: Vec<f32>,
@@ -350,12 +351,15 @@ where
             sweep::<D, W>(rows, &mut pl[k * lp..k * lp + glen], &mut pr[k * lp..k * lp + glen], self.inv_dx[k]);
         }
         // Axis N-2 (stride one row): the group's rows with HALO rows either side, real,
-        // wrapped or ghost, back to back; stencil m of node i is then `around[m * len + i]`.
+        // wrapped or ghost, back to back; stencil m of node i is then `base[m * len + i]`.
+        // Away from the axis' ends these rows lie in `src` as they are: no copy.
         if N >= 2 {
             let k = N - 2;
             let (j0, n) = (lead[k] as isize, self.shape[k] as isize);
             let first = row as isize - j0; // the line's row 0
-            for (t, dst) in around[..(g + 2 * HALO) * len].chunks_mut(len).enumerate() {
+            let span = (g + 2 * HALO) * len;
+            let inside = j0 >= HALO as isize && j0 + (g + HALO) as isize <= n;
+            for (t, dst) in around[..span].chunks_mut(len).enumerate().filter(|_| !inside) {
                 let j = j0 + t as isize - HALO as isize;
                 if (0..n).contains(&j) {
                     dst.copy_from_slice(one((first + j) as usize));
@@ -369,7 +373,9 @@ where
                     }
                 }
             }
-            let rows: [&[f32]; 7] = std::array::from_fn(|m| &around[m * len..m * len + glen]);
+            let base: &[f32] =
+                if inside { &src[(row - HALO) * len..(row - HALO) * len + span] } else { &around[..span] };
+            let rows: [&[f32]; 7] = std::array::from_fn(|m| &base[m * len..m * len + glen]);
             sweep::<D, W>(rows, &mut pl[k * lp..k * lp + glen], &mut pr[k * lp..k * lp + glen], self.inv_dx[k]);
         }
         // The row axis: pad each row with ghost nodes, sweep the padded rows back to back
