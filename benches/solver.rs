@@ -1,6 +1,8 @@
 //! Solver throughput, printed as a table: air3D (WENO5 + TVD-RK3, BRT to 2.8 s) at
-//! 51 x 40 x 50 and 101^3 next to the peer hj_reachability run in the same process tree, a 4D
-//! problem (two decoupled double integrators, 60^4), and optionally a large grid.
+//! 51 x 40 x 50 and 101^3 next to the peer hj_reachability run in the same process tree (our
+//! two-thread solve runs right before and right after the peer, so a drift of the machine's
+//! speed shows), a 4D problem (two decoupled double integrators, 60^4), and optionally a large
+//! grid.
 //!
 //!     cargo bench --bench solver                 # everything (the peer at 101^3 takes minutes)
 //!     cargo bench --bench solver -- --no-peer    # ours only
@@ -130,10 +132,13 @@ fn main() {
     for n in sizes {
         let spec = air3d(n, 2.8);
         let label = format!("air3D {}x{}x{}", n[0], n[1], n[2]);
+        // The VM's speed drifts over minutes, so the two-thread run brackets the peer: once
+        // right before it and once right after; each row's ratio is against the same peer run.
         let one = ours(&label, &spec, 1);
-        let two = ours(&label, &spec, 2);
+        let two = ours(&format!("{label} (before the peer)"), &spec, 2);
         let peer = if with_peer { peer(n) } else { None };
-        for r in [&one, &two] {
+        let after = ours(&format!("{label} (after the peer)"), &spec, 2);
+        for r in [&one, &two, &after] {
             let (ps, pi, speed) = match peer {
                 Some((s, i)) => (format!("{s:.2}"), format!("{i:.4}"), format!("{:.1}x", s / r.seconds)),
                 None => ("-".into(), "-".into(), "-".into()),
