@@ -22,10 +22,13 @@ fn the_fine_spec_is_the_shipped_one_on_a_finer_grid() {
     assert_eq!(p.model, f.model);
     assert_eq!(p.tracking, f.tracking);
     let (a, b) = (p.grid.axes(), f.grid.axes());
+    // 1.5x finer in position and heading; the speed and turn-rate axes are already the fine
+    // grid's (docs/fastrack.md, "Resolution").
     for k in 0..5 {
         assert_eq!((a[k].lo, a[k].hi, a[k].periodic), (b[k].lo, b[k].hi, b[k].periodic), "axis {k}");
         let ratio = a[k].spacing() / b[k].spacing();
-        assert!((1.4..=1.6).contains(&ratio), "axis {k}: {ratio}");
+        let want = if k < 3 { 1.4..=1.6 } else { 1.0..=1.0 };
+        assert!(want.contains(&ratio), "axis {k}: {ratio}");
     }
 }
 
@@ -134,13 +137,15 @@ fn car_table_holds_its_bound(text: &str, over: f64) {
     assert!(w.max_tracking_error <= w.level, "{w:?}");
 }
 
-/// The shipped 5D solve (about 3.5 min on 2 cores, so not in the suite: run it with
+/// The shipped 5D solve (about 2.5 min on 2 cores, so not in the suite: run it with
 /// `cargo test --release -p reachtab-precompute --test dynamic_car -- --ignored`). Measured:
-/// 0.049 m, 1.2 cells, over the start's value (docs/fastrack.md); allowed 1.5 cells.
+/// no run above the value it started at (-0.0002 m, docs/fastrack.md); allowed a quarter of
+/// its 4 cm cell. (On the earlier grid with 12 speed and 17 turn-rate nodes the worst case
+/// went 0.049 m, 1.2 cells, over.)
 #[test]
-#[ignore = "3.5 min 5D solve; run with --ignored"]
+#[ignore = "2.5 min 5D solve; run with --ignored"]
 fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
-    car_table_holds_its_bound(&shipped(), 1.5);
+    car_table_holds_its_bound(&shipped(), 0.25);
 }
 
 /// The fine grid (12.3 M nodes, about 9.5 min). Measured: no run above the value it started
