@@ -256,24 +256,25 @@ fn tracker(c: &mut Criterion) {
             black_box(quad.control(black_box(&quad_states[i]), &[0.0, 0.0, 0.0]))
         })
     });
-    // The 5D car on the shipped grid (21^2 x 20 x 12 x 17): the planner-frame map and one
+    // The 5D car on the shipped grid (21^2 x 20 x 17 x 25): the planner-frame map and one
     // 5D value-and-gradient read (32 corners).
+    const CAR: [u64; 5] = [21, 21, 20, 17, 25];
     let pi = std::f64::consts::PI;
     let axes_c = [
-        Axis::bounded(-0.4, 0.4, 21),
-        Axis::bounded(-0.4, 0.4, 21),
-        Axis::periodic(-pi, pi, 20),
-        Axis::bounded(-0.15, 0.4, 12),
-        Axis::bounded(-3.2, 3.2, 17),
+        Axis::bounded(-0.4, 0.4, CAR[0]),
+        Axis::bounded(-0.4, 0.4, CAR[1]),
+        Axis::periodic(-pi, pi, CAR[2]),
+        Axis::bounded(-0.15, 0.4, CAR[3]),
+        Axis::bounded(-3.2, 3.2, CAR[4]),
     ];
-    let nc = 21 * 21 * 20 * 12 * 17;
+    let nc = CAR.iter().product::<u64>() as usize;
     let values_c: Vec<f32> = (0..nc).map(|f| 0.17 + ((f as f32) * 0.618).sin().abs()).collect();
     let bytes_c = TableBuilder::new(TableKind::TrackingErrorBound, &axes_c)
         .model(ModelId::DynamicCarRelative as u32, &[0.1, 0.5, 6.0, 1.5, 0.02, 0.2, 0.02])
         .roles(Role::Minimize, Role::Maximize)
         .scalar("teb", 0.17)
         .scalar("value_at_origin", 0.3)
-        .section_f32(SectionKind::Value, &[21, 21, 20, 12, 17], &values_c)
+        .section_f32(SectionKind::Value, &CAR, &values_c)
         .build()
         .expect("bench table");
     let tc = Table::from_bytes(&bytes_c).expect("valid");
@@ -289,7 +290,7 @@ fn tracker(c: &mut Criterion) {
             ([p[0] + c * r[0] - s * r[1], p[1] + s * r[0] + c * r[1], p[2] + r[2], r[3], r[4]], p)
         })
         .collect();
-    g.bench_function("control, 5D car vs Dubins planner (21^2x20x12x17)", |b| {
+    g.bench_function("control, 5D car vs Dubins planner (21^2x20x17x25)", |b| {
         b.iter(|| {
             i = (i + 1) % STATES;
             let (c, p) = &car_cases[i];
