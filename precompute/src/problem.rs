@@ -125,6 +125,19 @@ impl Problem {
         }
         let obstacle = file.obstacle.as_ref().map(|o| shape(&cx, o, "obstacle", grid.ndim())).transpose()?;
         let solve = solve(&cx, &solve_spec, model.is_some(), obstacle.is_some())?;
+        if solve.scheme == crate::spec::SchemeSpec::SemiLagrangian {
+            // Each foot reads 4^N nodes (the cubic's taps), and its cell must have a node
+            // either side of it.
+            if grid.ndim() > 4 {
+                return Err(cx.err(
+                    "solve.scheme",
+                    format!("semi_lagrangian reads 4^N nodes per foot: up to 4 dimensions, not {}", grid.ndim()),
+                ));
+            }
+            if let Some(k) = grid.axes().iter().position(|a| a.n < 4) {
+                return Err(cx.err(format!("grid.n[{k}]"), "semi_lagrangian needs at least 4 nodes per axis"));
+            }
+        }
         if solve.dissipation == crate::spec::DissipationSpec::Godunov
             && let Some(why) = model
                 .as_ref()
@@ -864,7 +877,18 @@ fn solve(cx: &Ctx<'_>, s: &SolveSpec, has_model: bool, has_obstacle: bool) -> Re
     if !(s.horizon.is_finite() && s.horizon >= 0.0) {
         return Err(cx.err("solve.horizon", "must be finite and >= 0"));
     }
-    if !(s.cfl.is_finite() && s.cfl > 0.0 && s.cfl <= 1.0) {
+    let semi_lagrangian = s.scheme == crate::spec::SchemeSpec::SemiLagrangian;
+    if semi_lagrangian {
+        if !(s.cfl.is_finite() && s.cfl > 0.0 && s.cfl <= 8.0) {
+            return Err(cx.err("solve.cfl", "must be in (0, 8] with semi_lagrangian (CFL steps per step)"));
+        }
+        if s.mode != crate::spec::ModeSpec::MaxOverTime {
+            return Err(cx.err("solve.scheme", "semi_lagrangian is built for max_over_time solves (tracking) only"));
+        }
+        if s.time_to_reach {
+            return Err(cx.err("solve.time_to_reach", "not recorded by semi_lagrangian steps"));
+        }
+    } else if !(s.cfl.is_finite() && s.cfl > 0.0 && s.cfl <= 1.0) {
         return Err(cx.err("solve.cfl", "must be in (0, 1]"));
     }
     for (i, t) in s.save_times.iter().enumerate() {
@@ -884,7 +908,7 @@ fn solve(cx: &Ctx<'_>, s: &SolveSpec, has_model: bool, has_obstacle: bool) -> Re
     // transport (forward Euler with ENO2/WENO5, RK2 with ENO3): refuse rather than diverge.
     use crate::spec::{IntegratorSpec as I, SchemeSpec as S};
     let needed = match s.scheme {
-        S::Upwind1 => I::Rk1,
+        S::Upwind1 | S::SemiLagrangian => I::Rk1,
         S::Eno2 | S::Weno5 => I::Rk2,
         S::Eno3 => I::Rk3,
     };

@@ -215,6 +215,10 @@ pub enum SchemeSpec {
     /// Fifth-order WENO.
     #[default]
     Weno5,
+    /// Not a finite-difference scheme: semi-Lagrangian steps (max over time only), V read at
+    /// the foot of each node's trajectory by a clamped cubic interpolation; `cfl` may then be
+    /// up to 8 (steps of several cells), and `integrator` and `dissipation` do not apply.
+    SemiLagrangian,
 }
 
 /// TVD Runge–Kutta order.

@@ -69,10 +69,58 @@ fn the_exact_case_matches_the_turning_radius() {
     // The TEB: numerical viscosity at the circling orbit (a kink of V that no characteristic
     // sweeps away) only raises V, so the estimate is conservative; measured 0.7497 = 1.66
     // cells above 2/3 at this grid (docs/fastrack.md: why, and how it moves with the grid).
-    // The tolerance is 2 cells, not the one.
+    // The tolerance is 2 cells, not the one: semi-Lagrangian steps meet one (below).
     assert!(b.teb >= teb - 0.01, "below the exact bound: {b:?}");
     assert!(b.teb - teb <= 2.0 * dx, "{b:?}");
     assert!(b.converged_at < 10.0 && b.residual < 0.03, "{b:?}");
+}
+
+/// The same spec solved by semi-Lagrangian steps of `cfl` CFL steps each.
+fn semi_lagrangian(text: &str, cfl: f64) -> String {
+    assert!(text.contains("dissipation = \"local\""));
+    text.replace("dissipation = \"local\"", &format!("scheme = \"semi_lagrangian\"\ncfl = {cfl}"))
+}
+
+#[test]
+fn semi_lagrangian_steps_match_the_turning_radius_within_a_cell() {
+    // The exact case of the test above, on the same grid and stopping rule: the clamped cubic
+    // read at the feet keeps the circling orbit's kink (measured teb 0.6986, 0.64 cells above
+    // 2/3; V(0) 1.3305, 0.06 cells below 4/3; stops at τ 3.02 s).
+    let dx = 3.0 / 60.0;
+    let b = bound_of(&semi_lagrangian(&spec(1.5, [61, 61, 81], 1.5, 0.0, 0.03, 10.0), 4.0)).unwrap();
+    let (teb, v0) = (2.0 / 3.0, 4.0 / 3.0);
+    assert!(b.teb >= teb - 0.01, "below the exact bound: {b:?}");
+    assert!(b.teb - teb <= dx, "{b:?}");
+    assert!((b.value_at_origin - v0).abs() <= dx, "{b:?}");
+    assert!(b.converged_at < 10.0 && b.residual < 0.03, "{b:?}");
+}
+
+#[test]
+fn semi_lagrangian_tables_are_bit_identical_on_one_and_two_threads() {
+    // A moving planner (four corners of its velocity box per control level).
+    let p = Problem::from_str(&semi_lagrangian(&spec(1.5, [31, 29, 23], 1.5, 0.1, 0.05, 1.0), 3.0), None).unwrap();
+    let bits = |o: &reachtab_precompute::Solution| o.values().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let one = solve(&p, &SolveOptions { threads: Some(1) }).unwrap();
+    let two = solve(&p, &SolveOptions { threads: Some(2) }).unwrap();
+    assert!(one.state.steps > 3, "{}", one.state.steps);
+    assert_eq!(bits(&one), bits(&two));
+}
+
+#[test]
+fn semi_lagrangian_is_refused_outside_its_reach() {
+    let err = |text: &str| Problem::from_str(text, None).unwrap_err();
+    // More than 8 CFL steps per step.
+    let e = err(&semi_lagrangian(&spec(1.5, [31, 31, 21], 1.5, 0.0, 0.05, 1.0), 9.0));
+    assert_eq!(e.key, "solve.cfl", "{e}");
+    // Fewer than 4 nodes on an axis (the cubic's taps).
+    let e = err(&semi_lagrangian(&spec(1.5, [31, 31, 3], 1.5, 0.0, 0.05, 1.0), 2.0));
+    assert_eq!(e.key, "grid.n[2]", "{e}");
+    // Five dimensions: 1024 taps per foot.
+    let car =
+        include_str!("../../specs/fastrack_car5d.toml").replace("[solve]", "[solve]\nscheme = \"semi_lagrangian\"");
+    let e = err(&car);
+    assert_eq!(e.key, "solve.scheme", "{e}");
+    assert!(e.to_string().contains("4 dimensions"), "{e}");
 }
 
 #[test]

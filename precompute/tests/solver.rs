@@ -462,6 +462,13 @@ fn godunov_is_refused_for_a_hamiltonian_that_couples_axes() {
 }
 
 #[test]
+fn semi_lagrangian_steps_are_refused_for_a_tube() {
+    let err = Problem::from_str(&air3d_spec([27, 21, 20], 0.6, "scheme = \"semi_lagrangian\""), None).unwrap_err();
+    assert_eq!(err.key, "solve.scheme", "{err}");
+    assert!(err.to_string().contains("max_over_time"), "{err}");
+}
+
+#[test]
 fn every_kernel_build_the_cpu_runs_gives_bit_identical_tables() {
     // Rows of 37 nodes: two 16-node blocks and an 8-node tail past the row's end in the
     // AVX-512 build, five 8-node blocks in the AVX2 one.
@@ -594,6 +601,14 @@ dissipation = "local"
 converge_tol = 0.05
 converge_window = 0.5
 "#;
+    // Finite differences, and semi-Lagrangian steps (whose feet are rebuilt on resuming).
+    let sl = text.replace("dissipation = \"local\"", "scheme = \"semi_lagrangian\"\ncfl = 2.0");
+    for (text, stop) in [(text, 37), (sl.as_str(), 13)] {
+        resumed_converges_as_whole(text, stop);
+    }
+}
+
+fn resumed_converges_as_whole(text: &str, stop: u64) {
     let p = problem(text);
     let whole = solve(&p, &SolveOptions { threads: Some(2) }).unwrap();
     assert_eq!(whole.status, reachtab_tables::SolveStatus::Converged);
@@ -603,7 +618,7 @@ converge_window = 0.5
     std::fs::create_dir_all(&dir).unwrap();
     let ckpt = checkpoint::path_for(&dir.join("t.rtab"));
     let flag = AtomicBool::new(false);
-    let mut observer = StopAfter { steps: 37, flag: &flag };
+    let mut observer = StopAfter { steps: stop, flag: &flag };
     let mut save = |s: &SolveState| checkpoint::write(&p, s, &ckpt).unwrap();
     let mut control =
         Control { observer: &mut observer, interrupt: Some(&flag), checkpoint: Some((3600.0, &mut save)), simd: None };

@@ -564,6 +564,7 @@ where
             SchemeSpec::Eno2 => self.stage_rows_with::<Eno2, W>(stage, out, ttr, s),
             SchemeSpec::Eno3 => self.stage_rows_with::<Eno3, W>(stage, out, ttr, s),
             SchemeSpec::Weno5 => self.stage_rows_with::<Weno5, W>(stage, out, ttr, s),
+            SchemeSpec::SemiLagrangian => unreachable!("semi-Lagrangian solves do not run the row kernel"),
         }
     }
 

@@ -7,9 +7,10 @@ mod coefficients;
 mod kernel;
 mod lanes;
 pub mod schemes;
+mod semi_lagrangian;
 
 use crate::problem::Problem;
-use crate::spec::{DissipationSpec, IntegratorSpec, ModeSpec, TubeSpec};
+use crate::spec::{DissipationSpec, IntegratorSpec, ModeSpec, SchemeSpec, TubeSpec};
 use coefficients::Coefficients;
 pub use kernel::Simd;
 use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, Stage, TargetOp};
@@ -302,7 +303,7 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
 pub fn run_with_model<S, const N: usize, const M: usize, const K: usize>(
     problem: &Problem,
     model: &S,
-    mut state: SolveState,
+    state: SolveState,
     threads: usize,
     control: &mut Control<'_>,
 ) -> Outcome
@@ -357,6 +358,9 @@ where
         DissipationSpec::Local | DissipationSpec::LocalLocal | DissipationSpec::Godunov => cfl_rate,
     };
     let dt_cfl = if rate > 0.0 { settings.cfl / rate } else { f64::INFINITY };
+    if settings.scheme == SchemeSpec::SemiLagrangian {
+        return run_semi_lagrangian(problem, model, state, threads, control, cfl_rate);
+    }
 
     let alpha = match settings.dissipation {
         DissipationSpec::Global => Alpha::Global(alpha_max),
@@ -421,7 +425,6 @@ where
         tabulated: coef.tabulated(),
         simd: kernel.simd,
     };
-    control.observer.started(&info);
 
     let rows_per_task = (4096 / row_len).max(1);
     let chunk = rows_per_task * row_len;
@@ -454,6 +457,52 @@ where
         }
     };
 
+    let mut step = |value: &mut Vec<f32>, ttr: Option<&mut [f32]>, dt: f64, tau_new: f64| -> f32 {
+        let finish = Finish {
+            target: target.as_deref().map(|l| (l, target_op)),
+            obstacle: obstacle.as_deref(),
+            tau: tau_new as f32,
+        };
+        let dtf = dt as f32;
+        let u = value;
+        match settings.integrator {
+            IntegratorSpec::Rk1 => {
+                let c = stage(u, Some(u), &mut a_buf, ttr, (0.0, 1.0, dtf), Some(&finish));
+                std::mem::swap(u, &mut a_buf);
+                c
+            }
+            IntegratorSpec::Rk2 => {
+                stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
+                stage(&a_buf, None, u, ttr, (0.5, 0.5, dtf), Some(&finish))
+            }
+            IntegratorSpec::Rk3 => {
+                stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
+                stage(&a_buf, Some(u), &mut b_buf, None, (0.75, 0.25, dtf), None);
+                stage(&b_buf, None, u, ttr, (1.0 / 3.0, 2.0 / 3.0, dtf), Some(&finish))
+            }
+        }
+    };
+    drive(problem, state, control, info, &mut step)
+}
+
+/// One step of a scheme: the value (updated in place), the time-to-reach record, the step and
+/// τ after it; returns max |ΔV| (NaN if the value diverged).
+type StepFn<'s> = dyn FnMut(&mut Vec<f32>, Option<&mut [f32]>, f64, f64) -> f32 + 's;
+
+/// The time loop every scheme shares: steps of `dt_cfl` that land on stored times and the
+/// horizon, progress, the convergence test, checkpoints and interrupts.
+fn drive(
+    problem: &Problem,
+    mut state: SolveState,
+    control: &mut Control<'_>,
+    info: RunInfo,
+    step: &mut StepFn<'_>,
+) -> Outcome {
+    let settings = &problem.solve;
+    let grid = &problem.grid;
+    let dt_cfl = info.dt;
+    let chunk = 4096;
+    control.observer.started(&info);
     let started = Instant::now();
     let mut last_checkpoint = Instant::now();
     let horizon = settings.horizon;
@@ -472,30 +521,7 @@ where
         let remaining = next - state.tau;
         let (dt, lands) = if dt_cfl >= remaining * (1.0 - 1e-9) { (remaining, true) } else { (dt_cfl, false) };
         let tau_new = if lands { next } else { state.tau + dt };
-        let finish = Finish {
-            target: target.as_deref().map(|l| (l, target_op)),
-            obstacle: obstacle.as_deref(),
-            tau: tau_new as f32,
-        };
-        let dtf = dt as f32;
-        let u = &mut state.value;
-        let change = match settings.integrator {
-            IntegratorSpec::Rk1 => {
-                let c =
-                    stage(u, Some(u), &mut a_buf, state.time_to_reach.as_deref_mut(), (0.0, 1.0, dtf), Some(&finish));
-                std::mem::swap(u, &mut a_buf);
-                c
-            }
-            IntegratorSpec::Rk2 => {
-                stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
-                stage(&a_buf, None, u, state.time_to_reach.as_deref_mut(), (0.5, 0.5, dtf), Some(&finish))
-            }
-            IntegratorSpec::Rk3 => {
-                stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
-                stage(&a_buf, Some(u), &mut b_buf, None, (0.75, 0.25, dtf), None);
-                stage(&b_buf, None, u, state.time_to_reach.as_deref_mut(), (1.0 / 3.0, 2.0 / 3.0, dtf), Some(&finish))
-            }
-        };
+        let change = step(&mut state.value, state.time_to_reach.as_deref_mut(), dt, tau_new);
         state.tau = tau_new;
         state.steps += 1;
         state.last_change = f64::from(change);
@@ -564,4 +590,58 @@ where
         save(&state);
     }
     Outcome { state, ending, info, converged }
+}
+
+/// A max-over-time solve by semi-Lagrangian steps (`semi_lagrangian.rs`): steps of `cfl`
+/// times the CFL step (`cfl_rate` = max over nodes of Σ_i max|∂H/∂p_i| / dx_i), feet by RK4 in
+/// sub-steps of at most one CFL step each.
+fn run_semi_lagrangian<S, const N: usize, const M: usize, const K: usize>(
+    problem: &Problem,
+    model: &S,
+    state: SolveState,
+    threads: usize,
+    control: &mut Control<'_>,
+    cfl_rate: f64,
+) -> Outcome
+where
+    S: ControlAffine<f32, N, M, K> + Sync,
+{
+    let settings = &problem.solve;
+    let grid = &problem.grid;
+    let roles = (problem.control_role, problem.disturbance_role);
+    let dt = if cfl_rate > 0.0 { settings.cfl / cfl_rate } else { settings.horizon.max(1.0) };
+    let substeps = settings.cfl.ceil().max(1.0) as usize;
+    let sl = semi_lagrangian::SemiLagrangian::<N>::new::<S, M, K>(model, grid, roles, dt, substeps);
+    // Max over time (the only mode it takes, without obstacles): V = max(V, l) every step.
+    let target = problem.initial_value();
+    let mut next = vec![0.0f32; grid.len()];
+    let grids = 3 + usize::from(state.window_value.is_some()) + state.slices.len() + settings.save_times.len();
+    let info = RunInfo {
+        horizon: settings.horizon,
+        dt,
+        nodes: grid.len(),
+        memory_bytes: grids * 4 * grid.len()
+            + semi_lagrangian::SemiLagrangian::<N>::feet_bytes::<S, M, K>(model, grid, roles),
+        threads,
+        tabulated: false,
+        simd: Simd::Baseline,
+    };
+    // A step that lands on a stored time or the horizon is shorter than `dt`, and its feet
+    // differ: those (rare) steps get their own stepper.
+    let mut short: Option<(f64, semi_lagrangian::SemiLagrangian<N>)> = None;
+    let mut step = |value: &mut Vec<f32>, _ttr: Option<&mut [f32]>, h: f64, _tau: f64| -> f32 {
+        let stepper = if h == dt {
+            &sl
+        } else {
+            if short.as_ref().is_none_or(|(hs, _)| *hs != h) {
+                short =
+                    Some((h, semi_lagrangian::SemiLagrangian::<N>::new::<S, M, K>(model, grid, roles, h, substeps)));
+            }
+            &short.as_ref().expect("set just above").1
+        };
+        let c = stepper.step(value, &mut next, &target);
+        std::mem::swap(value, &mut next);
+        c
+    };
+    drive(problem, state, control, info, &mut step)
 }
