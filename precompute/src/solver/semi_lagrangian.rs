@@ -205,7 +205,20 @@ impl<const N: usize> SemiLagrangian<N> {
                 let b = x as usize;
                 let cw = catmull_rom(x - b as f32);
                 let b = b as isize;
-                offs[k] = std::array::from_fn(|j| (b - 1 + j as isize).rem_euclid(n as isize) as usize * st);
+                // Taps b - 1 ..= b + 2 lie in [-1, n + 2]: one wrap each way at most, no
+                // integer division.
+                let ni = n as isize;
+                offs[k] = std::array::from_fn(|j| {
+                    let t = b - 1 + j as isize;
+                    let t = if t < 0 {
+                        t + ni
+                    } else if t >= ni {
+                        t - ni
+                    } else {
+                        t
+                    };
+                    t as usize * st
+                });
                 w[k] = cw;
                 corners[k] = [offs[k][1], offs[k][2]];
             } else if x < 0.0 || x > (n - 1) as f32 {
