@@ -97,13 +97,19 @@ fn semi_lagrangian_steps_match_the_turning_radius_within_a_cell() {
 
 #[test]
 fn semi_lagrangian_tables_are_bit_identical_on_one_and_two_threads() {
-    // A moving planner (four corners of its velocity box per control level).
-    let p = Problem::from_str(&semi_lagrangian(&spec(1.5, [31, 29, 23], 1.5, 0.1, 0.05, 1.0), 3.0), None).unwrap();
+    // A moving planner (four corners of its velocity box per control level); a stored time
+    // inside the horizon, so the feet are rebuilt for the short step that lands on it and
+    // back after it.
+    let text = semi_lagrangian(&spec(1.5, [31, 29, 23], 1.5, 0.1, 0.05, 1.0), 3.0)
+        .replace("[solve]", "[solve]\nsave_times = [0.5]");
+    let p = Problem::from_str(&text, None).unwrap();
     let bits = |o: &reachtab_precompute::Solution| o.values().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     let one = solve(&p, &SolveOptions { threads: Some(1) }).unwrap();
     let two = solve(&p, &SolveOptions { threads: Some(2) }).unwrap();
     assert!(one.state.steps > 3, "{}", one.state.steps);
+    assert_eq!(one.state.slices.iter().map(|(t, _)| *t).collect::<Vec<_>>(), vec![0.5]);
     assert_eq!(bits(&one), bits(&two));
+    assert_eq!(one.state.slices, two.state.slices);
 }
 
 #[test]

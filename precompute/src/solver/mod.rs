@@ -627,19 +627,16 @@ where
         simd: Simd::Baseline,
     };
     // A step that lands on a stored time or the horizon is shorter than `dt`, and its feet
-    // differ: those (rare) steps get their own stepper.
-    let mut short: Option<(f64, semi_lagrangian::SemiLagrangian<N>)> = None;
+    // differ: they are rebuilt for it (and back after it), the old ones dropped first so the
+    // feet are held once, as `memory_bytes` says.
+    let mut stepper = Some((dt, sl));
     let mut step = |value: &mut Vec<f32>, _ttr: Option<&mut [f32]>, h: f64, _tau: f64| -> f32 {
-        let stepper = if h == dt {
-            &sl
-        } else {
-            if short.as_ref().is_none_or(|(hs, _)| *hs != h) {
-                short =
-                    Some((h, semi_lagrangian::SemiLagrangian::<N>::new::<S, M, K>(model, grid, roles, h, substeps)));
-            }
-            &short.as_ref().expect("set just above").1
-        };
-        let c = stepper.step(value, &mut next, &target);
+        if stepper.as_ref().is_none_or(|(hs, _)| *hs != h) {
+            stepper = None;
+            stepper = Some((h, semi_lagrangian::SemiLagrangian::<N>::new::<S, M, K>(model, grid, roles, h, substeps)));
+        }
+        let (_, sl) = stepper.as_ref().expect("set just above");
+        let c = sl.step(value, &mut next, &target);
         std::mem::swap(value, &mut next);
         c
     };
