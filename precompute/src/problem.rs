@@ -137,6 +137,20 @@ impl Problem {
             if let Some(k) = grid.axes().iter().position(|a| a.n < 4) {
                 return Err(cx.err(format!("grid.n[{k}]"), "semi_lagrangian needs at least 4 nodes per axis"));
             }
+            if let Some(m) = &model {
+                let feet = crate::solver::model_feet_bytes(m, &grid, (control_role, disturbance_role));
+                if feet > SEMI_LAGRANGIAN_FEET_LIMIT {
+                    return Err(cx.err(
+                        "solve.scheme",
+                        format!(
+                            "semi_lagrangian would hold {:.1} GiB of trajectory feet (nodes x input candidates x \
+                             dimensions), more than the {} GiB allowed: use a coarser grid or finite differences",
+                            feet as f64 / f64::from(1u32 << 30),
+                            SEMI_LAGRANGIAN_FEET_LIMIT >> 30
+                        ),
+                    ));
+                }
+            }
         }
         if solve.dissipation == crate::spec::DissipationSpec::Godunov
             && let Some(why) = model
@@ -872,6 +886,10 @@ fn shape(cx: &Ctx<'_>, s: &ShapeSpec, key: &str, ndim: usize) -> Result<Shape, S
         ShapeSpec::Complement { of } => Shape::Complement(Box::new(shape(cx, of, &format!("{key}.of"), ndim)?)),
     })
 }
+
+/// The most memory semi-Lagrangian feet may take (bytes): beyond it a spec is refused rather
+/// than the process aborted by a failed allocation.
+pub const SEMI_LAGRANGIAN_FEET_LIMIT: u128 = 16 << 30;
 
 fn solve(cx: &Ctx<'_>, s: &SolveSpec, has_model: bool, has_obstacle: bool) -> Result<SolveSpec, SpecError> {
     if !(s.horizon.is_finite() && s.horizon >= 0.0) {

@@ -121,6 +121,11 @@ fn semi_lagrangian_is_refused_outside_its_reach() {
     // Fewer than 4 nodes on an axis (the cubic's taps).
     let e = err(&semi_lagrangian(&spec(1.5, [31, 31, 3], 1.5, 0.0, 0.05, 1.0), 2.0));
     assert_eq!(e.key, "grid.n[2]", "{e}");
+    // Feet beyond the memory limit: 1001 x 1001 x 401 nodes x 20 candidates x 3 floats (96 GB),
+    // refused before anything is allocated.
+    let e = err(&semi_lagrangian(&spec(1.5, [1001, 1001, 401], 1.5, 0.1, 0.05, 1.0), 2.0));
+    assert_eq!(e.key, "solve.scheme", "{e}");
+    assert!(e.to_string().contains("GiB"), "{e}");
     // Five dimensions: 1024 taps per foot.
     let car =
         include_str!("../../specs/fastrack_car5d.toml").replace("[solve]", "[solve]\nscheme = \"semi_lagrangian\"");

@@ -253,6 +253,25 @@ where
     None
 }
 
+/// Bytes of the semi-Lagrangian feet of a registered model on `grid` (nodes x input
+/// candidates x N floats), to refuse a spec before allocating them.
+pub fn model_feet_bytes(
+    spec: &crate::problem::ModelSpec,
+    grid: &crate::grid::Grid,
+    roles: (reachtab_runtime::Role, reachtab_runtime::Role),
+) -> u128 {
+    let p = &spec.params;
+    macro_rules! go {
+        ($t:ty, $n:literal, $m:literal, $k:literal) => {
+            match <$t>::from_params(p) {
+                Ok(model) => semi_lagrangian::SemiLagrangian::<$n>::feet_bytes::<$t, $m, $k>(&model, grid, roles),
+                Err(_) => unreachable!("model parameters validated with the same constructor"),
+            }
+        };
+    }
+    for_each_model!(spec.id, go)
+}
+
 /// [`inseparable`] for a registered model on `grid`.
 pub fn model_inseparable(
     spec: &crate::problem::ModelSpec,
@@ -359,6 +378,7 @@ where
     };
     let dt_cfl = if rate > 0.0 { settings.cfl / rate } else { f64::INFINITY };
     if settings.scheme == SchemeSpec::SemiLagrangian {
+        drop(coef); // the finite differences' tables: not needed by the feet
         return run_semi_lagrangian(problem, model, state, threads, control, cfl_rate);
     }
 
@@ -621,7 +641,8 @@ where
         dt,
         nodes: grid.len(),
         memory_bytes: grids * 4 * grid.len()
-            + semi_lagrangian::SemiLagrangian::<N>::feet_bytes::<S, M, K>(model, grid, roles),
+            + usize::try_from(semi_lagrangian::SemiLagrangian::<N>::feet_bytes::<S, M, K>(model, grid, roles))
+                .unwrap_or(usize::MAX),
         threads,
         tabulated: false,
         simd: Simd::Baseline,
@@ -631,7 +652,8 @@ where
     // feet are held once, as `memory_bytes` says.
     let mut stepper = Some((dt, sl));
     let mut step = |value: &mut Vec<f32>, _ttr: Option<&mut [f32]>, h: f64, _tau: f64| -> f32 {
-        if stepper.as_ref().is_none_or(|(hs, _)| *hs != h) {
+        // A landing step within 1e-9 of `dt` keeps the feet (they move by that fraction).
+        if stepper.as_ref().is_none_or(|(hs, _)| (hs - h).abs() > 1e-9 * hs) {
             stepper = None;
             stepper = Some((h, semi_lagrangian::SemiLagrangian::<N>::new::<S, M, K>(model, grid, roles, h, substeps)));
         }

@@ -113,15 +113,16 @@ pub(crate) struct SemiLagrangian<const N: usize> {
 }
 
 impl<const N: usize> SemiLagrangian<N> {
-    /// Bytes of the feet for `grid` and `model` (to report and to check before allocating).
-    pub(crate) fn feet_bytes<S, const M: usize, const K: usize>(model: &S, grid: &Grid, roles: (Role, Role)) -> usize
+    /// Bytes of the feet for `grid` and `model` (to report, and to refuse a spec before they
+    /// are allocated: `problem.rs`).
+    pub(crate) fn feet_bytes<S, const M: usize, const K: usize>(model: &S, grid: &Grid, roles: (Role, Role)) -> u128
     where
         S: ControlAffine<f32, N, M, K>,
     {
         let (cb, db) = (model.control_bounds(), model.disturbance_bounds());
         let per =
             candidates(&cb.lo, &cb.hi, roles.0, CONTROL_LEVELS).len() * candidates(&db.lo, &db.hi, roles.1, 2).len();
-        grid.len() * per * N * 4
+        grid.len() as u128 * per as u128 * N as u128 * 4
     }
 
     /// Computes every node's feet for steps of `dt` (in `substeps` RK4 sub-steps).
