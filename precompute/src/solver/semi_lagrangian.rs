@@ -7,12 +7,12 @@
 //! included), d over the corners of the disturbance box, and V read at the foot by a
 //! Catmull–Rom (cubic) interpolation clamped to the range of the 2^N nodes around the foot.
 //!
-//! Why: a max-over-time value has a kink along trajectories that circle the origin of the
-//! error (the Dubins car orbiting a stationary planner); the dynamics neither carry it away nor
-//! sharpen it, so every finite-difference scheme's viscosity raises the bottom of that valley a
-//! little per step, without end (docs/fastrack.md, the exact case). A cubic foot read smooths a
-//! kink far less, and the clamp keeps it from inventing new extrema (no over- or undershoot
-//! beyond the nodes it reads).
+//! Why: a max-over-time value has a kink along trajectories that circle the origin of the error
+//! (the Dubins car orbiting a stationary planner); the dynamics neither carry it away nor
+//! sharpen it, so the viscosity of the finite-difference schemes (all those tried) raises the
+//! bottom of that valley a little per step, without end (docs/fastrack.md, the exact case). A
+//! cubic foot read smooths a kink far less, and the clamp keeps it from inventing new extrema
+//! (no over- or undershoot beyond the nodes it reads).
 //!
 //! The control picks its input first and the disturbance answers it (the disturbance sees the
 //! control's choice for the whole step): the discrete game can only favour the disturbance,
