@@ -136,12 +136,17 @@ fn semi_lagrangian_is_refused_outside_its_reach() {
 
 #[test]
 fn more_authority_or_a_slower_planner_gives_a_smaller_bound() {
-    let base = bound_of(&spec(2.5, [51, 51, 41], 1.5, 0.1, 0.03, 15.0)).unwrap().teb;
-    let agile = bound_of(&spec(2.5, [51, 51, 41], 2.5, 0.1, 0.03, 15.0)).unwrap().teb;
-    let fast = bound_of(&spec(2.5, [51, 51, 41], 1.5, 0.2, 0.03, 15.0)).unwrap().teb;
-    // Turning radius 0.4 m instead of 0.667: well apart.
-    assert!(agile < base - 0.1, "turn rate 2.5: {agile} vs 1.5: {base}");
-    assert!(fast > base + 0.05, "planner 0.2: {fast} vs 0.1: {base}");
+    // Finite differences, and semi-Lagrangian steps of 4 CFL steps.
+    let schemes: [&dyn Fn(String) -> String; 2] = [&|t| t, &|t| semi_lagrangian(&t, 4.0)];
+    for (i, scheme) in schemes.iter().enumerate() {
+        let teb = |turn: f64, planner: f64| {
+            bound_of(&scheme(spec(2.5, [51, 51, 41], turn, planner, 0.03, 15.0))).unwrap().teb
+        };
+        let (base, agile, fast) = (teb(1.5, 0.1), teb(2.5, 0.1), teb(1.5, 0.2));
+        // Turning radius 0.4 m instead of 0.667: well apart.
+        assert!(agile < base - 0.1, "scheme {i}: turn rate 2.5: {agile} vs 1.5: {base}");
+        assert!(fast > base + 0.05, "scheme {i}: planner 0.2: {fast} vs 0.1: {base}");
+    }
 }
 
 #[test]
