@@ -23,9 +23,10 @@
 
 use super::nan_max;
 use crate::grid::Grid;
+use crate::ode::rk4_step;
 use rayon::prelude::*;
 use reachtab_runtime::Role;
-use reachtab_runtime::models::ControlAffine;
+use reachtab_runtime::models::{ControlAffine, dynamics};
 
 /// Levels of each control axis tried per step (both ends of its box and evenly between).
 pub(crate) const CONTROL_LEVELS: usize = 5;
@@ -146,40 +147,24 @@ impl<const N: usize> SemiLagrangian<N> {
         let us = candidates(&cb.lo, &cb.hi, roles.0, CONTROL_LEVELS);
         let ds = candidates(&db.lo, &db.hi, roles.1, 2);
         let per = us.len() * ds.len();
-        let h = (dt / substeps as f64) as f32;
-        let rate = |x: &[f32; N], u: &[f32; M], d: &[f32; K]| -> [f32; N] {
-            let (f0, g, e) = (model.drift(x), model.control_matrix(x), model.disturbance_matrix(x));
-            std::array::from_fn(|i| {
-                let mut r = f0[i];
-                for j in 0..M {
-                    r += g[i][j] * u[j];
-                }
-                for q in 0..K {
-                    r += e[i][q] * d[q];
-                }
-                r
-            })
-        };
+        let h = dt / substeps as f64;
         let mut feet = vec![0.0f32; grid.len() * per * N];
         feet.par_chunks_mut(per * N).enumerate().for_each(|(node, out)| {
             let mut xc = [0.0f64; N];
             grid.coords(node, &mut xc);
             for (c, (u, d)) in us.iter().flat_map(|u| ds.iter().map(move |d| (u, d))).enumerate() {
-                let mut x: [f32; N] = std::array::from_fn(|k| xc[k] as f32);
+                // The runtime's f(x, u, d) (evaluated in f32, as the tables' models are),
+                // integrated in f64 by the studies' RK4 step.
+                let f = |x: &[f64; N]| -> [f64; N] {
+                    let xs: [f32; N] = std::array::from_fn(|k| x[k] as f32);
+                    dynamics(model, &xs, u, d).map(f64::from)
+                };
+                let mut x = xc;
                 for _ in 0..substeps {
-                    let k1 = rate(&x, u, d);
-                    let x2: [f32; N] = std::array::from_fn(|i| x[i] + 0.5 * h * k1[i]);
-                    let k2 = rate(&x2, u, d);
-                    let x3: [f32; N] = std::array::from_fn(|i| x[i] + 0.5 * h * k2[i]);
-                    let k3 = rate(&x3, u, d);
-                    let x4: [f32; N] = std::array::from_fn(|i| x[i] + h * k3[i]);
-                    let k4 = rate(&x4, u, d);
-                    for i in 0..N {
-                        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-                    }
+                    x = rk4_step(&x, h, f);
                 }
                 for k in 0..N {
-                    let mut c_k = (f64::from(x[k]) - lo[k]) * inv_dx[k];
+                    let mut c_k = (x[k] - lo[k]) * inv_dx[k];
                     if periodic[k] {
                         c_k = c_k.rem_euclid(shape[k] as f64);
                     }
