@@ -119,44 +119,49 @@ pub fn eno3<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     (side(2), side(3))
 }
 
-/// The WENO5 weighting (O&F eq. 3.28–3.39) of candidates `phi` with smoothness indicators `s`
-/// and `vmax = max(v_k^2)` of the five differences, with the scale-aware epsilon
-/// 1e-6 max(v_k^2) + 1e-12. The indicators are divided by z = max(v_k^2) + 1e-12 first (the
-/// weights are invariant under a common scale), so the weights need one division instead of
-/// three and the products below stay within f32 range for any data: s/z <= 33 and eps/z lies
-/// in [1e-6, 1].
+/// The WENO5 weighting (O&F eq. 3.28–3.39) of candidates `phi` with smoothness indicators
+/// `s`, `vmax = max(v_k^2)` of the five differences and the epsilon's absolute floor `floor`:
+/// eps = 1e-6 max(v_k^2) + floor. Everything is in the units of [`weno5`]'s raw differences,
+/// and `s` is 4 times O&F's indicators (the weights are invariant under a common scale of the
+/// indicators and epsilon, so epsilon is scaled by 4 too). The indicators are divided by
+/// z = max(v_k^2) + floor first, so the weights need one division instead of three and the
+/// products below stay within f32 range for any data: s/z <= 132 and eps/z lies in
+/// [4e-6, 4]. The ideal weights 0.1, 0.6, 0.3 are scaled by 10 (the same invariance).
 #[inline(always)]
-fn weno_weights<T: Num>(s: [T; 3], phi: [T; 3], vmax: T) -> T {
+fn weno_weights<T: Num>(s: [T; 3], phi: [T; 3], vmax: T, floor: T) -> T {
     let c = T::splat;
     let sq = |x: T| x * x;
-    let z = vmax + c(1e-12);
+    let z = vmax + floor;
     let inv_z = c(1.0) / z;
-    let eps = c(1e-6).fma(vmax, c(1e-12)) * inv_z;
+    let eps = c(4e-6).fma(vmax, floor * c(4.0)) * inv_z;
     let q1 = sq(s[0].fma(inv_z, eps));
     let q2 = sq(s[1].fma(inv_z, eps));
     let q3 = sq(s[2].fma(inv_z, eps));
     // w_k ∝ c_k / q_k  =  c_k q_j q_l / (q1 q2 q3).
-    let a1 = c(0.1) * q2 * q3;
-    let a2 = c(0.6) * q1 * q3;
-    let a3 = c(0.3) * q1 * q2;
+    let a1 = q2 * q3;
+    let a2 = (q1 * q3) * c(6.0);
+    let a3 = (q1 * q2) * c(3.0);
     a1.fma(phi[0], a2.fma(phi[1], a3 * phi[2])) / (a1 + a2 + a3)
 }
 
 /// Fifth-order WENO. The left derivative combines the differences d0..d4, the right one
 /// d5..d1 (mirrored); both are computed together so their shared terms are computed once:
-/// two of the three `13/12 (a - 2b + c)^2` parts, two candidate stencils and the middle of
-/// `max(v_k^2)`.
+/// two of the three curvature terms, two candidate stencils and the middle of `max(v_k^2)`.
+/// The arithmetic runs on the raw differences φ(m+1) - φ(m) and scales the two results by
+/// 1/dx at the end (two products instead of six); the epsilon's floor, 1e-12 in derivative
+/// units, is 1e-12 dx^2 in these (a constant of the axis, hoisted out of the sweep).
 #[inline(always)]
 pub fn weno5<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
-    let [d0, d1, d2, d3, d4, d5] = diffs(w, inv_dx);
+    let (d0, d1, d2, d3, d4, d5) = (w[1] - w[0], w[2] - w[1], w[3] - w[2], w[4] - w[3], w[5] - w[4], w[6] - w[5]);
     let c = T::splat;
-    // 13/12 (a - 2b + c)^2 over consecutive differences, in index order.
-    let curv = |a: T, b: T, e: T| {
-        let t = b.fma(c(-2.0), a + e);
-        (t * c(13.0 / 12.0)) * t
-    };
-    let quarter_sq = |x: T, base: T| (x * c(0.25)).fma(x, base);
-    let (c012, c123, c234, c345) = (curv(d0, d1, d2), curv(d1, d2, d3), curv(d2, d3, d4), curv(d3, d4, d5));
+    let floor = c(1e-12) / (inv_dx * inv_dx);
+    // 4 x 13/12 (a - 2b + c)^2 = (13/3) t^2 over consecutive differences, t in index order.
+    let t = |a: T, b: T, e: T| b.fma(c(-2.0), a + e);
+    let (t012, t123, t234, t345) = (t(d0, d1, d2), t(d1, d2, d3), t(d2, d3, d4), t(d3, d4, d5));
+    let k = |t: T| t * c(13.0 / 3.0);
+    let (k012, k123, k234, k345) = (k(t012), k(t123), k(t234), k(t345));
+    // 4 x (13/12 t^2 + 1/4 x^2) = (13/3) t^2 + x^2.
+    let ind = |x: T, kt: T, t: T| kt.fma(t, x * x);
     // Candidate stencil values; `mid_lo` is the left's second and the right's third, `mid_hi`
     // the left's third and the right's second.
     let mid_lo = d1.fma(c(-1.0 / 6.0), d2.fma(c(5.0 / 6.0), d3 * c(1.0 / 3.0)));
@@ -164,20 +169,20 @@ pub fn weno5<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     let left_phi1 = d0.fma(c(1.0 / 3.0), d1.fma(c(-7.0 / 6.0), d2 * c(11.0 / 6.0)));
     let right_phi1 = d5.fma(c(1.0 / 3.0), d4.fma(c(-7.0 / 6.0), d3 * c(11.0 / 6.0)));
     let left_s = [
-        quarter_sq(d2.fma(c(3.0), d1.fma(c(-4.0), d0)), c012),
-        quarter_sq(d1 - d3, c123),
-        quarter_sq(d3.fma(c(-4.0), d2 * c(3.0)) + d4, c234),
+        ind(d2.fma(c(3.0), d1.fma(c(-4.0), d0)), k012, t012),
+        ind(d1 - d3, k123, t123),
+        ind(d3.fma(c(-4.0), d2 * c(3.0)) + d4, k234, t234),
     ];
     let right_s = [
-        quarter_sq(d3.fma(c(3.0), d4.fma(c(-4.0), d5)), c345),
-        quarter_sq(d4 - d2, c234),
-        quarter_sq(d2.fma(c(-4.0), d3 * c(3.0)) + d1, c123),
+        ind(d3.fma(c(3.0), d4.fma(c(-4.0), d5)), k345, t345),
+        ind(d4 - d2, k234, t234),
+        ind(d2.fma(c(-4.0), d3 * c(3.0)) + d1, k123, t123),
     ];
     let sq = |x: T| x * x;
     let middle = sq(d1).max(sq(d2)).max(sq(d3).max(sq(d4)));
-    let left = weno_weights(left_s, [left_phi1, mid_lo, mid_hi], middle.max(sq(d0)));
-    let right = weno_weights(right_s, [right_phi1, mid_hi, mid_lo], middle.max(sq(d5)));
-    (left, right)
+    let left = weno_weights(left_s, [left_phi1, mid_lo, mid_hi], middle.max(sq(d0)), floor);
+    let right = weno_weights(right_s, [right_phi1, mid_hi, mid_lo], middle.max(sq(d5)), floor);
+    (left * inv_dx, right * inv_dx)
 }
 
 /// A scheme as a type, so row loops are monomorphized per scheme and fully inlined.
