@@ -125,8 +125,9 @@ pub fn eno3<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
 /// and `s` is 4 times O&F's indicators (the weights are invariant under a common scale of the
 /// indicators and epsilon, so epsilon is scaled by 4 too). The indicators are divided by
 /// z = max(v_k^2) + floor first, so the weights need one division instead of three and the
-/// products below stay within f32 range for any data: s/z <= 132 and eps/z lies in
-/// [4e-6, 4]. The ideal weights 0.1, 0.6, 0.3 are scaled by 10 (the same invariance).
+/// products below stay within f32 range for any data (on spacings above about 1e-16, where
+/// the floor is still a nonzero f32): s/z <= 132 and eps/z lies in [4e-6, 4]. The ideal
+/// weights 0.1, 0.6, 0.3 are scaled by 10 (the same invariance).
 #[inline(always)]
 fn weno_weights<T: Num>(s: [T; 3], phi: [T; 3], vmax: T, floor: T) -> T {
     let c = T::splat;
@@ -149,7 +150,7 @@ fn weno_weights<T: Num>(s: [T; 3], phi: [T; 3], vmax: T, floor: T) -> T {
 /// two of the three curvature terms, two candidate stencils and the middle of `max(v_k^2)`.
 /// The arithmetic runs on the raw differences φ(m+1) - φ(m) and scales the two results by
 /// 1/dx at the end (two products instead of six); the epsilon's floor, 1e-12 in derivative
-/// units, is 1e-12 dx^2 in these (a constant of the axis, hoisted out of the sweep).
+/// units, is 1e-12 dx^2 in these (a constant of the axis).
 #[inline(always)]
 pub fn weno5<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     let (d0, d1, d2, d3, d4, d5) = (w[1] - w[0], w[2] - w[1], w[3] - w[2], w[4] - w[3], w[5] - w[4], w[6] - w[5]);
