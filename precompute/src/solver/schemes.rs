@@ -287,6 +287,35 @@ mod tests {
         }
     }
 
+    /// WENO5's weights stay finite across the scales its doc states (spacings from 1e-12 to
+    /// 1e6, slopes from 1e-6 to 1e6): flat data give exactly 0, linear data their slope to
+    /// f32 rounding (relative 1e-4), and a kink the smooth side's slope (relative 1e-3) where
+    /// the slope is well above epsilon's floor (1e-12 in squared-derivative units: at slope
+    /// 1e-6 the floor equals max(v_k^2) and the weights tend to the ideal ones, by design).
+    #[test]
+    fn weno5_is_finite_and_exact_on_linear_data_at_extreme_scales() {
+        for h in [1e-12f64, 1e-6, 1e-2, 1.0, 1e6] {
+            let inv = (1.0 / h) as f32;
+            assert_eq!(weno5(&[7.0; 7], inv), (0.0, 0.0), "flat, h = {h}");
+            for slope in [1e-6f64, 1.0, 1e6] {
+                let lin = window(|x| slope * x, 0.0, h);
+                let (l, r) = weno5(&lin, inv);
+                for (side, v) in [("left", l), ("right", r)] {
+                    let rel = ((v as f64 - slope) / slope).abs();
+                    assert!(rel < 1e-4, "linear, h = {h}, slope {slope}: {side} {v} (relative error {rel:.1e})");
+                }
+                if slope < 1e-3 {
+                    continue;
+                }
+                // |x| scaled: kink one cell left of the node, so D+ sees only the slope.
+                let kink = window(|x| slope * (x + h).abs(), 0.0, h);
+                let (_, r) = weno5(&kink, inv);
+                let rel = ((r as f64 - slope) / slope).abs();
+                assert!(r.is_finite() && rel < 1e-3, "kink, h = {h}, slope {slope}: right {r}");
+            }
+        }
+    }
+
     /// Near a kink, WENO and ENO choose the smooth side: left derivative of |x| at x = h.
     #[test]
     fn non_oscillatory_near_a_kink() {
