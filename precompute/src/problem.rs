@@ -128,17 +128,27 @@ impl Problem {
         if solve.scheme == crate::spec::SchemeSpec::SemiLagrangian {
             // Each foot reads 4^N nodes (the cubic's taps), and its cell must have a node
             // either side of it.
-            if grid.ndim() > 4 {
+            if grid.ndim() > 4 && solve.split.is_empty() {
                 return Err(cx.err(
                     "solve.scheme",
-                    format!("semi_lagrangian reads 4^N nodes per foot: up to 4 dimensions, not {}", grid.ndim()),
+                    format!(
+                        "semi_lagrangian reads 4^N nodes per foot: up to 4 dimensions, not {} (or split the axes into \
+                         groups of at most 4 with solve.split)",
+                        grid.ndim()
+                    ),
                 ));
             }
             if let Some(k) = grid.axes().iter().position(|a| a.n < 4) {
                 return Err(cx.err(format!("grid.n[{k}]"), "semi_lagrangian needs at least 4 nodes per axis"));
             }
             if let Some(m) = &model {
-                let feet = crate::solver::model_feet_bytes(m, &grid, (control_role, disturbance_role));
+                let roles = (control_role, disturbance_role);
+                if !solve.split.is_empty()
+                    && let Some(why) = crate::solver::model_split_refusal(m, &grid, roles, &solve.split)
+                {
+                    return Err(cx.err("solve.split", why));
+                }
+                let feet = crate::solver::model_feet_bytes(m, &grid, roles, &solve.split);
                 if feet > SEMI_LAGRANGIAN_FEET_LIMIT {
                     return Err(cx.err(
                         "solve.scheme",
@@ -906,6 +916,8 @@ fn solve(cx: &Ctx<'_>, s: &SolveSpec, has_model: bool, has_obstacle: bool) -> Re
         if s.time_to_reach {
             return Err(cx.err("solve.time_to_reach", "not recorded by semi_lagrangian steps"));
         }
+    } else if !s.split.is_empty() {
+        return Err(cx.err("solve.split", "splits semi_lagrangian steps only (set solve.scheme = \"semi_lagrangian\")"));
     } else if !(s.cfl.is_finite() && s.cfl > 0.0 && s.cfl <= 1.0) {
         return Err(cx.err("solve.cfl", "must be in (0, 1]"));
     }

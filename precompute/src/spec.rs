@@ -309,6 +309,10 @@ pub struct SolveSpec {
     pub checkpoint_every: f64,
     /// Worker threads; 0 = one per core (default 0).
     pub threads: usize,
+    /// With `semi_lagrangian`: groups of axes (each 1 to 4) whose sub-steps compose each step
+    /// (Lie splitting), every input moving the axes of one group only (default: none, one
+    /// group of all axes).
+    pub split: Vec<Vec<usize>>,
 }
 
 impl Default for SolveSpec {
@@ -327,6 +331,7 @@ impl Default for SolveSpec {
             time_to_reach: false,
             checkpoint_every: 60.0,
             threads: 0,
+            split: Vec::new(),
         }
     }
 }

@@ -100,16 +100,26 @@ fn semi_lagrangian_tables_are_bit_identical_on_one_and_two_threads() {
     // A moving planner (four corners of its velocity box per control level); a stored time
     // inside the horizon, so the feet are rebuilt for the short step that lands on it and
     // back after it.
-    let text = semi_lagrangian(&spec(1.5, [31, 29, 23], 1.5, 0.1, 0.05, 1.0), 3.0)
+    // Whole and split into x, y and the heading (three sub-steps, both scratch grids).
+    let whole = semi_lagrangian(&spec(1.5, [31, 29, 23], 1.5, 0.1, 0.05, 1.0), 3.0)
         .replace("[solve]", "[solve]\nsave_times = [0.5]");
-    let p = Problem::from_str(&text, None).unwrap();
+    let split = whole.replace("[solve]", "[solve]\nsplit = [[0], [1], [2]]");
     let bits = |o: &reachtab_precompute::Solution| o.values().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    let one = solve(&p, &SolveOptions { threads: Some(1) }).unwrap();
-    let two = solve(&p, &SolveOptions { threads: Some(2) }).unwrap();
-    assert!(one.state.steps > 3, "{}", one.state.steps);
-    assert_eq!(one.state.slices.iter().map(|(t, _)| *t).collect::<Vec<_>>(), vec![0.5]);
-    assert_eq!(bits(&one), bits(&two));
-    assert_eq!(one.state.slices, two.state.slices);
+    let mut finals = Vec::new();
+    for text in [whole, split] {
+        let p = Problem::from_str(&text, None).unwrap();
+        let one = solve(&p, &SolveOptions { threads: Some(1) }).unwrap();
+        let two = solve(&p, &SolveOptions { threads: Some(2) }).unwrap();
+        assert!(one.state.steps > 3, "{}", one.state.steps);
+        assert_eq!(one.state.slices.iter().map(|(t, _)| *t).collect::<Vec<_>>(), vec![0.5]);
+        assert_eq!(bits(&one), bits(&two));
+        assert_eq!(one.state.slices, two.state.slices);
+        finals.push(one.values().to_vec());
+    }
+    // The split is a different scheme (not the whole one relabelled), and a consistent one:
+    // the two agree to within a cell (0.1 m) everywhere on this short horizon (measured 0.076).
+    let diff = finals[0].iter().zip(&finals[1]).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(diff > 0.0 && diff < 0.1, "max |whole - split| = {diff}");
 }
 
 #[test]
@@ -126,18 +136,61 @@ fn semi_lagrangian_is_refused_outside_its_reach() {
     let e = err(&semi_lagrangian(&spec(1.5, [1001, 1001, 401], 1.5, 0.1, 0.05, 1.0), 2.0));
     assert_eq!(e.key, "solve.scheme", "{e}");
     assert!(e.to_string().contains("GiB"), "{e}");
-    // Five dimensions: 1024 taps per foot.
+    // Five dimensions: 1024 taps per foot, unless split.
     let car =
         include_str!("../../specs/fastrack_car5d.toml").replace("[solve]", "[solve]\nscheme = \"semi_lagrangian\"");
     let e = err(&car);
     assert_eq!(e.key, "solve.scheme", "{e}");
-    assert!(e.to_string().contains("4 dimensions"), "{e}");
+    assert!(e.to_string().contains("4 dimensions") && e.to_string().contains("solve.split"), "{e}");
+    let split = |groups: &str| car.replace("[solve]", &format!("[solve]\nsplit = {groups}"));
+    assert!(Problem::from_str(&split("[[0, 1, 2], [3], [4]]"), None).is_ok());
+    // The planner's turn rate moves x, y and the heading: they cannot be split apart.
+    let e = err(&split("[[0, 1], [2], [3], [4]]"));
+    assert_eq!(e.key, "solve.split", "{e}");
+    assert!(e.to_string().contains("disturbance 0 moves axes [0, 1, 2]"), "{e}");
+    // Not a partition of the axes, or a group of more than 4.
+    for (groups, why) in [
+        ("[[0, 1, 2], [3]]", "axis 4 is in no group"),
+        ("[[0, 1, 2], [3, 4], [4]]", "axis 4 is in two groups"),
+        ("[[0, 1, 2], [3], [5]]", "axis 5 is not an axis"),
+        ("[[0, 1, 2, 3, 4]]", "1 to 4 axes"),
+        ("[[0, 1, 2], [], [3, 4]]", "1 to 4 axes"),
+    ] {
+        let e = err(&split(groups));
+        assert_eq!(e.key, "solve.split", "{groups}: {e}");
+        assert!(e.to_string().contains(why), "{groups}: {e}");
+    }
+    // A split without semi-Lagrangian steps.
+    let e =
+        err(&include_str!("../../specs/fastrack_car5d.toml")
+            .replace("[solve]", "[solve]\nsplit = [[0, 1, 2], [3], [4]]"));
+    assert_eq!(e.key, "solve.split", "{e}");
+}
+
+#[test]
+fn split_semi_lagrangian_steps_match_the_turning_radius_within_a_cell() {
+    // The exact case split into (x, y) and the heading (the planner's velocity moves x and y,
+    // the turn rate the heading): each step a sub-step of x and y at the node's heading, then
+    // one of the heading. Lie splitting is first order in the step; measured teb 0.7007 (0.68
+    // cells above 2/3, the whole step's 0.64), V(0) 1.3249 (0.17 cells below 4/3), stop τ 3.02 s.
+    let dx = 3.0 / 60.0;
+    let text = semi_lagrangian(&spec(1.5, [61, 61, 81], 1.5, 0.0, 0.03, 10.0), 4.0)
+        .replace("[solve]", "[solve]\nsplit = [[0, 1], [2]]");
+    let b = bound_of(&text).unwrap();
+    let (teb, v0) = (2.0 / 3.0, 4.0 / 3.0);
+    assert!(b.teb >= teb - 0.01, "below the exact bound: {b:?}");
+    assert!(b.teb - teb <= dx, "{b:?}");
+    assert!((b.value_at_origin - v0).abs() <= dx, "{b:?}");
+    assert!(b.converged_at < 10.0 && b.residual < 0.03, "{b:?}");
 }
 
 #[test]
 fn more_authority_or_a_slower_planner_gives_a_smaller_bound() {
-    // Finite differences, and semi-Lagrangian steps of 4 CFL steps.
-    let schemes: [&dyn Fn(String) -> String; 2] = [&|t| t, &|t| semi_lagrangian(&t, 4.0)];
+    // Finite differences, semi-Lagrangian steps of 4 CFL steps, and the same split into x, y
+    // and the heading (the planner moves x and y in their own sub-steps, the car's turn the
+    // heading in its own: a sub-step that dropped either input would fail one of the two).
+    let split = |t: String| semi_lagrangian(&t, 4.0).replace("[solve]", "[solve]\nsplit = [[0], [1], [2]]");
+    let schemes: [&dyn Fn(String) -> String; 3] = [&|t| t, &|t| semi_lagrangian(&t, 4.0), &split];
     for (i, scheme) in schemes.iter().enumerate() {
         let teb = |turn: f64, planner: f64| {
             bound_of(&scheme(spec(2.5, [51, 51, 41], turn, planner, 0.03, 15.0))).unwrap().teb

@@ -254,17 +254,39 @@ where
 }
 
 /// Bytes of the semi-Lagrangian feet of a registered model on `grid` (nodes x input
-/// candidates x N floats), to refuse a spec before allocating them.
+/// candidates x axes floats, summed over the groups of `split`), to refuse a spec before
+/// allocating them.
 pub fn model_feet_bytes(
     spec: &crate::problem::ModelSpec,
     grid: &crate::grid::Grid,
     roles: (reachtab_runtime::Role, reachtab_runtime::Role),
+    split: &[Vec<usize>],
 ) -> u128 {
     let p = &spec.params;
     macro_rules! go {
         ($t:ty, $n:literal, $m:literal, $k:literal) => {
             match <$t>::from_params(p) {
-                Ok(model) => semi_lagrangian::SemiLagrangian::<$n>::feet_bytes::<$t, $m, $k>(&model, grid, roles),
+                Ok(model) => semi_lagrangian::feet_bytes::<$t, $n, $m, $k>(&model, grid, roles, split),
+                Err(_) => unreachable!("model parameters validated with the same constructor"),
+            }
+        };
+    }
+    for_each_model!(spec.id, go)
+}
+
+/// Why `split` cannot split the semi-Lagrangian steps of a registered model on `grid`
+/// (`solve.split`), or `None`.
+pub fn model_split_refusal(
+    spec: &crate::problem::ModelSpec,
+    grid: &crate::grid::Grid,
+    roles: (reachtab_runtime::Role, reachtab_runtime::Role),
+    split: &[Vec<usize>],
+) -> Option<String> {
+    let p = &spec.params;
+    macro_rules! go {
+        ($t:ty, $n:literal, $m:literal, $k:literal) => {
+            match <$t>::from_params(p) {
+                Ok(model) => semi_lagrangian::split_refusal::<$t, $n, $m, $k>(&model, grid, roles, split),
                 Err(_) => unreachable!("model parameters validated with the same constructor"),
             }
         };
@@ -631,17 +653,28 @@ where
     let roles = (problem.control_role, problem.disturbance_role);
     let dt = if cfl_rate > 0.0 { settings.cfl / cfl_rate } else { settings.horizon.max(1.0) };
     let substeps = settings.cfl.ceil().max(1.0) as usize;
-    let sl = semi_lagrangian::SemiLagrangian::<N>::new::<S, M, K>(model, grid, roles, dt, substeps);
+    let split = &settings.split;
+    if !split.is_empty()
+        && let Some(why) = semi_lagrangian::split_refusal(model, grid, roles, split)
+    {
+        // Registered models are checked when the problem is made; this catches an explicit
+        // model passed here.
+        panic!("solve.split cannot split this model's steps: {why}");
+    }
+    let sl = semi_lagrangian::Steps::new::<S, N, M, K>(model, grid, roles, split, dt, substeps);
     // Max over time (the only mode it takes, without obstacles): V = max(V, l) every step.
     let target = problem.initial_value();
     let mut next = vec![0.0f32; grid.len()];
-    let grids = 3 + usize::from(state.window_value.is_some()) + state.slices.len() + settings.save_times.len();
+    // The scratch grids between sub-steps: one for two groups, two for more.
+    let scratch = split.len().saturating_sub(1).min(2);
+    let grids =
+        3 + scratch + usize::from(state.window_value.is_some()) + state.slices.len() + settings.save_times.len();
     let info = RunInfo {
         horizon: settings.horizon,
         dt,
         nodes: grid.len(),
         memory_bytes: grids * 4 * grid.len()
-            + usize::try_from(semi_lagrangian::SemiLagrangian::<N>::feet_bytes::<S, M, K>(model, grid, roles))
+            + usize::try_from(semi_lagrangian::feet_bytes::<S, N, M, K>(model, grid, roles, split))
                 .unwrap_or(usize::MAX),
         threads,
         tabulated: false,
@@ -655,9 +688,9 @@ where
         // A landing step within 1e-9 of `dt` keeps the feet (they move by that fraction).
         if stepper.as_ref().is_none_or(|(hs, _)| (hs - h).abs() > 1e-9 * hs) {
             stepper = None;
-            stepper = Some((h, semi_lagrangian::SemiLagrangian::<N>::new::<S, M, K>(model, grid, roles, h, substeps)));
+            stepper = Some((h, semi_lagrangian::Steps::new::<S, N, M, K>(model, grid, roles, split, h, substeps)));
         }
-        let (_, sl) = stepper.as_ref().expect("set just above");
+        let (_, sl) = stepper.as_mut().expect("set just above");
         let c = sl.step(value, &mut next, &target);
         std::mem::swap(value, &mut next);
         c
