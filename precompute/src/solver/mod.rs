@@ -266,7 +266,10 @@ pub fn model_feet_bytes(
     macro_rules! go {
         ($t:ty, $n:literal, $m:literal, $k:literal) => {
             match <$t>::from_params(p) {
-                Ok(model) => semi_lagrangian::feet_bytes::<$t, $n, $m, $k>(&model, grid, roles, split),
+                Ok(model) => {
+                    let masks = semi_lagrangian::input_rows(&model, grid, roles);
+                    semi_lagrangian::feet_bytes::<$t, $n, $m, $k>(&model, grid, roles, &masks, split)
+                }
                 Err(_) => unreachable!("model parameters validated with the same constructor"),
             }
         };
@@ -286,7 +289,10 @@ pub fn model_split_refusal(
     macro_rules! go {
         ($t:ty, $n:literal, $m:literal, $k:literal) => {
             match <$t>::from_params(p) {
-                Ok(model) => semi_lagrangian::split_refusal::<$t, $n, $m, $k>(&model, grid, roles, split),
+                Ok(model) => semi_lagrangian::split_refusal::<$n, $m, $k>(
+                    &semi_lagrangian::input_rows(&model, grid, roles),
+                    split,
+                ),
                 Err(_) => unreachable!("model parameters validated with the same constructor"),
             }
         };
@@ -654,14 +660,16 @@ where
     let dt = if cfl_rate > 0.0 { settings.cfl / cfl_rate } else { settings.horizon.max(1.0) };
     let substeps = settings.cfl.ceil().max(1.0) as usize;
     let split = &settings.split;
+    // Which rows each input moves: one pass over the grid, for the check and every feet build.
+    let masks = semi_lagrangian::input_rows(model, grid, roles);
     if !split.is_empty()
-        && let Some(why) = semi_lagrangian::split_refusal(model, grid, roles, split)
+        && let Some(why) = semi_lagrangian::split_refusal::<N, M, K>(&masks, split)
     {
         // Registered models are checked when the problem is made; this catches an explicit
         // model passed here.
         panic!("solve.split cannot split this model's steps: {why}");
     }
-    let sl = semi_lagrangian::Steps::new::<S, N, M, K>(model, grid, roles, split, dt, substeps);
+    let sl = semi_lagrangian::Steps::new::<S, N, M, K>(model, grid, roles, &masks, split, dt, substeps);
     // Max over time (the only mode it takes, without obstacles): V = max(V, l) every step.
     let target = problem.initial_value();
     let mut next = vec![0.0f32; grid.len()];
@@ -674,7 +682,7 @@ where
         dt,
         nodes: grid.len(),
         memory_bytes: grids * 4 * grid.len()
-            + usize::try_from(semi_lagrangian::feet_bytes::<S, N, M, K>(model, grid, roles, split))
+            + usize::try_from(semi_lagrangian::feet_bytes::<S, N, M, K>(model, grid, roles, &masks, split))
                 .unwrap_or(usize::MAX),
         threads,
         tabulated: false,
@@ -688,7 +696,8 @@ where
         // A landing step within 1e-9 of `dt` keeps the feet (they move by that fraction).
         if stepper.as_ref().is_none_or(|(hs, _)| (hs - h).abs() > 1e-9 * hs) {
             stepper = None;
-            stepper = Some((h, semi_lagrangian::Steps::new::<S, N, M, K>(model, grid, roles, split, h, substeps)));
+            stepper =
+                Some((h, semi_lagrangian::Steps::new::<S, N, M, K>(model, grid, roles, &masks, split, h, substeps)));
         }
         let (_, sl) = stepper.as_mut().expect("set just above");
         let c = sl.step(value, &mut next, &target);

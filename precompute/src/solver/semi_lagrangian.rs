@@ -150,18 +150,14 @@ where
     (masks.0.map(|m| keep(roles.0, m)), masks.1.map(|m| keep(roles.1, m)))
 }
 
-/// Why `groups` cannot split the steps of `model` on `grid`, or `None`: the groups must
-/// partition the axes (each at most 4), and every input with a role must enter the rows of one
-/// group only (else H is not the sum of the groups' Hamiltonians).
-pub(crate) fn split_refusal<S, const N: usize, const M: usize, const K: usize>(
-    model: &S,
-    grid: &Grid,
-    roles: (Role, Role),
+/// Why `groups` cannot split the steps of a model whose inputs move the rows `masks` says
+/// ([`input_rows`]), or `None`: the groups must partition the `N` axes (each at most 4), and
+/// every input with a role must enter the rows of one group only (else H is not the sum of the
+/// groups' Hamiltonians).
+pub(crate) fn split_refusal<const N: usize, const M: usize, const K: usize>(
+    masks: &([u64; M], [u64; K]),
     groups: &[Vec<usize>],
-) -> Option<String>
-where
-    S: ControlAffine<f32, N, M, K> + Sync,
-{
+) -> Option<String> {
     let mut seen = [false; 64];
     for g in groups {
         if g.is_empty() || g.len() > 4 {
@@ -185,7 +181,7 @@ where
         let gs: Vec<usize> = (0..N).filter(|&i| mask >> i & 1 == 1).filter_map(group_of).collect();
         gs.windows(2).any(|w| w[0] != w[1])
     };
-    let (cm, dm) = input_rows(model, grid, roles);
+    let (cm, dm) = masks;
     let rows = |m: u64| (0..N).filter(|&i| m >> i & 1 == 1).collect::<Vec<_>>();
     if let Some(j) = (0..M).find(|&j| spans(cm[j])) {
         return Some(format!("control {j} moves axes {:?}, which lie in different groups", rows(cm[j])));
@@ -217,23 +213,23 @@ where
     (candidates(&cb.lo, &cb.hi, roles.0, CONTROL_LEVELS, &cu), candidates(&db.lo, &db.hi, roles.1, 2, &du))
 }
 
-/// Bytes of the feet of every group of `split` for `grid` and `model` (to report, and to refuse
-/// a spec before they are allocated: `problem.rs`).
+/// Bytes of the feet of every group of `split` for `grid` and `model` (`masks` from
+/// [`input_rows`]), to report and to refuse a spec before they are allocated (`problem.rs`).
 pub(crate) fn feet_bytes<S, const N: usize, const M: usize, const K: usize>(
     model: &S,
     grid: &Grid,
     roles: (Role, Role),
+    masks: &([u64; M], [u64; K]),
     split: &[Vec<usize>],
 ) -> u128
 where
-    S: ControlAffine<f32, N, M, K> + Sync,
+    S: ControlAffine<f32, N, M, K>,
 {
-    let masks = input_rows(model, grid, roles);
     groups_of(split, N)
         .iter()
         .map(|g| {
             let rows = g.iter().fold(0u64, |m, &k| m | 1 << k);
-            let (us, ds) = group_candidates(model, roles, &masks, rows);
+            let (us, ds) = group_candidates(model, roles, masks, rows);
             grid.len() as u128 * (us.len() * ds.len() * g.len()) as u128 * 4
         })
         .sum()
@@ -461,11 +457,12 @@ pub(crate) struct Steps {
 
 impl Steps {
     /// The feet of every group of `split` (all axes in one group when it is empty; validated by
-    /// [`split_refusal`] first) for steps of `dt`.
+    /// [`split_refusal`] first; `masks` from [`input_rows`]) for steps of `dt`.
     pub(crate) fn new<S, const N: usize, const M: usize, const K: usize>(
         model: &S,
         grid: &Grid,
         roles: (Role, Role),
+        masks: &([u64; M], [u64; K]),
         split: &[Vec<usize>],
         dt: f64,
         substeps: usize,
@@ -473,15 +470,14 @@ impl Steps {
     where
         S: ControlAffine<f32, N, M, K> + Sync,
     {
-        let masks = input_rows(model, grid, roles);
         let groups: Vec<Group> = groups_of(split, N)
             .iter()
             .map(|g| match g.len() {
-                1 => Group::One(SemiLagrangian::new(model, grid, roles, &masks, [g[0]], dt, substeps)),
-                2 => Group::Two(SemiLagrangian::new(model, grid, roles, &masks, [g[0], g[1]], dt, substeps)),
-                3 => Group::Three(SemiLagrangian::new(model, grid, roles, &masks, [g[0], g[1], g[2]], dt, substeps)),
+                1 => Group::One(SemiLagrangian::new(model, grid, roles, masks, [g[0]], dt, substeps)),
+                2 => Group::Two(SemiLagrangian::new(model, grid, roles, masks, [g[0], g[1]], dt, substeps)),
+                3 => Group::Three(SemiLagrangian::new(model, grid, roles, masks, [g[0], g[1], g[2]], dt, substeps)),
                 4 => {
-                    Group::Four(SemiLagrangian::new(model, grid, roles, &masks, [g[0], g[1], g[2], g[3]], dt, substeps))
+                    Group::Four(SemiLagrangian::new(model, grid, roles, masks, [g[0], g[1], g[2], g[3]], dt, substeps))
                 }
                 n => unreachable!("groups of 1 to 4 axes are checked when the problem is made, not {n}"),
             })
