@@ -510,6 +510,9 @@ fn a_tracking_solve_without_a_bound_exits_1_and_writes_nothing() {
         no_panic(&o);
         assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
         assert!(stderr(&o).contains(words), "{}", stderr(&o));
+        if planner > 0.0 {
+            assert!(stderr(&o).contains("min V is"), "the refusal says where V got: {}", stderr(&o));
+        }
         assert!(!out.exists() && !dir.path("fast.rtab.ckpt").exists());
     }
 }
@@ -537,6 +540,19 @@ fn simulate_fastrack_plans_around_inflated_obstacles_without_collisions() {
     assert!(v["goals_reached"].as_u64().unwrap() >= 4, "{v}");
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // IHDR: a picture of real size, not an empty frame.
+    let dim = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    assert_eq!(&bytes[12..16], b"IHDR");
+    assert!(dim(16) >= 200 && dim(20) >= 100, "{} x {}", dim(16), dim(20));
+    // The random disturbance and planner: the same worlds, no collision, within the level.
+    let o = run(&[&args[..], &["--adversary", "random", "--format", "json"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((r["runs"].as_u64(), r["collisions"].as_u64()), (Some(6), Some(0)), "{r}");
+    assert!(r["max_tracking_error"].as_f64().unwrap() <= r["level"].as_f64().unwrap() + 0.07, "{r}");
+    let o = run(&[&args[..], &["--adversary", "lazy"]].concat());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("lazy"), "{}", stderr(&o));
     // Not a tracking table: a clear error, exit 2.
     let di = solved(&dir);
     let o = run(&["simulate", "fastrack", "--table", di.to_str().unwrap(), "--runs", "1"]);

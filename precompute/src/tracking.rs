@@ -219,8 +219,8 @@ impl Bound {
 pub enum BoundError {
     /// The value kept changing up to the horizon.
     #[error(
-        "no tracking-error bound: V did not settle within the horizon ({horizon} s, status {status}); \
-         either no level of V is invariant (the planner plus disturbance is faster than the tracker \
+        "no tracking-error bound: V did not settle within the horizon ({horizon} s, status {status}; there \
+         min V is {min_value:.4} and V(0) {value_at_origin:.4}); either no level of V is invariant (the planner plus disturbance is faster than the tracker \
          can follow: V grows without limit) or it converges more slowly than `solve.converge_tol` \
          allows (raise `solve.horizon`)"
     )]
@@ -229,6 +229,11 @@ pub enum BoundError {
         horizon: f64,
         /// How the solve ended.
         status: &'static str,
+        /// min V (inside the internal box) at the horizon: when the planner outruns the
+        /// tracker, at least the rate it outruns by times the horizon.
+        min_value: f64,
+        /// V at r = 0 at the horizon.
+        value_at_origin: f64,
     },
     /// A level set the bound relies on comes too close to the grid's edge.
     #[error(
@@ -260,19 +265,24 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     if solution.status == crate::SolveStatus::Diverged || v.iter().any(|x| !x.is_finite()) {
         return Err(BoundError::NotFinite);
     }
-    let Some((converged_at, residual)) = solution.converged else {
-        return Err(BoundError::NotConverged { horizon: problem.solve.horizon, status: solution.status.name() });
-    };
     let grid = &problem.grid;
-    let axes = grid.axes();
-    let strides = grid.strides();
     // Nodes inside the internal box (all nodes when there is none).
     let inside = |i: usize| tracking.in_internal_box(grid, i);
     let teb = v.iter().enumerate().filter(|(i, _)| inside(*i)).fold(f32::INFINITY, |m, (_, &x)| m.min(x)) as f64;
+    let value_at_origin = origin_value(problem, tracking, v);
+    let Some((converged_at, residual)) = solution.converged else {
+        return Err(BoundError::NotConverged {
+            horizon: problem.solve.horizon,
+            status: solution.status.name(),
+            min_value: teb,
+            value_at_origin,
+        });
+    };
+    let axes = grid.axes();
+    let strides = grid.strides();
     if !teb.is_finite() {
         return Err(BoundError::NotFinite);
     }
-    let value_at_origin = origin_value(problem, tracking, v);
     let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
     let name = |a: usize| names.get(a).map_or_else(|| format!("x{a}"), |s| s.to_string());
 

@@ -1,7 +1,7 @@
 //! FaSTrack's 5D car tracking a Dubins planner: the spec is read the way the docs say (the
 //! relative model, the envelope in l, the planner's speed as the rest state), and specs that
 //! cannot give a bound are refused at the key. The closed loops on the shipped tables are the
-//! ignored tests at the end (their 5D solves take 3.5 and 9.5 minutes) and `reachtab simulate
+//! ignored tests at the end (their 5D solves take about 2.5 and 9.5 minutes) and `reachtab simulate
 //! fastrack`.
 
 use reachtab_precompute::Problem;
@@ -87,7 +87,9 @@ fn car_specs_that_cannot_give_a_bound_are_refused_at_the_key() {
             "lo = [-0.4, -0.4, -3.141592653589793, -0.3, -3.2]",
         )
         .replace("hi = [0.4, 0.4, 3.141592653589793, 0.40, 3.2]", "hi = [0.4, 0.4, 3.141592653589793, 0.6, 3.2]")
-        .replace("n = [21, 21, 20, 12, 17]", "n = [21, 21, 20, 10, 17]");
+        .replace("n = [21, 21, 20, 17, 25]", "n = [21, 21, 20, 10, 25]");
+    // Every replacement took (a stale pattern would leave a spec refused for another reason).
+    assert!(coarse.contains("n = [21, 21, 20, 10, 25]") && coarse.contains("0.6, 3.2]"), "{coarse}");
     let e = err(&coarse);
     assert!(e.contains("grid.n[3]") && e.contains("cells"), "{e}");
     // One position-disturbance bound in the turning frame.

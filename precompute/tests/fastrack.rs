@@ -11,6 +11,7 @@ use reachtab_runtime::Table;
 use std::sync::OnceLock;
 
 const SHIPPED: &str = include_str!("../../specs/fastrack_dubins.toml");
+const DISTURBED: &str = include_str!("../../specs/fastrack_dubins_disturbed.toml");
 
 /// A Dubins-vs-point tracking spec.
 fn spec(half: f64, n: [u64; 3], turn: f64, planner: f64, tol: f64, horizon: f64) -> String {
@@ -44,17 +45,24 @@ fn bound_of(text: &str) -> Result<Bound, BoundError> {
     tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol)
 }
 
-/// The table bytes of a spec (solved).
-fn table_of(text: &str) -> reachtab_tables::AlignedBytes {
+/// A spec's table bytes and bound, from one solve.
+fn table_and_bound(text: &str) -> (reachtab_tables::AlignedBytes, Bound) {
     let p = Problem::from_str(text, None).unwrap();
     let sol = solve(&p, &SolveOptions::default()).unwrap();
-    table_builder(&p, &sol).unwrap().build().unwrap()
+    let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();
+    (table_builder(&p, &sol).unwrap().build().unwrap(), b)
 }
 
 /// The shipped spec, solved once per test binary.
 fn shipped() -> &'static (reachtab_tables::AlignedBytes, Bound) {
     static T: OnceLock<(reachtab_tables::AlignedBytes, Bound)> = OnceLock::new();
-    T.get_or_init(|| (table_of(SHIPPED), bound_of(SHIPPED).unwrap()))
+    T.get_or_init(|| table_and_bound(SHIPPED))
+}
+
+/// The shipped spec with a position disturbance, solved once per test binary.
+fn disturbed() -> &'static (reachtab_tables::AlignedBytes, Bound) {
+    static T: OnceLock<(reachtab_tables::AlignedBytes, Bound)> = OnceLock::new();
+    T.get_or_init(|| table_and_bound(DISTURBED))
 }
 
 #[test]
@@ -225,6 +233,43 @@ fn the_shipped_bound_holds_in_1000_runs_against_the_worst_case_planner() {
 }
 
 #[test]
+fn the_disturbed_bound_holds_in_1000_runs_against_the_worst_case_planner_and_disturbance() {
+    let (bytes, b) = disturbed();
+    let t = Table::from_bytes(bytes).unwrap();
+    let cell = 6.0 / 96.0;
+    let cfg = StudyConfig { runs: 1000, seed: 6, ..StudyConfig::default() };
+    let opt = run_study(&t, &cfg).unwrap();
+    let rnd = run_study(&t, &StudyConfig { adversary: Adversary::Random, ..cfg }).unwrap();
+    for r in [&opt, &rnd] {
+        assert_eq!((r.runs, r.left_grid), (1000, 0), "{r:?}");
+        // As for the undisturbed spec: within the start's promise, up to one cell.
+        assert!(r.max_late_excess <= cell, "{r:?}");
+        assert!(r.max_tracking_error <= b.teb + cfg.start_margin + cell, "{r:?}");
+        assert!(r.max_start_value <= b.teb + cfg.start_margin + 1e-6, "{r:?}");
+    }
+    eprintln!("worst case {opt:?}\nrandom {rnd:?}");
+    assert!(opt.max_late_excess > rnd.max_late_excess, "{opt:?} {rnd:?}");
+    // The disturbance costs bound: the undisturbed table's is lower.
+    assert!(b.teb > shipped().1.teb + 0.02, "{b:?} vs {:?}", shipped().1);
+}
+
+#[test]
+fn the_disturbed_box_does_not_clip_the_value() {
+    let (_, b) = disturbed();
+    // Half a metre more on every side, same spacing (0.0625 m).
+    let (grid, n) = ("lo = [-3.0, -3.0, 0.0]\nhi = [3.0, 3.0, 6.283185307179586]", "n = [97, 97, 61]");
+    assert!(DISTURBED.contains(grid) && DISTURBED.contains(n), "specs/fastrack_dubins_disturbed.toml changed");
+    let big = DISTURBED
+        .replace(grid, "lo = [-3.5, -3.5, 0.0]\nhi = [3.5, 3.5, 6.283185307179586]")
+        .replace(n, "n = [113, 113, 61]");
+    let wide = bound_of(&big).unwrap();
+    eprintln!("shipped {b:?}\nwide {wide:?}");
+    assert!(b.clearance_cells >= 6, "{b:?}");
+    assert!((wide.teb - b.teb).abs() < 0.005, "{wide:?} vs {b:?}");
+    assert!((wide.value_at_origin - b.value_at_origin).abs() < 0.005, "{wide:?} vs {b:?}");
+}
+
+#[test]
 fn the_shipped_box_does_not_clip_the_value() {
     let (_, b) = shipped();
     // Half a metre more on every side, same spacing (0.0625 m).
@@ -234,6 +279,7 @@ fn the_shipped_box_does_not_clip_the_value() {
         .replace(grid, "lo = [-3.0, -3.0, 0.0]\nhi = [3.0, 3.0, 6.283185307179586]")
         .replace(n, "n = [97, 97, 61]");
     let wide = bound_of(&big).unwrap();
+    eprintln!("shipped {b:?}\nwide {wide:?}");
     assert!(b.clearance_cells >= 6, "{b:?}");
     assert!((wide.teb - b.teb).abs() < 0.005, "{wide:?} vs {b:?}");
     assert!((wide.value_at_origin - b.value_at_origin).abs() < 0.005, "{wide:?} vs {b:?}");
@@ -255,9 +301,21 @@ fn a_box_too_small_for_the_bound_is_refused() {
 #[test]
 fn a_planner_faster_than_the_car_can_follow_gives_no_bound() {
     // |v_planner| up to 0.8 sqrt 2 = 1.13 m/s > 1 m/s: the distance grows without limit.
-    let e = bound_of(&spec(3.0, [41, 41, 21], 1.5, 0.8, 0.03, 4.0)).unwrap_err();
-    assert!(matches!(e, BoundError::NotConverged { .. }), "{e:?}");
-    assert!(e.to_string().contains("faster than the tracker"), "{e}");
+    let e = bound_of(&spec(3.0, [41, 41, 21], 1.5, 0.8, 0.03, 12.0)).unwrap_err();
+    let BoundError::NotConverged { min_value, .. } = e else { panic!("{e:?}") };
+    // Refused because V grows, not only because it had not settled: from every start the
+    // planner gains at least 1.13 - 1 = 0.13 m/s, so min V >= 0.13 x 12 s = 1.56 m at the
+    // horizon (measured: 4.46). A car that can follow keeps min V near its bound: 2/3 m
+    // against a stationary planner, below.
+    eprintln!("{e}");
+    assert!(min_value >= 1.5, "{e}");
+    assert!(e.to_string().contains("faster than the tracker") && e.to_string().contains("min V is"), "{e}");
+    // The same refusal for a solve that only ran out of horizon, but there min V stays low
+    // (measured: 0.72 at 2 s on this 0.15 m grid).
+    let e = bound_of(&spec(3.0, [41, 41, 21], 1.5, 0.0, 0.0001, 2.0)).unwrap_err();
+    let BoundError::NotConverged { min_value, .. } = e else { panic!("{e:?}") };
+    eprintln!("{e}");
+    assert!(min_value < 1.0, "{e}");
 }
 
 #[test]
@@ -310,8 +368,8 @@ fn tracking_specs_that_do_not_fit_are_refused_at_the_key() {
 fn planning_with_the_inflated_bound_never_collides_in_1000_worlds() {
     use reachtab_precompute::fastrack_world::{Disturbance, WorldConfig, run_worlds};
     // The disturbed spec: the car also fights 0.05 m/s per axis, here the table's worst case.
-    let bytes = table_of(include_str!("../../specs/fastrack_dubins_disturbed.toml"));
-    let t = Table::from_bytes(&bytes).unwrap();
+    let (bytes, _) = disturbed();
+    let t = Table::from_bytes(bytes).unwrap();
     let cfg = WorldConfig {
         runs: 1000,
         seed: 2,

@@ -115,9 +115,10 @@ fn unusable_tables_levels_and_bands_are_refused() {
     assert!(wide.with_band(0.5).is_ok() && wide.with_band(0.51).is_err() && wide.with_band(-0.1).is_err());
     // Lowering the level under a band that no longer fits is refused too.
     assert!(matches!(wide.with_band(0.4).unwrap().with_level(0.8), Err(TrackerError::Band { .. })));
-    for e in [TrackerError::NoModel, TrackerError::Level { level: 0.4, teb: 0.5, checked: 1.2 }] {
-        assert!(!e.to_string().is_empty());
-    }
+    // The messages name what is wrong and the numbers that make it wrong.
+    assert!(TrackerError::NoModel.to_string().contains("no model"));
+    let e = TrackerError::Level { level: 0.4, teb: 0.5, checked: 1.2 }.to_string();
+    assert!(e.contains("0.4") && e.contains("[0.5, 1.2]"), "{e}");
 }
 
 /// A quadrotor chain table whose value is linear, `V = a + g · r`, so its gradient is `g`.
