@@ -244,6 +244,13 @@ fn tracker(c: &mut Criterion) {
     let quad = QuadrotorTracker::new(lat, lat, Tracker::<2>::new(&tz).expect("tracker")).expect("quadrotor");
     let xs_x = states::<4>(&axes_x);
     let xs_z = states::<2>(&axes_z);
+    // One shipped-shape 4D chain alone (issue #5's 4D goal).
+    g.bench_function("control, quadrotor x chain 41^2x23^2", |b| {
+        b.iter(|| {
+            i = (i + 1) % STATES;
+            black_box(lat.control(black_box(&xs_x[i])))
+        })
+    });
     let quad_states: Vec<[f32; 10]> = (0..STATES)
         .map(|k| {
             let (a, b, c) = (xs_x[k], xs_x[(k * 7 + 3) % STATES], xs_z[k]);

@@ -284,3 +284,36 @@ fn quadrotor_chains_that_cannot_work_are_refused() {
     let e = err(&lateral(ANGLE, 0.5).replace("d1 = 8.0", "d1 = 1e-9"));
     assert!(e.contains("tracking.tracker.d0"), "{e}");
 }
+
+/// The shipped chain tables (the x chain is a 4D solve of about 2.5 min on 2 cores, the whole
+/// test about 4 min, so not in the suite: run it with `cargo test --release -p reachtab-precompute --test quadrotor --
+/// --ignored`). Each chain's closed loop, 1000 runs, within a third of its position cell of
+/// the level it keeps, and 1000 rooms without a collision, within the level plus the margin
+/// per axis. Measured (248 s): x 0.6300 m against its level 0.6193 (V rose by 0.039), z 0.1023
+/// against 0.1319; in the rooms 0 collisions, 1000 goals, per axis 0.6372 / 0.6353 / 0.1113 m
+/// against 0.6193 / 0.6193 / 0.1319 (the margin is 0.05 m).
+#[test]
+#[ignore = "4 min with a 4D solve; run with --ignored"]
+fn the_shipped_chain_tables_hold_their_bounds_in_1000_runs_and_1000_rooms() {
+    let (xb, x) = solved(include_str!("../../specs/fastrack_quad10d_x.toml"));
+    let (zb, z) = solved(include_str!("../../specs/fastrack_quad10d_z.toml"));
+    let (tx, tz) = (Table::from_bytes(&xb).unwrap(), Table::from_bytes(&zb).unwrap());
+    let att = attitude_box(10.0, 8.0, 10.0, ANGLE);
+    let (wx, rx, lx) = chain_loop::<4>(&tx, 1000, 7, att);
+    let (wz, rz, lz) = chain_loop::<2>(&tz, 1000, 8, None);
+    eprintln!("x: {x:?}\n   max |r| {wx} level {lx} V rise {rx}\nz: {z:?}\n   max |r| {wz} level {lz} V rise {rz}");
+    // Shipped position cells: x 3/40 = 0.075 m, z 3/120 = 0.025 m.
+    let (tol_x, tol_z) = (0.075 / 3.0, 0.025 / 3.0);
+    assert!(wx <= f64::from(lx) + tol_x, "x: max |r| {wx} vs level {lx}");
+    assert!(wz <= f64::from(lz) + tol_z, "z: max |r| {wz} vs level {lz}");
+    // V itself rises by at most a cell along a run.
+    assert!(rx <= 0.075 && rz <= 0.025, "V rose by {rx} (x) / {rz} (z)");
+    let cfg = QuadConfig { runs: 1000, seed: 1, ..QuadConfig::default() };
+    let r = run_quad_worlds([&tx, &tx, &tz], &cfg, None).unwrap();
+    eprintln!("{r:?}");
+    assert_eq!((r.runs, r.collisions, r.left_table), (1000, 0, 0), "{r:?}");
+    assert!(r.goals_reached >= 990, "{r:?}");
+    for k in 0..3 {
+        assert!(r.max_error_axis[k] <= r.level[k] + cfg.margin, "axis {k}: {r:?}");
+    }
+}
