@@ -5,7 +5,7 @@
 //! the refusals (box too small, planner too fast, specs that do not fit).
 
 use reachtab_precompute::tracking::{Bound, BoundError};
-use reachtab_precompute::tracking_study::{Adversary, StudyConfig, run_study};
+use reachtab_precompute::tracking_study::{Adversary, StudyConfig, StudyReport, run_study};
 use reachtab_precompute::{Problem, SolveOptions, TableError, solve, table_builder, tracking};
 use reachtab_runtime::Table;
 use std::sync::OnceLock;
@@ -210,24 +210,35 @@ fn more_authority_or_a_slower_planner_gives_a_smaller_bound() {
     }
 }
 
-#[test]
-fn the_shipped_bound_holds_in_1000_runs_against_the_worst_case_planner() {
-    let (bytes, b) = shipped();
+/// 1000 runs of a Dubins tracking table against its worst case and against random planners
+/// (and disturbance): every run within the bound its own start promised, V(r0) <= teb + 0.05,
+/// up to one `cell` for interpolation and the 10 ms hold; none leaves the grid.
+fn closed_loops_hold(
+    bytes: &reachtab_tables::AlignedBytes,
+    b: &Bound,
+    cell: f64,
+    seed: u64,
+) -> (StudyReport, StudyReport) {
     let t = Table::from_bytes(bytes).unwrap();
     assert_eq!(t.scalar("teb"), Some(b.teb));
-    let cell = 5.0 / 80.0;
-    let cfg = StudyConfig { runs: 1000, seed: 5, ..StudyConfig::default() };
+    let cfg = StudyConfig { runs: 1000, seed, ..StudyConfig::default() };
     let opt = run_study(&t, &cfg).unwrap();
     let rnd = run_study(&t, &StudyConfig { adversary: Adversary::Random, ..cfg }).unwrap();
     for r in [&opt, &rnd] {
         assert_eq!((r.runs, r.left_grid), (1000, 0), "{r:?}");
-        // Every run stays within the bound its own start promised, V(r0) <= teb + 0.05, up
-        // to one cell for interpolation and the 10 ms hold (measured: 0.040 m inside it
-        // after the first second against the worst case).
         assert!(r.max_late_excess <= cell, "{r:?}");
         assert!(r.max_tracking_error <= b.teb + cfg.start_margin + cell, "{r:?}");
         assert!(r.max_start_value <= b.teb + cfg.start_margin + 1e-6, "{r:?}");
     }
+    eprintln!("worst case {opt:?}\nrandom {rnd:?}");
+    (opt, rnd)
+}
+
+#[test]
+fn the_shipped_bound_holds_in_1000_runs_against_the_worst_case_planner() {
+    let (bytes, b) = shipped();
+    // Measured: 0.040 m inside the start's V after the first second against the worst case.
+    let (opt, rnd) = closed_loops_hold(bytes, b, 5.0 / 80.0, 5);
     // The table's worst case pushes harder than random planners do.
     assert!(opt.max_late_excess > rnd.max_late_excess + 0.01, "{opt:?} {rnd:?}");
 }
@@ -235,38 +246,39 @@ fn the_shipped_bound_holds_in_1000_runs_against_the_worst_case_planner() {
 #[test]
 fn the_disturbed_bound_holds_in_1000_runs_against_the_worst_case_planner_and_disturbance() {
     let (bytes, b) = disturbed();
-    let t = Table::from_bytes(bytes).unwrap();
-    let cell = 6.0 / 96.0;
-    let cfg = StudyConfig { runs: 1000, seed: 6, ..StudyConfig::default() };
-    let opt = run_study(&t, &cfg).unwrap();
-    let rnd = run_study(&t, &StudyConfig { adversary: Adversary::Random, ..cfg }).unwrap();
-    for r in [&opt, &rnd] {
-        assert_eq!((r.runs, r.left_grid), (1000, 0), "{r:?}");
-        // As for the undisturbed spec: within the start's promise, up to one cell.
-        assert!(r.max_late_excess <= cell, "{r:?}");
-        assert!(r.max_tracking_error <= b.teb + cfg.start_margin + cell, "{r:?}");
-        assert!(r.max_start_value <= b.teb + cfg.start_margin + 1e-6, "{r:?}");
-    }
-    eprintln!("worst case {opt:?}\nrandom {rnd:?}");
+    // Measured: 0.039 m inside against the worst case, 0.069 m against random ones.
+    let (opt, rnd) = closed_loops_hold(bytes, b, 6.0 / 96.0, 6);
     assert!(opt.max_late_excess > rnd.max_late_excess, "{opt:?} {rnd:?}");
     // The disturbance costs bound: the undisturbed table's is lower.
     assert!(b.teb > shipped().1.teb + 0.02, "{b:?} vs {:?}", shipped().1);
 }
 
-#[test]
-fn the_disturbed_box_does_not_clip_the_value() {
-    let (_, b) = disturbed();
-    // Half a metre more on every side, same spacing (0.0625 m).
-    let (grid, n) = ("lo = [-3.0, -3.0, 0.0]\nhi = [3.0, 3.0, 6.283185307179586]", "n = [97, 97, 61]");
-    assert!(DISTURBED.contains(grid) && DISTURBED.contains(n), "specs/fastrack_dubins_disturbed.toml changed");
-    let big = DISTURBED
-        .replace(grid, "lo = [-3.5, -3.5, 0.0]\nhi = [3.5, 3.5, 6.283185307179586]")
-        .replace(n, "n = [113, 113, 61]");
+/// The bound of `text` (box ±`half`, `n` nodes per position axis, spacing 2 half / (n - 1))
+/// against the same spec on a box half a metre larger at the same spacing: the same `teb` and
+/// `value_at_origin` to 5 mm, and at least 6 cells of clearance.
+fn a_larger_box_agrees(text: &str, b: &Bound, half: f64, n: u64) {
+    let grid = format!("lo = [-{half:.1}, -{half:.1}, 0.0]\nhi = [{half:.1}, {half:.1}, 6.283185307179586]");
+    let nodes = format!("n = [{n}, {n}, 61]");
+    assert!(text.contains(&grid) && text.contains(&nodes), "the spec's grid changed");
+    let (big_half, big_n) = (half + 0.5, n + 16);
+    let big = text
+        .replace(
+            &grid,
+            &format!(
+                "lo = [-{big_half:.1}, -{big_half:.1}, 0.0]\nhi = [{big_half:.1}, {big_half:.1}, 6.283185307179586]"
+            ),
+        )
+        .replace(&nodes, &format!("n = [{big_n}, {big_n}, 61]"));
     let wide = bound_of(&big).unwrap();
     eprintln!("shipped {b:?}\nwide {wide:?}");
     assert!(b.clearance_cells >= 6, "{b:?}");
     assert!((wide.teb - b.teb).abs() < 0.005, "{wide:?} vs {b:?}");
     assert!((wide.value_at_origin - b.value_at_origin).abs() < 0.005, "{wide:?} vs {b:?}");
+}
+
+#[test]
+fn the_disturbed_box_does_not_clip_the_value() {
+    a_larger_box_agrees(DISTURBED, &disturbed().1, 3.0, 97);
 }
 
 #[test]
@@ -295,18 +307,7 @@ fn the_bound_at_the_stopping_rule_is_above_the_long_horizon_semi_lagrangian_one(
 
 #[test]
 fn the_shipped_box_does_not_clip_the_value() {
-    let (_, b) = shipped();
-    // Half a metre more on every side, same spacing (0.0625 m).
-    let (grid, n) = ("lo = [-2.5, -2.5, 0.0]\nhi = [2.5, 2.5, 6.283185307179586]", "n = [81, 81, 61]");
-    assert!(SHIPPED.contains(grid) && SHIPPED.contains(n), "specs/fastrack_dubins.toml changed");
-    let big = SHIPPED
-        .replace(grid, "lo = [-3.0, -3.0, 0.0]\nhi = [3.0, 3.0, 6.283185307179586]")
-        .replace(n, "n = [97, 97, 61]");
-    let wide = bound_of(&big).unwrap();
-    eprintln!("shipped {b:?}\nwide {wide:?}");
-    assert!(b.clearance_cells >= 6, "{b:?}");
-    assert!((wide.teb - b.teb).abs() < 0.005, "{wide:?} vs {b:?}");
-    assert!((wide.value_at_origin - b.value_at_origin).abs() < 0.005, "{wide:?} vs {b:?}");
+    a_larger_box_agrees(SHIPPED, &shipped().1, 2.5, 81);
 }
 
 #[test]
@@ -335,7 +336,7 @@ fn a_planner_faster_than_the_car_can_follow_gives_no_bound() {
     assert!(min_value >= 1.5, "{e}");
     assert!(e.to_string().contains("faster than the tracker") && e.to_string().contains("min V is"), "{e}");
     // The same refusal for a solve that only ran out of horizon, but there min V stays low
-    // (measured: 0.72 at 2 s on this 0.15 m grid).
+    // (measured: 0.74 at 2 s on this 0.15 m grid).
     let e = bound_of(&spec(3.0, [41, 41, 21], 1.5, 0.0, 0.0001, 2.0)).unwrap_err();
     let BoundError::NotConverged { min_value, .. } = e else { panic!("{e:?}") };
     eprintln!("{e}");
