@@ -134,6 +134,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 b.value_at_origin,
                 b.clearance_cells
             );
+            if let Some(w) = reachtab_precompute::tracking::pinned_warning(&problem, &b) {
+                eprintln!("{w}");
+            }
         }
     }
     match reachtab_precompute::write_table(&problem, &solution, &out) {

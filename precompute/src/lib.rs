@@ -218,7 +218,11 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
     let bound = match &problem.tracking {
         Some(t) => {
             meta.notes.push(t.describe());
-            Some(tracking::bound(problem, t, solution)?)
+            let b = tracking::bound(problem, t, solution)?;
+            if let Some(w) = tracking::pinned_warning(problem, &b) {
+                meta.notes.push(w);
+            }
+            Some(b)
         }
         None => None,
     };

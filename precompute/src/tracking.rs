@@ -199,6 +199,11 @@ pub struct Bound {
     pub residual: f64,
     /// Fewest cells between the set `V <= value_at_origin` and a non-periodic boundary.
     pub clearance_cells: usize,
+    /// Whether `min V` equals `l` at the node where it is reached: the discrete game says the
+    /// tracker can hold the error at that node's distance for ever. Every semi-Lagrangian table
+    /// measured with this signature failed its own closed loop (docs/fastrack.md); local-LF
+    /// tables are not marked by it.
+    pub min_at_l: bool,
 }
 
 impl Bound {
@@ -259,6 +264,19 @@ pub enum BoundError {
     NotFinite,
 }
 
+/// A warning for a semi-Lagrangian bound whose minimum sits at `l` ([`Bound::min_at_l`]), for
+/// the table's notes and the solve's output; `None` otherwise.
+pub fn pinned_warning(problem: &Problem, b: &Bound) -> Option<String> {
+    (b.min_at_l && problem.solve.scheme == crate::spec::SchemeSpec::SemiLagrangian).then(|| {
+        format!(
+            "warning: min V = {:.4} equals l at its node: semi-Lagrangian tables with this signature failed \
+             their own closed loop in every case measured (docs/fastrack.md); check this one with \
+             `reachtab simulate fastrack` before trusting its bound",
+            b.teb
+        )
+    })
+}
+
 /// The bound from a tracking problem's solution, or why there is none.
 pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Result<Bound, BoundError> {
     let v = solution.values();
@@ -268,7 +286,12 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     let grid = &problem.grid;
     // Nodes inside the internal box (all nodes when there is none).
     let inside = |i: usize| tracking.in_internal_box(grid, i);
-    let teb = v.iter().enumerate().filter(|(i, _)| inside(*i)).fold(f32::INFINITY, |m, (_, &x)| m.min(x)) as f64;
+    let (argmin, min) = v
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| inside(*i))
+        .fold((usize::MAX, f32::INFINITY), |m, (i, &x)| if x < m.1 { (i, x) } else { m });
+    let teb = min as f64;
     let value_at_origin = origin_value(problem, tracking, v);
     let Some((converged_at, residual)) = solution.converged else {
         return Err(BoundError::NotConverged {
@@ -322,7 +345,12 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     // trajectories visit (measured: 0.23 m against teb 0.61 m for a double integrator). Only
     // decomposition gives honest tighter per-axis bounds (each subsystem's own teb).
     let per_axis = tracking.axis_names.iter().map(|n| (n.clone(), teb)).collect();
-    Ok(Bound { teb, per_axis, value_at_origin, converged_at, residual, clearance_cells: clearance })
+    // l at the minimizing node, as the initial value tabulates it.
+    let mut x = vec![0.0; grid.ndim()];
+    grid.coords(argmin, &mut x);
+    let l_min = problem.target.signed_distance(&x, &grid.periods()) as f32;
+    let min_at_l = min <= l_min;
+    Ok(Bound { teb, per_axis, value_at_origin, converged_at, residual, clearance_cells: clearance, min_at_l })
 }
 
 /// The box the attitude `(θ, ω)` of a near-hover quadrotor chain stays in from rest under

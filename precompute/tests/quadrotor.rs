@@ -317,3 +317,27 @@ fn the_shipped_chain_tables_hold_their_bounds_in_1000_runs_and_1000_rooms() {
         assert!(r.max_error_axis[k] <= r.level[k] + cfg.margin, "axis {k}: {r:?}");
     }
 }
+
+#[test]
+fn a_semi_lagrangian_z_table_pinned_at_l_is_flagged_and_the_local_lf_one_is_not() {
+    // The shipped z chain: local LF's minimum (0.1311 m, 5.2 cells of 0.025 m) lies above l at
+    // its node; semi-Lagrangian whole steps stop at 0.0750 m = l at 3 cells, a table whose
+    // own worst case went 0.0154 m past its level (docs/fastrack.md). The flag must tell them
+    // apart, and only the semi-Lagrangian one gets the warning.
+    let text = include_str!("../../specs/fastrack_quad10d_z.toml");
+    let sl = text.replace("dissipation = \"local\"", "scheme = \"semi_lagrangian\"\ncfl = 4");
+    assert_ne!(sl, text, "specs/fastrack_quad10d_z.toml changed");
+    for (spec, pinned) in [(text.to_string(), false), (sl, true)] {
+        let p = Problem::from_str(&spec, None).unwrap();
+        let sol = solve(&p, &SolveOptions::default()).unwrap();
+        let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();
+        assert_eq!(b.min_at_l, pinned, "{b:?}");
+        let w = tracking::pinned_warning(&p, &b);
+        assert_eq!(w.is_some(), pinned, "{w:?}");
+        if pinned {
+            // l at the minimizing node: a whole number of z cells from the planner.
+            let cells = b.teb / 0.025;
+            assert!((cells - cells.round()).abs() < 1e-3, "{b:?}");
+        }
+    }
+}
