@@ -225,9 +225,9 @@ pub enum BoundError {
     /// The value kept changing up to the horizon.
     #[error(
         "no tracking-error bound: V did not settle within the horizon ({horizon} s, status {status}; there \
-         min V is {min_value:.4} and V(0) {value_at_origin:.4}); either no level of V is invariant (the planner plus disturbance is faster than the tracker \
-         can follow: V grows without limit) or it converges more slowly than `solve.converge_tol` \
-         allows (raise `solve.horizon`)"
+         min V is {min_value:.4} and V(0) {value_at_origin:.4}); either no level of V is invariant (the \
+         planner plus disturbance is faster than the tracker can follow: V grows without limit) or it \
+         converges more slowly than `solve.converge_tol` allows (raise `solve.horizon`)"
     )]
     NotConverged {
         /// The horizon solved to.
