@@ -105,6 +105,9 @@ struct FtArgs {
     /// planning through worlds.
     #[arg(long)]
     open_space: bool,
+    /// Simulated seconds per run of the open-space study [default: 20].
+    #[arg(long)]
+    duration: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -238,6 +241,8 @@ fn fastrack_car(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Resu
         return fastrack_car_world(a, table);
     }
     anyhow::ensure!(a.png.is_none(), "--png: the open-space study has no world to draw (leave out --open-space)");
+    let duration = a.duration.unwrap_or(StudyConfig::default().duration);
+    anyhow::ensure!(duration.is_finite() && duration > 0.0, "--duration must be finite and > 0 (got {duration})");
     let cfg = StudyConfig {
         runs: a.runs,
         seed: a.seed,
@@ -246,6 +251,7 @@ fn fastrack_car(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Resu
             AdversaryArg::Random => Adversary::Random,
         },
         start_margin: a.margin,
+        duration,
         ..StudyConfig::default()
     };
     let t0 = Instant::now();
@@ -326,6 +332,10 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
     anyhow::ensure!(a.runs > 0, "--runs must be at least 1");
     anyhow::ensure!(a.margin.is_finite() && a.margin >= 0.0, "--margin must be finite and >= 0");
     anyhow::ensure!(a.png.is_none() || a.png_run < a.runs, "--png-run {} but only {} runs", a.png_run, a.runs);
+    anyhow::ensure!(
+        a.duration.is_none() || a.open_space,
+        "--duration sets the open-space study's runs (with --open-space); the worlds run until the goal"
+    );
     let file = TableFile::open(&a.table)?;
     let table = file.table();
     let lateral = matches!(
@@ -338,13 +348,19 @@ fn fastrack(a: FtArgs) -> anyhow::Result<Outcome> {
     ) {
         anyhow::bail!("{} is a quadrotor's z chain: pass it as --table-z, with --table the x chain", a.table.display());
     }
+    let car = matches!(
+        reachtab_runtime::models::Model::from_params(table.model_id(), table.params()),
+        Ok(reachtab_runtime::models::Model::DynamicCarRelative(_))
+    );
+    anyhow::ensure!(
+        car || !a.open_space,
+        "--open-space is the 5D car's study; {} is not a 5D car table",
+        a.table.display()
+    );
     if lateral || a.table_z.is_some() || a.table_y.is_some() {
         return fastrack_quad(&a, &file);
     }
-    if matches!(
-        reachtab_runtime::models::Model::from_params(table.model_id(), table.params()),
-        Ok(reachtab_runtime::models::Model::DynamicCarRelative(_))
-    ) {
+    if car {
         return fastrack_car(&a, &table);
     }
     let cfg = WorldConfig {

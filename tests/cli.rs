@@ -553,6 +553,13 @@ fn simulate_fastrack_plans_around_inflated_obstacles_without_collisions() {
     let o = run(&[&args[..], &["--adversary", "lazy"]].concat());
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("lazy"), "{}", stderr(&o));
+    // The open-space study and its run length are the 5D car's: refused here, not ignored.
+    for (extra, words) in [(&["--open-space"][..], "5D car"), (&["--duration", "5"][..], "--open-space")] {
+        let o = run(&[&args[..], extra].concat());
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(words), "{extra:?}: {}", stderr(&o));
+    }
     // Not a tracking table: a clear error, exit 2.
     let di = solved(&dir);
     let o = run(&["simulate", "fastrack", "--table", di.to_str().unwrap(), "--runs", "1"]);
