@@ -10,6 +10,7 @@ use reachtab_precompute::rng::SplitMix64;
 use reachtab_precompute::tracking::{Bound, attitude_box};
 use reachtab_precompute::{Problem, SolveOptions, solve, table_builder, tracking};
 use reachtab_runtime::Table;
+use reachtab_runtime::models::InputVec;
 use reachtab_runtime::tracker::Tracker;
 use std::sync::OnceLock;
 
@@ -109,14 +110,19 @@ fn base() -> &'static ((reachtab_tables::AlignedBytes, Bound), (reachtab_tables:
 
 /// Closed loop of one chain in relative coordinates: the tracker's optimal control against
 /// the table's worst-case adversary (planner plus disturbance at their bound), from `runs`
-/// random starts with `V <= level` (inside the attitude box where there is one), 6 s each at
-/// a 10 ms hold (RK4, 8 substeps). Returns the largest `|r|` seen and the largest rise of
-/// `V` along the runs.
+/// random starts with `V <= level` (inside the attitude box where there is one), `secs` each
+/// at a `hold` of the inputs (RK4, 8 substeps; the suite's runs hold them 10 ms). Returns the largest `|r|` seen and the largest rise of
+/// `V` along the runs. With `switching = Some(c)` the adversary is the closed form's instead
+/// (docs/fastrack.md, "The z chain's exact bound"): `r' = v + c` pushed at `+c` until the
+/// velocity is down to `-c`, then at `-c` until it is up to `+c`, and so on.
 fn chain_loop<const D: usize>(
     table: &Table<'_>,
     runs: usize,
     seed: u64,
     attitude: Option<(f64, f64)>,
+    secs: f64,
+    hold: f32,
+    switching: Option<f32>,
 ) -> (f64, f64, f32) {
     let tracker = Tracker::<D>::new(table).unwrap();
     let level = tracker.value_at_origin();
@@ -148,15 +154,22 @@ fn chain_loop<const D: usize>(
             }
         }
         let v0 = view.value(&r).unwrap();
-        for _ in 0..600 {
+        let mut push = 1.0f32;
+        for _ in 0..(secs / f64::from(hold)).round() as usize {
             let u = tracker.control(&r).unwrap().control;
-            let d = view.optimal_disturbance(&r).unwrap();
+            let mut d = view.optimal_disturbance(&r).unwrap();
+            if let Some(c) = switching {
+                if push * r[1] <= -c {
+                    push = -push;
+                }
+                d = InputVec::new(&[push * c]);
+            }
             let f = |x: &[f32; D]| {
                 let mut out = [0f32; D];
                 model.dynamics(x, u.as_slice(), d.as_slice(), &mut out).unwrap();
                 out
             };
-            let h = 0.01 / 8.0;
+            let h = hold / 8.0;
             for _ in 0..8 {
                 let k1 = f(&r);
                 let k2 = f(&std::array::from_fn(|i| r[i] + h / 2.0 * k1[i]));
@@ -177,8 +190,8 @@ fn each_chain_bound_holds_in_1000_runs_against_the_worst_case_adversary() {
     let ((xb, x), (zb, z)) = base();
     let (tx, tz) = (Table::from_bytes(xb).unwrap(), Table::from_bytes(zb).unwrap());
     let att = attitude_box(10.0, 8.0, 10.0, ANGLE);
-    let (wx, rx, lx) = chain_loop::<4>(&tx, 1000, 7, att);
-    let (wz, rz, lz) = chain_loop::<2>(&tz, 1000, 8, None);
+    let (wx, rx, lx) = chain_loop::<4>(&tx, 1000, 7, att, 6.0, 0.01, None);
+    let (wz, rz, lz) = chain_loop::<2>(&tz, 1000, 8, None, 6.0, 0.01, None);
     // The error stays within the level kept plus an interpolation tolerance of a third of a
     // position cell (x: 0.075 m cells, z: 0.05 m). Measured: x 0.6050 against 0.6083, z
     // 0.1023 against 0.1319; V rose by at most 0.027 (x) and 0.005 (z) along a run.
@@ -293,21 +306,27 @@ fn quadrotor_chains_that_cannot_work_are_refused() {
 /// against 0.1319; in the rooms 0 collisions, 1000 goals, per axis 0.6372 / 0.6353 / 0.1113 m
 /// against 0.6193 / 0.6193 / 0.1319 (the margin is 0.05 m).
 #[test]
-#[ignore = "4 min with a 4D solve; run with --ignored"]
+#[ignore = "8 min with a 4D solve; run with --ignored"]
 fn the_shipped_chain_tables_hold_their_bounds_in_1000_runs_and_1000_rooms() {
     let (xb, x) = solved(include_str!("../../specs/fastrack_quad10d_x.toml"));
-    let (zb, z) = solved(include_str!("../../specs/fastrack_quad10d_z.toml"));
-    let (tx, tz) = (Table::from_bytes(&xb).unwrap(), Table::from_bytes(&zb).unwrap());
+    let (zb, z) = shipped_z();
+    let (tx, tz) = (Table::from_bytes(&xb).unwrap(), Table::from_bytes(zb).unwrap());
     let att = attitude_box(10.0, 8.0, 10.0, ANGLE);
-    let (wx, rx, lx) = chain_loop::<4>(&tx, 1000, 7, att);
-    let (wz, rz, lz) = chain_loop::<2>(&tz, 1000, 8, None);
+    let (wx, rx, lx) = chain_loop::<4>(&tx, 1000, 7, att, 6.0, 0.01, None);
+    let (wz, rz, lz) = chain_loop::<2>(&tz, 1000, 8, None, 6.0, 0.01, None);
     eprintln!("x: {x:?}\n   max |r| {wx} level {lx} V rise {rx}\nz: {z:?}\n   max |r| {wz} level {lz} V rise {rz}");
-    // Shipped position cells: x 3/40 = 0.075 m, z 3/120 = 0.025 m.
-    let (tol_x, tol_z) = (0.075 / 3.0, 0.025 / 3.0);
+    // Shipped position cells: x 3/40 = 0.075 m, z 3/240 = 0.0125 m.
+    let (tol_x, tol_z) = (0.075 / 3.0, 0.0125 / 3.0);
     assert!(wx <= f64::from(lx) + tol_x, "x: max |r| {wx} vs level {lx}");
     assert!(wz <= f64::from(lz) + tol_z, "z: max |r| {wz} vs level {lz}");
     // V itself rises by at most a cell along a run.
-    assert!(rx <= 0.075 && rz <= 0.025, "V rose by {rx} (x) / {rz} (z)");
+    assert!(rx <= 0.075 && rz <= 0.0125, "V rose by {rx} (x) / {rz} (z)");
+    // Ten times as long: the worst case does not build the error up past the level with time
+    // (a table stopped on a 0.5 s window did: x +0.019 m in 60 s runs, docs/fastrack.md).
+    let (wx, rx, _) = chain_loop::<4>(&tx, 1000, 9, att, 60.0, 0.01, None);
+    let (wz, rz, _) = chain_loop::<2>(&tz, 1000, 10, None, 60.0, 0.01, None);
+    eprintln!("60 s runs: x max |r| {wx} V rise {rx}, z max |r| {wz} V rise {rz}");
+    assert!(wx <= f64::from(lx) + tol_x && wz <= f64::from(lz) + tol_z, "60 s: x {wx} / {lx}, z {wz} / {lz}");
     let cfg = QuadConfig { runs: 1000, seed: 1, ..QuadConfig::default() };
     let r = run_quad_worlds([&tx, &tx, &tz], &cfg, None).unwrap();
     eprintln!("{r:?}");
@@ -318,15 +337,76 @@ fn the_shipped_chain_tables_hold_their_bounds_in_1000_runs_and_1000_rooms() {
     }
 }
 
+/// The z chain's closed form (docs/fastrack.md, "The z chain's exact bound"): with C the
+/// planner's speed plus the disturbance and A = kT T_max - g the climb, the adversary forces
+/// an error span of (2C)^2 / (2 min(A, g)) and a tracker keeps half of it, so
+/// teb = value_at_origin = C^2 / min(A, g).
+fn z_exact(max_thrust: f64, planner: f64) -> f64 {
+    let c = planner + 0.1;
+    let climb = 0.91 * max_thrust - 9.81;
+    c * c / climb.min(9.81)
+}
+
+/// The shipped z chain, solved once per test binary.
+fn shipped_z() -> &'static (reachtab_tables::AlignedBytes, Bound) {
+    static T: OnceLock<(reachtab_tables::AlignedBytes, Bound)> = OnceLock::new();
+    T.get_or_init(|| solved(include_str!("../../specs/fastrack_quad10d_z.toml")))
+}
+
+#[test]
+fn the_z_chain_keeps_its_level_against_the_closed_forms_switching_adversary() {
+    let (bytes, b) = shipped_z();
+    let t = Table::from_bytes(bytes).unwrap();
+    let (exact, cell, c) = (z_exact(THRUST, 0.5), 3.0 / 240.0, 0.6);
+    // Run 0 alone starts at rest at the planner: no tracker keeps less than the closed form
+    // against this adversary, and this one keeps its level (measured 0.1056 at a 3 ms hold).
+    let (w0, _, level) = chain_loop::<2>(&t, 1, 8, None, 6.0, 0.003, Some(c));
+    assert!(w0 >= exact - 1e-4 && w0 <= f64::from(level), "from rest {w0}, exact {exact}, level {level} ({b:?})");
+    // 1000 starts with V <= level, 3 ms hold: within the level plus a third of a cell
+    // (measured 0.1057 against 0.1091).
+    let (w, _, _) = chain_loop::<2>(&t, 1000, 8, None, 6.0, 0.003, Some(c));
+    assert!(w <= f64::from(level) + cell / 3.0, "3 ms hold: {w} vs level {level}");
+    // At a 10 ms hold the reversal catches the tracker braking: up to about C g h / A = 0.016 m
+    // more (measured 0.1183, 0.009 past the level). Within a cell of the level.
+    let (w10, _, _) = chain_loop::<2>(&t, 1000, 8, None, 6.0, 0.01, Some(c));
+    assert!(w10 <= f64::from(level) + cell, "10 ms hold: {w10} vs level {level}");
+}
+
+#[test]
+fn the_shipped_z_chain_matches_its_closed_form_within_a_cell_and_from_above() {
+    // The shipped spec, then more thrust (the climb 6.26 m/s^2) and a slower planner, on the
+    // shipped grid (cell 3/240 m). Local LF's viscosity errs upward, so each table is at or
+    // above the exact value (less 5 % of a cell for f32) and within one cell of it.
+    let shipped = include_str!("../../specs/fastrack_quad10d_z.toml");
+    let cell = 3.0 / 240.0;
+    for (thrust, planner) in [(THRUST, 0.5), (1.8 * 9.81, 0.5), (THRUST, 0.3)] {
+        let spec = shipped
+            .replace("max_thrust = 14.715", &format!("max_thrust = {thrust}"))
+            .replace("max_speed = [0.5, 0.5, 0.5]", &format!("max_speed = [{planner}, {planner}, {planner}]"));
+        assert!(shipped.contains("n = [241, 241]") && (spec != shipped) == (thrust != THRUST || planner != 0.5));
+        let b = if spec == shipped { shipped_z().1.clone() } else { solved(&spec).1 };
+        let exact = z_exact(thrust, planner);
+        eprintln!(
+            "thrust {thrust} planner {planner}: exact {exact:.4}, teb {:.4}, V(0) {:.4}",
+            b.teb, b.value_at_origin
+        );
+        for (name, got) in [("teb", b.teb), ("value_at_origin", b.value_at_origin)] {
+            assert!(got >= exact - 0.05 * cell && got <= exact + cell, "{name} {got} vs exact {exact} ({b:?})");
+        }
+    }
+}
+
 #[test]
 fn a_semi_lagrangian_z_table_pinned_at_l_is_flagged_and_the_local_lf_one_is_not() {
-    // The shipped z chain: local LF's minimum (0.1311 m, 5.2 cells of 0.025 m) lies above l at
+    // The z chain on 121 x 121: local LF's minimum (0.1311 m, 5.2 cells of 0.025 m) lies above l at
     // its node; semi-Lagrangian whole steps stop at 0.0750 m = l at 3 cells, a table whose
     // own worst case went 0.0154 m past its level (docs/fastrack.md). The flag must tell them
     // apart, and only the semi-Lagrangian one gets the warning.
-    let text = include_str!("../../specs/fastrack_quad10d_z.toml");
+    let shipped = include_str!("../../specs/fastrack_quad10d_z.toml");
+    // The grid this was measured on (the shipped one until the thirteenth session).
+    let text = shipped.replace("n = [241, 241]", "n = [121, 121]");
     let sl = text.replace("dissipation = \"local\"", "scheme = \"semi_lagrangian\"\ncfl = 4");
-    assert_ne!(sl, text, "specs/fastrack_quad10d_z.toml changed");
+    assert!(text != shipped && sl != text, "specs/fastrack_quad10d_z.toml changed");
     for (spec, pinned) in [(text.to_string(), false), (sl, true)] {
         let p = Problem::from_str(&spec, None).unwrap();
         let sol = solve(&p, &SolveOptions::default()).unwrap();
