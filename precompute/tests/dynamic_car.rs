@@ -1,7 +1,7 @@
 //! FaSTrack's 5D car tracking a Dubins planner: the spec is read the way the docs say (the
 //! relative model, the envelope in l, the planner's speed as the rest state), and specs that
 //! cannot give a bound are refused at the key. The closed loops on the shipped tables are the
-//! ignored tests at the end (their 5D solves take about 2.5 and 9.5 minutes) and `reachtab simulate
+//! ignored tests at the end (their 5D solves take about 5 and 17 minutes) and `reachtab simulate
 //! fastrack`.
 
 use reachtab_precompute::Problem;
@@ -134,27 +134,36 @@ fn car_table_holds_its_bound(text: &str, over: f64) {
     assert!(r.max_excess <= over * cell, "{r:?}");
     let slack = b.value_at_origin / ENVELOPE_WEIGHT;
     assert!(r.max_speed_excess <= slack && r.max_turn_excess <= slack, "{r:?}");
+    // Six times as long (120 s), from starts near the bottom of V (V <= teb + 0.01): the worst
+    // case must not build the error up past the start's V with time. Tables that stopped on a
+    // 0.5 s window failed this (+0.024 m, docs/fastrack.md, "Stopping rule").
+    let long = StudyConfig { runs: 1000, duration: 120.0, start_margin: 0.01, ..Default::default() };
+    let l = run_car_study(&table, &long).unwrap();
+    assert_eq!((l.runs, l.left_grid), (1000, 0), "{l:?}");
+    assert!(l.max_excess <= over * cell, "120 s runs: {l:?}");
     let w = run_car_worlds(&table, &CarWorldConfig::default(), None).unwrap();
     assert_eq!((w.runs, w.collisions, w.left_table, w.goals_reached), (100, 0, 0, 100), "{w:?}");
     assert!(w.max_tracking_error <= w.level, "{w:?}");
 }
 
-/// The shipped 5D solve (about 2.5 min on 2 cores, so not in the suite: run it with
+/// The shipped 5D solve (about 5 min on 2 cores, so not in the suite: run it with
 /// `cargo test --release -p reachtab-precompute --test dynamic_car -- --ignored`). Measured:
-/// no run above the value it started at (-0.0002 m, docs/fastrack.md); allowed a quarter of
-/// its 4 cm cell. (On the earlier grid with 12 speed and 17 turn-rate nodes the worst case
-/// went 0.049 m, 1.2 cells, over.)
+/// no run above the value it started at (-0.0011 m in 20 s runs, -0.0096 m in the 120 s runs
+/// from near the bottom; docs/fastrack.md); allowed a quarter of its 4 cm cell. (The same grid
+/// on a 0.5 s window went +0.024 m in the 120 s runs; the earlier grid with 12 speed and 17
+/// turn-rate nodes went 0.049 m, 1.2 cells, over in 20 s.)
 #[test]
-#[ignore = "2.5 min 5D solve; run with --ignored"]
+#[ignore = "5 min 5D solve; run with --ignored"]
 fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
     car_table_holds_its_bound(&shipped(), 0.25);
 }
 
-/// The fine grid (12.3 M nodes, about 9.5 min). Measured: no run above the value it started
-/// at (-0.0002 m); its teb (0.083) is far below the shipped grid's, so the closed loop is what
-/// shows it is not optimistic. Allowed: a quarter of its 2.7 cm cell.
+/// The fine grid (12.3 M nodes, about 17 min). Measured by the CLI on the same solve:
+/// +0.0054 m over the start in 20 s and in 120 s runs, -0.0043 m in the 120 s runs from near
+/// the bottom; its teb (0.106) is below the shipped grid's (0.125), so the closed loop is
+/// what shows it is not optimistic. Allowed: a quarter of its 2.7 cm cell.
 #[test]
-#[ignore = "9.5 min 5D solve; run with --ignored"]
+#[ignore = "17 min 5D solve; run with --ignored"]
 fn the_fine_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
     car_table_holds_its_bound(&fine(), 0.25);
 }
