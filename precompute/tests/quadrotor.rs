@@ -111,8 +111,8 @@ fn base() -> &'static ((reachtab_tables::AlignedBytes, Bound), (reachtab_tables:
 /// Closed loop of one chain in relative coordinates: the tracker's optimal control against
 /// the table's worst-case adversary (planner plus disturbance at their bound), from `runs`
 /// random starts with `V <= level` (inside the attitude box where there is one), `secs` each
-/// at a `hold` of the inputs (RK4, 8 substeps; the suite's runs hold them 10 ms). Returns the largest `|r|` seen and the largest rise of
-/// `V` along the runs. With `switching = Some(c)` the adversary is the closed form's instead
+/// at a `hold` of the inputs (RK4, 8 substeps; the suite's runs hold them 10 ms). Returns the
+/// largest `|r|` seen and the largest rise of `V` along the runs. With `switching = Some(c)` the adversary is the closed form's instead
 /// (docs/fastrack.md, "The z chain's exact bound"): `r' = v + c` pushed at `+c` until the
 /// velocity is down to `-c`, then at `-c` until it is up to `+c`, and so on.
 fn chain_loop<const D: usize>(
@@ -298,13 +298,14 @@ fn quadrotor_chains_that_cannot_work_are_refused() {
     assert!(e.contains("tracking.tracker.d0"), "{e}");
 }
 
-/// The shipped chain tables (the x chain is a 4D solve of about 2.5 min on 2 cores, the whole
-/// test about 4 min, so not in the suite: run it with `cargo test --release -p reachtab-precompute --test quadrotor --
-/// --ignored`). Each chain's closed loop, 1000 runs, within a third of its position cell of
-/// the level it keeps, and 1000 rooms without a collision, within the level plus the margin
-/// per axis. Measured (248 s): x 0.6300 m against its level 0.6193 (V rose by 0.039), z 0.1023
-/// against 0.1319; in the rooms 0 collisions, 1000 goals, per axis 0.6372 / 0.6353 / 0.1113 m
-/// against 0.6193 / 0.6193 / 0.1319 (the margin is 0.05 m).
+/// The shipped chain tables (the x chain is a 4D solve of about 4 min on 2 cores, the whole
+/// test about 7 min, so not in the suite: run it with `cargo test --release -p
+/// reachtab-precompute --test quadrotor -- --ignored`). Each chain's closed loop, 1000 runs
+/// of 6 s and 1000 of 60 s, within a third of its position cell of the level it keeps, and
+/// 1000 rooms without a collision, within the level plus the margin per axis. Measured (408 s):
+/// x 0.6258 m (60 s: 0.6321) against its level 0.6442, V rising by 0.025; z 0.0992 (60 s:
+/// 0.0991) against 0.1091; in the rooms 0 collisions, 997 goals, per axis 0.6317 / 0.6306 /
+/// 0.1160 m against 0.6442 / 0.6442 / 0.1091 (the margin is 0.05 m).
 #[test]
 #[ignore = "8 min with a 4D solve; run with --ignored"]
 fn the_shipped_chain_tables_hold_their_bounds_in_1000_runs_and_1000_rooms() {
