@@ -284,7 +284,8 @@ fn the_disturbed_box_does_not_clip_the_value() {
 #[test]
 fn the_bound_at_the_stopping_rule_is_above_the_long_horizon_semi_lagrangian_one() {
     // V only grows with the horizon, so a bound read at the stopping rule could sit below the
-    // infinite-horizon one. Semi-Lagrangian steps creep far less (no viscosity): solved to
+    // infinite-horizon one. Semi-Lagrangian steps creep far less (no viscosity; their own
+    // error, at V's kinks, is within a cell on the Dubins exact case): solved to
     // τ = 20 s on the shipped box at 61 x 61 x 41, their min V still rises by under 2 mm/s
     // (measured 1.4051 at 15 s, 1.4134 at 20 s; 1.4210 at 30 s in a longer solve), while
     // WENO5 + local LF stops at τ 7.6 s with teb 1.507. The shipped scheme's early stop must
