@@ -212,31 +212,31 @@ fn tracker(c: &mut Criterion) {
             black_box(tracker4.control(black_box(&xs4[i])))
         })
     });
-    // The 10D near-hover quadrotor on its chain tables (the shipped grids): x = y 41^2 x 23^2,
-    // z 121^2; one command is three value-and-gradient reads.
+    // The 10D near-hover quadrotor on its chain tables (the shipped grids): x = y 61^2 x 28^2,
+    // z 241^2; one command is three value-and-gradient reads.
     let axes_x = [
-        Axis::bounded(-1.5, 1.5, 41),
-        Axis::bounded(-2.0, 2.0, 41),
-        Axis::bounded(-0.55, 0.55, 23),
-        Axis::bounded(-4.0, 4.0, 23),
+        Axis::bounded(-1.5, 1.5, 61),
+        Axis::bounded(-2.0, 2.0, 61),
+        Axis::bounded(-0.55, 0.55, 28),
+        Axis::bounded(-4.0, 4.0, 28),
     ];
-    let values_x: Vec<f32> = (0..41 * 41 * 23 * 23).map(|f| 0.6 + ((f as f32) * 0.618).sin().abs()).collect();
+    let values_x: Vec<f32> = (0..61 * 61 * 28 * 28).map(|f| 0.6 + ((f as f32) * 0.618).sin().abs()).collect();
     let bytes_x = TableBuilder::new(TableKind::TrackingErrorBound, &axes_x)
         .model(ModelId::QuadrotorLateral as u32, &[9.81, 10.0, 8.0, 10.0, 0.349, 0.6])
         .roles(Role::Minimize, Role::Maximize)
         .scalar("teb", 0.6)
         .scalar("value_at_origin", 0.6)
-        .section_f32(SectionKind::Value, &[41, 41, 23, 23], &values_x)
+        .section_f32(SectionKind::Value, &[61, 61, 28, 28], &values_x)
         .build()
         .expect("bench table");
-    let axes_z = [Axis::bounded(-1.5, 1.5, 121), Axis::bounded(-2.0, 2.0, 121)];
-    let values_z: Vec<f32> = (0..121 * 121).map(|f| 0.13 + ((f as f32) * 0.618).sin().abs()).collect();
+    let axes_z = [Axis::bounded(-1.5, 1.5, 241), Axis::bounded(-2.0, 2.0, 241)];
+    let values_z: Vec<f32> = (0..241 * 241).map(|f| 0.13 + ((f as f32) * 0.618).sin().abs()).collect();
     let bytes_z = TableBuilder::new(TableKind::TrackingErrorBound, &axes_z)
         .model(ModelId::QuadrotorVertical as u32, &[9.81, 0.91, 14.715, 0.6])
         .roles(Role::Minimize, Role::Maximize)
         .scalar("teb", 0.13)
         .scalar("value_at_origin", 0.13)
-        .section_f32(SectionKind::Value, &[121, 121], &values_z)
+        .section_f32(SectionKind::Value, &[241, 241], &values_z)
         .build()
         .expect("bench table");
     let (tx, tz) = (Table::from_bytes(&bytes_x).expect("valid"), Table::from_bytes(&bytes_z).expect("valid"));
@@ -245,7 +245,7 @@ fn tracker(c: &mut Criterion) {
     let xs_x = states::<4>(&axes_x);
     let xs_z = states::<2>(&axes_z);
     // One shipped-shape 4D chain alone (issue #5's 4D goal).
-    g.bench_function("control, quadrotor x chain 41^2x23^2", |b| {
+    g.bench_function("control, quadrotor x chain 61^2x28^2", |b| {
         b.iter(|| {
             i = (i + 1) % STATES;
             black_box(lat.control(black_box(&xs_x[i])))
@@ -257,7 +257,7 @@ fn tracker(c: &mut Criterion) {
             [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], c[0], c[1]]
         })
         .collect();
-    g.bench_function("control, 10D quadrotor (x, y 41^2x23^2 + z 121^2)", |b| {
+    g.bench_function("control, 10D quadrotor (x, y 61^2x28^2 + z 241^2)", |b| {
         b.iter(|| {
             i = (i + 1) % STATES;
             black_box(quad.control(black_box(&quad_states[i]), &[0.0, 0.0, 0.0]))

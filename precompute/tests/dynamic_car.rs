@@ -1,7 +1,7 @@
 //! FaSTrack's 5D car tracking a Dubins planner: the spec is read the way the docs say (the
 //! relative model, the envelope in l, the planner's speed as the rest state), and specs that
 //! cannot give a bound are refused at the key. The closed loops on the shipped tables are the
-//! ignored tests at the end (their 5D solves take about 5 and 17 minutes) and `reachtab simulate
+//! ignored tests at the end (their 5D solves take about 13 and 40 minutes) and `reachtab simulate
 //! fastrack`.
 
 use reachtab_precompute::Problem;
@@ -22,12 +22,12 @@ fn the_fine_spec_is_the_shipped_one_on_a_finer_grid() {
     assert_eq!(p.model, f.model);
     assert_eq!(p.tracking, f.tracking);
     let (a, b) = (p.grid.axes(), f.grid.axes());
-    // 1.5x finer in position and heading; the speed and turn-rate axes are already the fine
-    // grid's (docs/fastrack.md, "Resolution").
+    // 1.5x finer in speed and turn rate, the axes that carry the resolution; position and
+    // heading as shipped (docs/fastrack.md, "Under refinement").
     for k in 0..5 {
         assert_eq!((a[k].lo, a[k].hi, a[k].periodic), (b[k].lo, b[k].hi, b[k].periodic), "axis {k}");
         let ratio = a[k].spacing() / b[k].spacing();
-        let want = if k < 3 { 1.4..=1.6 } else { 1.0..=1.0 };
+        let want = if k < 3 { 1.0..=1.0 } else { 1.4..=1.6 };
         assert!(want.contains(&ratio), "axis {k}: {ratio}");
     }
 }
@@ -87,9 +87,9 @@ fn car_specs_that_cannot_give_a_bound_are_refused_at_the_key() {
             "lo = [-0.4, -0.4, -3.141592653589793, -0.3, -3.2]",
         )
         .replace("hi = [0.4, 0.4, 3.141592653589793, 0.40, 3.2]", "hi = [0.4, 0.4, 3.141592653589793, 0.6, 3.2]")
-        .replace("n = [21, 21, 20, 17, 25]", "n = [21, 21, 20, 10, 25]");
+        .replace("n = [21, 21, 20, 25, 37]", "n = [21, 21, 20, 10, 37]");
     // Every replacement took (a stale pattern would leave a spec refused for another reason).
-    assert!(coarse.contains("n = [21, 21, 20, 10, 25]") && coarse.contains("0.6, 3.2]"), "{coarse}");
+    assert!(coarse.contains("n = [21, 21, 20, 10, 37]") && coarse.contains("0.6, 3.2]"), "{coarse}");
     let e = err(&coarse);
     assert!(e.contains("grid.n[3]") && e.contains("cells"), "{e}");
     // One position-disturbance bound in the turning frame.
@@ -146,24 +146,25 @@ fn car_table_holds_its_bound(text: &str, over: f64) {
     assert!(w.max_tracking_error <= w.level, "{w:?}");
 }
 
-/// The shipped 5D solve (about 5 min on 2 cores, so not in the suite: run it with
-/// `cargo test --release -p reachtab-precompute --test dynamic_car -- --ignored`). Measured:
-/// no run above the value it started at (-0.0011 m in 20 s runs, -0.0096 m in the 120 s runs
-/// from near the bottom; docs/fastrack.md); allowed a quarter of its 4 cm cell. (The same grid
-/// on a 0.5 s window went +0.024 m in the 120 s runs; the earlier grid with 12 speed and 17
-/// turn-rate nodes went 0.049 m, 1.2 cells, over in 20 s.)
+/// The shipped 5D solve (about 13 min on 2 cores, so not in the suite: run it with
+/// `cargo test --release -p reachtab-precompute --test dynamic_car -- --ignored`). Measured by
+/// the CLI on the same grid: no run above the value it started at (-0.0004 m in 20 s runs,
+/// -0.0012 m in the 120 s runs from near the bottom; docs/fastrack.md); allowed a quarter of
+/// its 4 cm cell. (The grid shipped before, with 17 speed and 25 turn-rate nodes, held too, on
+/// a 5 s window; on a 0.5 s window it went +0.024 m in the 120 s runs; the one before that,
+/// with 12 and 17 nodes, went 0.049 m, 1.2 cells, over in 20 s.)
 #[test]
-#[ignore = "5 min 5D solve; run with --ignored"]
+#[ignore = "13 min 5D solve; run with --ignored"]
 fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
     car_table_holds_its_bound(&shipped(), 0.25);
 }
 
-/// The fine grid (12.3 M nodes, about 17 min). Measured by the CLI on the same solve:
-/// +0.0054 m over the start in 20 s and in 120 s runs, -0.0043 m in the 120 s runs from near
-/// the bottom; its teb (0.106) is below the shipped grid's (0.125), so the closed loop is
-/// what shows it is not optimistic. Allowed: a quarter of its 2.7 cm cell.
+/// The fine grid (speed and turn rate 1.5x finer, 18.0 M nodes, about 40 min), the shipped
+/// grid's refinement check. Measured by the CLI on the same grid: -0.0004 m over the start in
+/// 20 s and in 120 s runs, -0.0012 m in the 120 s runs from near the bottom. Allowed: a
+/// quarter of its 4 cm cell.
 #[test]
-#[ignore = "17 min 5D solve; run with --ignored"]
+#[ignore = "40 min 5D solve; run with --ignored"]
 fn the_fine_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
     car_table_holds_its_bound(&fine(), 0.25);
 }

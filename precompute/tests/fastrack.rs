@@ -1,8 +1,9 @@
 //! FaSTrack tracking-error bounds end to end: the exact case of a stationary planner (the car
 //! can do no better than circle it at its turning radius), monotonicity in the tracker's
 //! authority and the planner's speed, the shipped spec's bound holding in 1000 closed-loop
-//! runs against the table's worst-case planner, the shipped box not clipping the value, and
-//! the refusals (box too small, planner too fast, specs that do not fit).
+//! runs against the table's worst-case planner, the shipped box not clipping the value, the
+//! shipped bound moving by less than a cell on a finer grid, and the refusals (box too small,
+//! planner too fast, specs that do not fit).
 
 use reachtab_precompute::tracking::{Bound, BoundError};
 use reachtab_precompute::tracking_study::{Adversary, StudyConfig, StudyReport, run_study};
@@ -304,6 +305,27 @@ fn the_bound_at_the_stopping_rule_is_above_the_long_horizon_semi_lagrangian_one(
     eprintln!("local LF at its stop {stopped:?}; semi-Lagrangian min V {at15} (15 s), {at20} (20 s)");
     assert!(at20 - at15 < 0.01 && at20 >= at15, "the semi-Lagrangian value has settled to 2 mm/s: {at15} {at20}");
     assert!(stopped.teb > at20 + 0.05, "stopped {} vs long {at20}", stopped.teb);
+}
+
+#[test]
+fn a_finer_grid_moves_the_shipped_bound_down_by_less_than_a_cell() {
+    // The stated test of stability under refinement (docs/fastrack.md, "Under refinement"):
+    // every spacing 1.5x finer, the same box and rule. Local LF's error is upward and falls
+    // with the cell, so the finer bound must lie below the shipped one by less than a shipped
+    // cell (0.0625 m). Measured: 1.438 to 1.398 m (0.64 cell); value_at_origin 2.050 to 2.055.
+    let grid = "n = [81, 81, 61]";
+    assert!(SHIPPED.contains(grid), "specs/fastrack_dubins.toml changed");
+    let fine = bound_of(&SHIPPED.replace(grid, "n = [121, 121, 91]")).unwrap();
+    let b = &shipped().1;
+    let cell = 5.0 / 80.0;
+    eprintln!("shipped {b:?}\nfiner {fine:?}");
+    assert!(fine.teb < b.teb && b.teb - fine.teb < cell, "teb {} -> {}", b.teb, fine.teb);
+    assert!(
+        (fine.value_at_origin - b.value_at_origin).abs() < cell / 3.0,
+        "V(0) {} -> {}",
+        b.value_at_origin,
+        fine.value_at_origin
+    );
 }
 
 #[test]

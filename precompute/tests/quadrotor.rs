@@ -298,16 +298,16 @@ fn quadrotor_chains_that_cannot_work_are_refused() {
     assert!(e.contains("tracking.tracker.d0"), "{e}");
 }
 
-/// The shipped chain tables (the x chain is a 4D solve of about 4 min on 2 cores, the whole
-/// test about 7 min, so not in the suite: run it with `cargo test --release -p
+/// The shipped chain tables (the x chain is a 4D solve of about 8 min on 2 cores, the whole
+/// test about 12 min alone, so not in the suite: run it with `cargo test --release -p
 /// reachtab-precompute --test quadrotor -- --ignored`). Each chain's closed loop, 1000 runs
 /// of 6 s and 1000 of 60 s, within a third of its position cell of the level it keeps, and
-/// 1000 rooms without a collision, within the level plus the margin per axis. Measured (408 s):
-/// x 0.6258 m (60 s: 0.6321) against its level 0.6442, V rising by 0.025; z 0.0992 (60 s:
-/// 0.0991) against 0.1091; in the rooms 0 collisions, 997 goals, per axis 0.6317 / 0.6306 /
-/// 0.1160 m against 0.6442 / 0.6442 / 0.1091 (the margin is 0.05 m).
+/// 1000 rooms without a collision, within the level plus the margin per axis. Measured (1115 s
+/// beside a 5D solve): x 0.5379 m (60 s: 0.5379) against its level 0.5783, V rising by 0.011;
+/// z 0.0992 (60 s: 0.0991) against 0.1091; in the rooms 0 collisions, 1000 goals, per axis
+/// 0.5414 / 0.5469 / 0.1108 m against 0.5783 / 0.5783 / 0.1091 (the margin is 0.05 m).
 #[test]
-#[ignore = "8 min with a 4D solve; run with --ignored"]
+#[ignore = "12 min with a 4D solve; run with --ignored"]
 fn the_shipped_chain_tables_hold_their_bounds_in_1000_runs_and_1000_rooms() {
     let (xb, x) = solved(include_str!("../../specs/fastrack_quad10d_x.toml"));
     let (zb, z) = shipped_z();
@@ -316,12 +316,13 @@ fn the_shipped_chain_tables_hold_their_bounds_in_1000_runs_and_1000_rooms() {
     let (wx, rx, lx) = chain_loop::<4>(&tx, 1000, 7, att, 6.0, 0.01, None);
     let (wz, rz, lz) = chain_loop::<2>(&tz, 1000, 8, None, 6.0, 0.01, None);
     eprintln!("x: {x:?}\n   max |r| {wx} level {lx} V rise {rx}\nz: {z:?}\n   max |r| {wz} level {lz} V rise {rz}");
-    // Shipped position cells: x 3/40 = 0.075 m, z 3/240 = 0.0125 m.
-    let (tol_x, tol_z) = (0.075 / 3.0, 0.0125 / 3.0);
+    // Shipped position cells: x 3/60 = 0.05 m, z 3/240 = 0.0125 m.
+    let (cell_x, cell_z) = (0.05, 0.0125);
+    let (tol_x, tol_z) = (cell_x / 3.0, cell_z / 3.0);
     assert!(wx <= f64::from(lx) + tol_x, "x: max |r| {wx} vs level {lx}");
     assert!(wz <= f64::from(lz) + tol_z, "z: max |r| {wz} vs level {lz}");
     // V itself rises by at most a cell along a run.
-    assert!(rx <= 0.075 && rz <= 0.0125, "V rose by {rx} (x) / {rz} (z)");
+    assert!(rx <= cell_x && rz <= cell_z, "V rose by {rx} (x) / {rz} (z)");
     // Ten times as long: the worst case does not build the error up past the level with time
     // (a table stopped on a 0.5 s window did: x +0.019 m in 60 s runs, docs/fastrack.md).
     let (wx, rx, _) = chain_loop::<4>(&tx, 1000, 9, att, 60.0, 0.01, None);
