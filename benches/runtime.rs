@@ -263,9 +263,9 @@ fn tracker(c: &mut Criterion) {
             black_box(quad.control(black_box(&quad_states[i]), &[0.0, 0.0, 0.0]))
         })
     });
-    // The 5D car on the shipped grid (21^2 x 20 x 17 x 25): the planner-frame map and one
+    // The 5D car on the shipped grid (21^2 x 20 x 25 x 37): the planner-frame map and one
     // 5D value-and-gradient read (32 corners).
-    const CAR: [u64; 5] = [21, 21, 20, 17, 25];
+    const CAR: [u64; 5] = [21, 21, 20, 25, 37];
     let pi = std::f64::consts::PI;
     let axes_c = [
         Axis::bounded(-0.4, 0.4, CAR[0]),
@@ -297,7 +297,7 @@ fn tracker(c: &mut Criterion) {
             ([p[0] + c * r[0] - s * r[1], p[1] + s * r[0] + c * r[1], p[2] + r[2], r[3], r[4]], p)
         })
         .collect();
-    g.bench_function("control, 5D car vs Dubins planner (21^2x20x17x25)", |b| {
+    g.bench_function("control, 5D car vs Dubins planner (21^2x20x25x37)", |b| {
         b.iter(|| {
             i = (i + 1) % STATES;
             let (c, p) = &car_cases[i];
