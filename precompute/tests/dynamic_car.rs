@@ -152,7 +152,8 @@ fn car_table_holds_its_bound(text: &str, over: f64) {
 /// -0.0012 m in the 120 s runs from near the bottom; docs/fastrack.md); allowed a quarter of
 /// its 4 cm cell. (The grid shipped before, with 17 speed and 25 turn-rate nodes, held too, on
 /// a 5 s window; on a 0.5 s window it went +0.024 m in the 120 s runs; the one before that,
-/// with 12 and 17 nodes, went 0.049 m, 1.2 cells, over in 20 s.)
+/// with 12 and 17 nodes, went 0.049 m, 1.2 cells, over in 20 s.) Passed on this grid in 1206 s
+/// beside another 5D solve (fourteenth session).
 #[test]
 #[ignore = "13 min 5D solve; run with --ignored"]
 fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {

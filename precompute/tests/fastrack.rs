@@ -312,7 +312,8 @@ fn a_finer_grid_moves_the_shipped_bound_down_by_less_than_a_cell() {
     // The stated test of stability under refinement (docs/fastrack.md, "Under refinement"):
     // every spacing 1.5x finer, the same box and rule. Local LF's error is upward and falls
     // with the cell, so the finer bound must lie below the shipped one by less than a shipped
-    // cell (0.0625 m). Measured: 1.438 to 1.398 m (0.64 cell); value_at_origin 2.050 to 2.055.
+    // cell (0.0625 m). Measured: 1.4379 to 1.3981 m (0.64 cell); value_at_origin 2.0502 to
+    // 2.0551.
     let grid = "n = [81, 81, 61]";
     assert!(SHIPPED.contains(grid), "specs/fastrack_dubins.toml changed");
     let fine = bound_of(&SHIPPED.replace(grid, "n = [121, 121, 91]")).unwrap();
