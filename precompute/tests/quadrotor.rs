@@ -298,8 +298,8 @@ fn quadrotor_chains_that_cannot_work_are_refused() {
     assert!(e.contains("tracking.tracker.d0"), "{e}");
 }
 
-/// The shipped chain tables (the x chain is a 4D solve of about 8 min on 2 cores, the whole
-/// test about 12 min alone, so not in the suite: run it with `cargo test --release -p
+/// The shipped chain tables (the x chain is a 4D solve of about 8 min on 2 cores; the whole
+/// test took 1115 s beside a 5D solve, so not in the suite: run it with `cargo test --release -p
 /// reachtab-precompute --test quadrotor -- --ignored`). Each chain's closed loop, 1000 runs
 /// of 6 s and 1000 of 60 s, within a third of its position cell of the level it keeps, and
 /// 1000 rooms without a collision, within the level plus the margin per axis. Measured (1115 s
@@ -307,7 +307,7 @@ fn quadrotor_chains_that_cannot_work_are_refused() {
 /// z 0.0992 (60 s: 0.0991) against 0.1091; in the rooms 0 collisions, 1000 goals, per axis
 /// 0.5414 / 0.5469 / 0.1108 m against 0.5783 / 0.5783 / 0.1091 (the margin is 0.05 m).
 #[test]
-#[ignore = "12 min with a 4D solve; run with --ignored"]
+#[ignore = "8 min 4D solve plus the runs; run with --ignored"]
 fn the_shipped_chain_tables_hold_their_bounds_in_1000_runs_and_1000_rooms() {
     let (xb, x) = solved(include_str!("../../specs/fastrack_quad10d_x.toml"));
     let (zb, z) = shipped_z();
