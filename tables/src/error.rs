@@ -97,6 +97,15 @@ pub enum FormatError {
         /// Axis index.
         axis: usize,
     },
+    /// An axis that `f64` holds but `f32` (the runtime's arithmetic) does not: a bound, the
+    /// span `hi - lo`, the spacing or its inverse is infinite or zero in `f32`, or the bounds
+    /// round to the same `f32`.
+    AxisF32 {
+        /// Axis index.
+        axis: usize,
+        /// Which quantity does not fit.
+        what: &'static str,
+    },
     /// An axis has fewer than 2 nodes.
     AxisTooFewNodes {
         /// Axis index.
@@ -242,6 +251,16 @@ pub enum FormatError {
         /// Section index.
         section: usize,
     },
+    /// A section that holds values has an element that is NaN or infinite (`time_to_reach`
+    /// may hold `+inf`, "not reached"; nothing else may).
+    NonFiniteValue {
+        /// Section index.
+        section: usize,
+        /// The section's kind name.
+        kind: &'static str,
+        /// Index of the first such element (row-major).
+        index: u64,
+    },
 }
 
 impl fmt::Display for FormatError {
@@ -280,6 +299,7 @@ impl fmt::Display for FormatError {
             TooManyDims { ndims } => write!(f, "{ndims} axes exceeds the maximum of {}", crate::MAX_DIMS),
             AxisNonFinite { axis } => write!(f, "axis {axis}: bound is not finite"),
             AxisEmpty { axis } => write!(f, "axis {axis}: lo >= hi"),
+            AxisF32 { axis, what } => write!(f, "axis {axis}: {what} is not a finite, positive f32"),
             AxisTooFewNodes { axis, n } => write!(f, "axis {axis}: {n} nodes, at least 2 needed"),
             AxisTooManyNodes { axis, n } => {
                 write!(f, "axis {axis}: {n} nodes exceeds the maximum of {}", crate::MAX_AXIS_NODES)
@@ -288,13 +308,17 @@ impl fmt::Display for FormatError {
             TooManyParams { nparams } => {
                 write!(f, "{nparams} model parameters exceeds the maximum of {}", crate::MAX_PARAMS)
             }
-            ParamNonFinite { index } => write!(f, "model parameter {index} is not finite"),
+            ParamNonFinite { index } => {
+                write!(f, "model parameter {index} is not finite, or beyond f32's range (|p| <= 3.4e38)")
+            }
             TooManyScalars { nscalars } => {
                 write!(f, "{nscalars} scalars exceeds the maximum of {}", crate::MAX_SCALARS)
             }
             ScalarName { index } => write!(f, "scalar {index}: invalid name"),
             DuplicateScalar { index } => write!(f, "scalar {index}: name used twice"),
-            ScalarNonFinite { index } => write!(f, "scalar {index}: value is not finite"),
+            ScalarNonFinite { index } => {
+                write!(f, "scalar {index}: value is not finite, or beyond f32's range (|v| <= 3.4e38)")
+            }
             TooManySections { nsections } => {
                 write!(f, "{nsections} sections exceeds the maximum of {}", crate::MAX_SECTIONS)
             }
@@ -322,6 +346,9 @@ impl fmt::Display for FormatError {
             }
             MissingSection { kind } => write!(f, "required section `{kind}` is missing"),
             SectionShape { section } => write!(f, "section {section}: dtype or shape does not fit this table's grid"),
+            NonFiniteValue { section, kind, index } => {
+                write!(f, "section {section} ({kind}): element {index} is NaN or infinite")
+            }
         }
     }
 }

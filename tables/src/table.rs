@@ -36,6 +36,158 @@ impl Axis {
     pub fn node(&self, i: u64) -> f64 {
         self.lo + i as f64 * self.spacing()
     }
+
+    /// The format's rule for the runtime's `f32` arithmetic: both bounds, the span
+    /// `hi - lo`, the spacing and its inverse are finite and positive (the span, spacing and
+    /// inverse) in `f32`, and the bounds stay apart. `Err` names the quantity that does not.
+    pub fn check_f32(&self) -> Result<(), &'static str> {
+        let (lo, hi) = (self.lo as f32, self.hi as f32);
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Err("a bound");
+        }
+        let positive = |v: f32| v.is_finite() && v > 0.0;
+        if !positive(hi - lo) {
+            return Err("the span hi - lo");
+        }
+        let dx = self.spacing();
+        if !positive(dx as f32) || !(dx as f32).is_normal() {
+            return Err("the spacing");
+        }
+        if !positive((1.0 / dx) as f32) {
+            return Err("the inverse spacing");
+        }
+        Ok(())
+    }
+}
+
+/// Whether `v` is finite and within `f32`'s range, so that the runtime's conversion to
+/// `f32` stays finite.
+pub fn fits_f32(v: f64) -> bool {
+    v.is_finite() && v.abs() <= f32::MAX as f64
+}
+
+/// Bytes read between two looks at the values in [`scan_sections`]: small enough to stay in
+/// the first-level cache, so the checksum and the finiteness check share one read.
+const SCAN_CHUNK: usize = 16 * 1024;
+
+/// The one pass over a table's bytes after its header fields were validated: the CRC-32 (when
+/// `verify`) and the finiteness of every section that holds values, chunk by chunk. Returns the
+/// computed checksum and the first non-finite value found.
+fn scan_sections(bytes: &[u8], header: &Header, verify: bool) -> (Option<u32>, Option<FormatError>) {
+    let mut h = crc32fast::Hasher::new();
+    if verify {
+        h.update(bytes.get(..OFF_CHECKSUM).unwrap_or(&[]));
+        h.update(&[0u8; 4]);
+        h.update(bytes.get(OFF_CHECKSUM + 4..HEADER_LEN).unwrap_or(&[]));
+    }
+    let mut found = None;
+    let mut prev_end = HEADER_LEN;
+    let sections = header.sections.get(..usize::from(header.nsections)).unwrap_or(&[]);
+    for (index, info) in sections.iter().enumerate() {
+        // Offsets and lengths were validated to tile the buffer, so these fit and slice.
+        let start = usize::try_from(info.offset).unwrap_or(usize::MAX);
+        let end = start.saturating_add(usize::try_from(info.length).unwrap_or(usize::MAX));
+        if verify {
+            h.update(bytes.get(prev_end..start).unwrap_or(&[]));
+        }
+        let data = bytes.get(start..end).unwrap_or(&[]);
+        let rule = Finite::of(info.kind);
+        let mut element = 0u64;
+        for chunk in data.chunks(SCAN_CHUNK) {
+            if verify {
+                h.update(chunk);
+            }
+            if found.is_none()
+                && let Some(at) = rule.first_bad(chunk, info.dtype)
+            {
+                found =
+                    Some(FormatError::NonFiniteValue { section: index, kind: info.kind.name(), index: element + at });
+            }
+            element += (chunk.len() as u64) / info.dtype.size();
+            if found.is_some() && !verify {
+                break;
+            }
+        }
+        prev_end = end;
+    }
+    (verify.then(|| h.finalize()), found)
+}
+
+macro_rules! all_finite {
+    ($name:ident, $t:ty) => {
+        /// Whether every element is finite: `x - x` is 0 for a finite `x` and NaN for NaN or
+        /// an infinity, and a sum of them stays 0 until a NaN enters. Sixteen independent
+        /// lanes, which the baseline x86-64 instruction set (SSE2) vectorizes without
+        /// reassociating anything.
+        fn $name(v: &[$t]) -> bool {
+            let mut acc = [0.0 as $t; 16];
+            let mut lanes = v.chunks_exact(16);
+            for c in &mut lanes {
+                for (a, x) in acc.iter_mut().zip(c) {
+                    *a += x - x;
+                }
+            }
+            let tail = lanes.remainder().iter().fold(0.0, |a, x| a + (x - x));
+            acc.iter().fold(tail, |a, x| a + x) == 0.0
+        }
+    };
+}
+all_finite!(all_finite_f32, f32);
+all_finite!(all_finite_f64, f64);
+
+/// Which values a section may hold.
+#[derive(Clone, Copy)]
+enum Finite {
+    /// Not values (metadata bytes).
+    Unchecked,
+    /// Finite only.
+    Strict,
+    /// Finite or `+inf` (`time_to_reach`: not reached).
+    OrPlusInfinity,
+}
+
+impl Finite {
+    fn of(kind: SectionKind) -> Self {
+        match kind {
+            SectionKind::Metadata => Self::Unchecked,
+            SectionKind::TimeToReach => Self::OrPlusInfinity,
+            SectionKind::Value | SectionKind::Times | SectionKind::ValueSlices | SectionKind::WindowStart => {
+                Self::Strict
+            }
+        }
+    }
+
+    /// Index of the first element of `chunk` (of `dtype`) that breaks the rule.
+    fn first_bad(self, chunk: &[u8], dtype: Dtype) -> Option<u64> {
+        // A branch-free reduction first (it vectorizes); the position is looked for only once
+        // a chunk is known to hold a bad element.
+        let pos = |bad: bool, i: usize| bad.then_some(i as u64);
+        match (self, dtype) {
+            (Self::Unchecked, _) | (_, Dtype::U8 | Dtype::U32) => None,
+            (Self::Strict, Dtype::F32) => {
+                let v: &[f32] = bytemuck::try_cast_slice(chunk).ok()?;
+                if all_finite_f32(v) {
+                    return None;
+                }
+                v.iter().position(|x| !x.is_finite()).map(|i| i as u64)
+            }
+            (Self::Strict, Dtype::F64) => {
+                let v: &[f64] = bytemuck::try_cast_slice(chunk).ok()?;
+                if all_finite_f64(v) {
+                    return None;
+                }
+                v.iter().position(|x| !x.is_finite()).map(|i| i as u64)
+            }
+            (Self::OrPlusInfinity, Dtype::F32) => {
+                let v: &[f32] = bytemuck::try_cast_slice(chunk).ok()?;
+                v.iter().enumerate().find_map(|(i, x)| pos(x.is_nan() || *x == f32::NEG_INFINITY, i))
+            }
+            (Self::OrPlusInfinity, Dtype::F64) => {
+                let v: &[f64] = bytemuck::try_cast_slice(chunk).ok()?;
+                v.iter().enumerate().find_map(|(i, x)| pos(x.is_nan() || *x == f64::NEG_INFINITY, i))
+            }
+        }
+    }
 }
 
 /// A named scalar result stored in the header (levels, bounds, horizon, convergence).
@@ -381,12 +533,40 @@ impl Header {
             return Err(BufferMisaligned { misalignment });
         }
         let stored = b.u32(OFF_CHECKSUM);
-        if options.verify_checksum {
-            let computed = checksum(bytes);
-            if computed != stored {
-                return Err(ChecksumMismatch { stored, computed });
+        // The fields are read first and the checksum computed in the same pass over the bytes
+        // that checks the values (`scan_sections`); a mismatch still takes precedence over
+        // every later finding, since corruption explains it.
+        let mismatch = |e: FormatError| {
+            if options.verify_checksum {
+                let computed = checksum(bytes);
+                if computed != stored {
+                    return ChecksumMismatch { stored, computed };
+                }
             }
+            e
+        };
+        let header = Self::parse_fields(bytes, &b, file_len, version_major, version_minor, stored).map_err(mismatch)?;
+        let (computed, non_finite) = scan_sections(bytes, &header, options.verify_checksum);
+        if let Some(computed) = computed
+            && computed != stored
+        {
+            return Err(ChecksumMismatch { stored, computed });
         }
+        match non_finite {
+            Some(e) => Err(e),
+            None => Ok(header),
+        }
+    }
+
+    fn parse_fields(
+        bytes: &[u8],
+        b: &Bytes<'_>,
+        file_len: u64,
+        version_major: u16,
+        version_minor: u16,
+        stored: u32,
+    ) -> Result<Header, FormatError> {
+        use FormatError::*;
         // Bytes reserved in this minor version must be zero; a newer minor may use them.
         #[allow(clippy::absurd_extreme_comparisons)] // VERSION_MINOR is 0 today, not forever.
         let strict = version_minor <= VERSION_MINOR;
@@ -454,6 +634,7 @@ impl Header {
             };
             nodes = nodes.checked_mul(n).ok_or(ElementCountOverflow { section: None })?;
             *axis = Axis { lo, hi, n, periodic };
+            axis.check_f32().map_err(|what| AxisF32 { axis: i, what })?;
         }
         // Every grid-shaped section is indexed with usize, so the node count must fit one.
         usize::try_from(nodes).map_err(|_| ElementCountOverflow { section: None })?;
@@ -474,7 +655,7 @@ impl Header {
                 continue;
             }
             *p = b.f64(off);
-            if !p.is_finite() {
+            if !fits_f32(*p) {
                 return Err(ParamNonFinite { index: i });
             }
         }
@@ -501,7 +682,7 @@ impl Header {
                 return Err(ScalarName { index: i });
             }
             let value = b.f64(off + SCALAR_NAME_LEN);
-            if !value.is_finite() {
+            if !fits_f32(value) {
                 return Err(ScalarNonFinite { index: i });
             }
             if scalars.iter().take(i).any(|s| s.name == raw) {
@@ -566,7 +747,7 @@ impl Header {
             if expected != length {
                 return Err(SectionLength { section, expected, declared: length });
             }
-            if offset % SECTION_ALIGN as u64 != 0 {
+            if !offset.is_multiple_of(SECTION_ALIGN as u64) {
                 return Err(SectionMisaligned { section, offset });
             }
             if offset < prev_end {

@@ -391,10 +391,277 @@ fn section_shape() {
 }
 
 #[test]
-fn every_message_names_its_problem_without_panicking() {
-    // Display must work for every variant; spot-check that messages are specific.
-    let e = FormatError::SectionOverlap { section: 3 };
-    assert_eq!(e.to_string(), "section 3: overlaps what precedes it");
+fn every_variant_has_its_own_message_with_its_numbers() {
+    use FormatError::*;
+    let all = [
+        BadMagic,
+        TooShort { len: 101 },
+        UnsupportedVersion { major: 102, minor: 103, supported: 1 },
+        HeaderLength { found: 104 },
+        FileTooLarge { declared: 105 },
+        Truncated { declared: 106, actual: 107 },
+        TrailingBytes { declared: 108, actual: 109 },
+        BufferMisaligned { misalignment: 110 },
+        ChecksumMismatch { stored: 111, computed: 112 },
+        NonZeroReserved { offset: 113 },
+        UnknownTableKind { value: 114 },
+        StorageOrder { value: 115 },
+        UnknownRole { input: "control", value: 116 },
+        NoAxes,
+        TooManyDims { ndims: 117 },
+        AxisNonFinite { axis: 118 },
+        AxisEmpty { axis: 119 },
+        AxisF32 { axis: 120, what: "the spacing" },
+        AxisTooFewNodes { axis: 121, n: 122 },
+        AxisTooManyNodes { axis: 123, n: 124 },
+        AxisPeriodicFlag { axis: 125, value: 126 },
+        TooManyParams { nparams: 127 },
+        ParamNonFinite { index: 128 },
+        TooManyScalars { nscalars: 129 },
+        ScalarName { index: 130 },
+        DuplicateScalar { index: 131 },
+        ScalarNonFinite { index: 132 },
+        TooManySections { nsections: 133 },
+        UnknownSectionKind { section: 134, value: 135 },
+        DuplicateSection { section: 136 },
+        UnknownDtype { section: 137, value: 138 },
+        SectionRank { section: 139, rank: 140 },
+        ZeroExtent { section: 141 },
+        ElementCountOverflow { section: Some(142) },
+        ElementCountOverflow { section: None },
+        SectionLength { section: 143, expected: 144, declared: 145 },
+        SectionMisaligned { section: 146, offset: 147 },
+        SectionOverlap { section: 148 },
+        SectionGap { section: 149 },
+        SectionOutOfBounds { section: 150 },
+        NonZeroPadding { offset: 151 },
+        UncoveredTail { end: 152, file_len: 153 },
+        MissingSection { kind: "value" },
+        SectionShape { section: 154 },
+        NonFiniteValue { section: 155, kind: "value", index: 156 },
+    ];
+    // An exhaustive match without a wildcard: a new variant does not compile until it has an
+    // index here, and the count below then fails until it is in the list.
+    let index = |e: &FormatError| match e {
+        BadMagic => 0,
+        TooShort { .. } => 1,
+        UnsupportedVersion { .. } => 2,
+        HeaderLength { .. } => 3,
+        FileTooLarge { .. } => 4,
+        Truncated { .. } => 5,
+        TrailingBytes { .. } => 6,
+        BufferMisaligned { .. } => 7,
+        ChecksumMismatch { .. } => 8,
+        NonZeroReserved { .. } => 9,
+        UnknownTableKind { .. } => 10,
+        StorageOrder { .. } => 11,
+        UnknownRole { .. } => 12,
+        NoAxes => 13,
+        TooManyDims { .. } => 14,
+        AxisNonFinite { .. } => 15,
+        AxisEmpty { .. } => 16,
+        AxisF32 { .. } => 17,
+        AxisTooFewNodes { .. } => 18,
+        AxisTooManyNodes { .. } => 19,
+        AxisPeriodicFlag { .. } => 20,
+        TooManyParams { .. } => 21,
+        ParamNonFinite { .. } => 22,
+        TooManyScalars { .. } => 23,
+        ScalarName { .. } => 24,
+        DuplicateScalar { .. } => 25,
+        ScalarNonFinite { .. } => 26,
+        TooManySections { .. } => 27,
+        UnknownSectionKind { .. } => 28,
+        DuplicateSection { .. } => 29,
+        UnknownDtype { .. } => 30,
+        SectionRank { .. } => 31,
+        ZeroExtent { .. } => 32,
+        ElementCountOverflow { .. } => 33,
+        SectionLength { .. } => 34,
+        SectionMisaligned { .. } => 35,
+        SectionOverlap { .. } => 36,
+        SectionGap { .. } => 37,
+        SectionOutOfBounds { .. } => 38,
+        NonZeroPadding { .. } => 39,
+        UncoveredTail { .. } => 40,
+        MissingSection { .. } => 41,
+        SectionShape { .. } => 42,
+        NonFiniteValue { .. } => 43,
+    };
+    let mut seen = [false; 44];
+    for e in &all {
+        seen[index(e)] = true;
+    }
+    assert!(seen.iter().all(|s| *s), "variants missing from the list: {seen:?}");
+    let messages: Vec<String> = all.iter().map(|e| e.to_string()).collect();
+    for (e, m) in all.iter().zip(&messages) {
+        // Every number the variant carries (101..=156 above) appears in its message.
+        let numbers = match e {
+            ChecksumMismatch { .. } => "0x0000006f 0x00000070".to_string(), // printed in hex
+            _ => format!("{e:?}"),
+        };
+        for n in numbers
+            .split(|c: char| !c.is_ascii_alphanumeric())
+            .filter(|n| (n.len() == 3 && n.bytes().all(|c| c.is_ascii_digit())) || n.starts_with("0x"))
+        {
+            assert!(m.contains(n), "{e:?} prints {m:?}, without {n}");
+        }
+        assert_eq!(messages.iter().filter(|o| *o == m).count(), 1, "{m:?} is not specific to {e:?}");
+    }
+    assert_eq!(SectionOverlap { section: 3 }.to_string(), "section 3: overlaps what precedes it");
+}
+
+/// A 2 x 40 grid with the four sections that hold values: `value`, `time_to_reach` (every
+/// third node `+inf`, "not reached"), `times` (f64) and `value_slices`.
+fn with_value_sections() -> TableBuilder {
+    let grid = [Axis::bounded(0.0, 1.0, 2), Axis::periodic(0.0, 4.0, 40)];
+    let values: Vec<f32> = (0..80).map(|i| i as f32 * 0.5 - 3.0).collect();
+    let ttr: Vec<f32> = (0..80).map(|i| if i % 3 == 0 { f32::INFINITY } else { i as f32 * 0.1 }).collect();
+    let slices: Vec<f32> = values.iter().chain(&values).copied().collect();
+    TableBuilder::new(TableKind::ValueFunction, &grid)
+        .section_f32(SectionKind::Value, &[2, 40], &values)
+        .section_f32(SectionKind::TimeToReach, &[2, 40], &ttr)
+        .section_f64(SectionKind::Times, &[2], &[-1.0, 0.0])
+        .section_f32(SectionKind::ValueSlices, &[2, 2, 40], &slices)
+}
+
+fn section_start(b: &[u8], i: usize) -> usize {
+    get_u64(b, section(i) + 8) as usize
+}
+
+#[test]
+fn non_finite_values_are_refused_in_every_value_section() {
+    let b = with_value_sections().build().expect("finite tables build, +inf in time_to_reach is allowed");
+    let t = Table::from_bytes(&b).unwrap();
+    assert_eq!(t.section(SectionKind::TimeToReach).unwrap().as_f32().unwrap()[0], f32::INFINITY);
+    let set_f32 = |i: usize, at: usize, v: f32| {
+        move |b: &mut AlignedBytes| {
+            let off = section_start(b, i) + 4 * at;
+            b[off..off + 4].copy_from_slice(&v.to_le_bytes());
+        }
+    };
+    let refused = |edit: &dyn Fn(&mut AlignedBytes)| {
+        let mut b = with_value_sections().build().unwrap();
+        edit(&mut b);
+        reseal(&mut b);
+        Table::from_bytes(&b).expect_err("a non-finite value must be refused")
+    };
+    for (v, name) in [(f32::NAN, "NaN"), (f32::INFINITY, "+inf"), (f32::NEG_INFINITY, "-inf")] {
+        assert_eq!(
+            refused(&set_f32(0, 77, v)),
+            FormatError::NonFiniteValue { section: 0, kind: "value", index: 77 },
+            "{name} in value"
+        );
+        assert_eq!(
+            refused(&set_f32(3, 159, v)),
+            FormatError::NonFiniteValue { section: 3, kind: "value_slices", index: 159 },
+            "{name} in value_slices"
+        );
+    }
+    // time_to_reach: +inf means "not reached"; NaN and -inf are refused.
+    let mut b = with_value_sections().build().unwrap();
+    set_f32(1, 5, f32::INFINITY)(&mut b);
+    reseal(&mut b);
+    assert!(Table::from_bytes(&b).is_ok());
+    for v in [f32::NAN, f32::NEG_INFINITY] {
+        assert_eq!(
+            refused(&set_f32(1, 5, v)),
+            FormatError::NonFiniteValue { section: 1, kind: "time_to_reach", index: 5 }
+        );
+    }
+    // f64 times; a signalling-NaN bit pattern and a negative NaN too.
+    for bits in [0x7ff0_0000_0000_0001u64, 0xfff8_0000_0000_0000, f64::INFINITY.to_bits()] {
+        let e = refused(&|b: &mut AlignedBytes| {
+            let off = section_start(b, 2) + 8;
+            b[off..off + 8].copy_from_slice(&bits.to_le_bytes());
+        });
+        assert_eq!(e, FormatError::NonFiniteValue { section: 2, kind: "times", index: 1 });
+    }
+    // f32::MAX and the largest subnormal are finite values.
+    let mut b = with_value_sections().build().unwrap();
+    set_f32(0, 0, f32::MAX)(&mut b);
+    set_f32(0, 1, -f32::MAX)(&mut b);
+    set_f32(0, 2, f32::from_bits(0x007f_ffff))(&mut b);
+    reseal(&mut b);
+    assert!(Table::from_bytes(&b).is_ok());
+}
+
+#[test]
+fn a_non_finite_value_is_found_past_the_first_chunk_and_checked_without_the_checksum() {
+    // 40 000 f32 = 160 000 bytes: the scan reads in chunks of 16 KiB.
+    let n = 40_000u64;
+    let build = || {
+        TableBuilder::new(TableKind::ValueFunction, &[Axis::bounded(-1.0, 1.0, n)])
+            .section_f32(SectionKind::Value, &[n], &vec![0.25; n as usize])
+            .build()
+            .unwrap()
+    };
+    for at in [0usize, 4095, 4096, 4097, 39_999] {
+        let mut b = build();
+        let off = 4096 + 4 * at;
+        b[off..off + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+        // Unsealed: the checksum takes precedence (corruption explains the NaN)...
+        assert!(matches!(Table::from_bytes(&b).unwrap_err(), FormatError::ChecksumMismatch { .. }));
+        // ...without verification the NaN is still refused...
+        let unverified = Table::from_bytes_with(&b, ReadOptions { verify_checksum: false }).unwrap_err();
+        assert_eq!(unverified, FormatError::NonFiniteValue { section: 0, kind: "value", index: at as u64 });
+        // ...and sealed, it is the finding.
+        reseal(&mut b);
+        assert_eq!(
+            Table::from_bytes(&b).unwrap_err(),
+            FormatError::NonFiniteValue { section: 0, kind: "value", index: at as u64 }
+        );
+    }
+}
+
+#[test]
+fn a_field_error_in_a_corrupt_file_reads_as_a_checksum_mismatch() {
+    let mut b = valid();
+    put_u32(&mut b, KIND, 99);
+    assert!(matches!(Table::from_bytes(&b).unwrap_err(), FormatError::ChecksumMismatch { .. }));
+    let e = Table::from_bytes_with(&b, ReadOptions { verify_checksum: false }).unwrap_err();
+    assert_eq!(e, FormatError::UnknownTableKind { value: 99 });
+}
+
+#[test]
+fn axes_params_and_scalars_beyond_f32_are_refused() {
+    let axis = |lo: f64, hi: f64| {
+        move |b: &mut AlignedBytes| {
+            put_f64(b, AXES, lo);
+            put_f64(b, AXES + 8, hi);
+        }
+    };
+    let f32_err = |lo, hi| match verdict(axis(lo, hi)) {
+        FormatError::AxisF32 { axis: 0, what } => what,
+        other => panic!("[{lo}, {hi}]: {other:?}"),
+    };
+    assert_eq!(f32_err(-1e300, 1e300), "a bound");
+    assert_eq!(f32_err(-1.0, 1e39), "a bound");
+    assert_eq!(f32_err(-3e38, 3e38), "the span hi - lo");
+    assert_eq!(f32_err(0.0, 1e-46), "the span hi - lo");
+    // Bounds 1 apart at 1e30 round to the same f32.
+    assert_eq!(f32_err(1e30, 1e30 + 1e15), "the span hi - lo");
+    // Two cells of 1e-39 (an f32 subnormal) on the 3-node axis.
+    assert_eq!(f32_err(0.0, 2e-39), "the spacing");
+    // The limits accepted: bounds of +-1e38, and cells of f32's smallest normal number (whose
+    // inverse, 8.5e37, fits).
+    let ok = |lo: f64, hi: f64| {
+        let mut b = valid();
+        axis(lo, hi)(&mut b);
+        reseal(&mut b);
+        Table::from_bytes(&b).map(|_| ()).map_err(|e| format!("[{lo}, {hi}]: {e}"))
+    };
+    ok(-1e38, 1e38).unwrap();
+    ok(0.0, 2.0 * f32::MIN_POSITIVE as f64).unwrap();
+    // Parameters and scalars: finite is not enough, they must fit f32.
+    assert_eq!(verdict(|b| put_f64(b, PARAMS, 1e39)), FormatError::ParamNonFinite { index: 0 });
+    assert_eq!(verdict(|b| put_f64(b, PARAMS + 8, -f64::MAX)), FormatError::ParamNonFinite { index: 1 });
+    assert_eq!(verdict(|b| put_f64(b, SCALARS + 32 + 24, 1e39)), FormatError::ScalarNonFinite { index: 1 });
+    let mut b = valid();
+    put_f64(&mut b, PARAMS, f32::MAX as f64);
+    put_f64(&mut b, SCALARS + 24, -(f32::MAX as f64));
+    reseal(&mut b);
+    Table::from_bytes(&b).expect("f32::MAX itself fits");
 }
 
 #[test]
