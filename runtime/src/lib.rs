@@ -2,6 +2,17 @@
 //! loop. `no_std`, no allocator, no `unsafe`, no panics on the query path: every query returns
 //! a `Result` or a documented total value.
 //!
+//! **Every `Ok` is finite.** No entry point (value, gradient, optimal control and disturbance,
+//! Hamiltonian, dynamics, [`supervisor`], [`tracker`], [`capture`]) answers NaN or an
+//! infinity: a non-finite state, gradient or command is an error, and so is an answer that
+//! would overflow `f32` where the table's finite numbers are combined
+//! ([`QueryError::NonFiniteAnswer`]). Outside the grid the [`DomainPolicy`] decides: an error,
+//! or the finite conservative value `∓f32::MAX`. The reader guarantees the table's side (no
+//! NaN or infinite value, axes and parameters that fit `f32`); table numbers become `f32`
+//! only through checked conversions. So a decision such as [`Sample::inside`] is never asked
+//! of a NaN. Tested with mutated tables of every kind through every entry point
+//! (`runtime/tests/robust.rs`) and by the fuzz target in `tables/fuzz`.
+//!
 //! ```no_run
 //! use reachtab_runtime::{Table, ValueTable};
 //! # fn bytes() -> &'static [u8] { &[] }

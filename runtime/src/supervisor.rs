@@ -45,7 +45,7 @@ pub struct Decision {
     /// The evader's yaw rate to apply (rad/s).
     pub control: f32,
     /// `V` at the state: the worst-case distance margin beyond the capture radius (m);
-    /// `+inf` where the pursuer is beyond the grid.
+    /// `f32::MAX` where the pursuer is beyond the grid (far). Always finite.
     pub value: f32,
     /// Whether the mode changed at this tick.
     pub switched: bool,
@@ -239,15 +239,15 @@ impl<'a> Supervisor<'a> {
     }
 
     /// The smallest V one period ahead if the evader holds `u` and the pursuer is at one of
-    /// `arcs` ([`Supervisor::pursuer_arcs`]). `+inf` where every predicted state is beyond the
-    /// grid.
+    /// `arcs` ([`Supervisor::pursuer_arcs`]). `f32::MAX` where every predicted state is beyond
+    /// the grid.
     fn predicted_min(&self, arcs: &[(f32, f32, f32); 3], u: f32) -> Result<f32, QueryError> {
         let (dt, ve) = (self.period, self.game.evader_speed);
         // The evader leaves the origin of its starting frame along an arc.
         let eh = u * dt;
         let (s, c) = Float::sin_cos(eh);
         let (ex, ey) = if Float::abs(eh) < 1e-6 { (ve * dt, 0.0) } else { (ve / u * s, -ve / u * (c - 1.0)) };
-        let mut min = f32::INFINITY;
+        let mut min = f32::MAX;
         for &(px, py, ph) in arcs {
             let (dx, dy) = (px - ex, py - ey);
             let next = [c * dx + s * dy, -s * dx + c * dy, ph - eh];
@@ -277,8 +277,11 @@ impl<'a> Supervisor<'a> {
     /// nominal command could be `<= enter` (three pursuer turns are tried). Avoidance turns
     /// back to tracking where `V(x) > leave`. A pursuer beyond the grid's position range is
     /// far (the set lies inside the grid: checked when the supervisor was built). A
-    /// non-finite state is an error and leaves the mode as it was.
+    /// non-finite state or nominal command is an error and leaves the mode as it was.
     pub fn filter(&mut self, x: &[f32; 3], nominal: f32) -> Result<Decision, QueryError> {
+        if !nominal.is_finite() {
+            return Err(QueryError::NonFiniteInput { what: "nominal command" });
+        }
         let v = self.step(x, Some(nominal))?;
         Ok(Decision { mode: v.mode, control: v.evasive.unwrap_or(nominal), value: v.value, switched: v.switched })
     }
@@ -289,7 +292,7 @@ impl<'a> Supervisor<'a> {
             Err(QueryError::OutOfDomain { .. }) => None,
             Err(e) => return Err(e),
         };
-        let value = sample.map_or(f32::INFINITY, |s| s.value);
+        let value = sample.map_or(f32::MAX, |s| s.value);
         let before = self.mode;
         self.mode = match self.mode {
             Mode::Track if value <= self.enter => Mode::Avoid,
@@ -312,7 +315,7 @@ impl<'a> Supervisor<'a> {
             Mode::Avoid if value > self.leave => Mode::Track,
             m => m,
         };
-        // In avoidance the state is on the grid (V <= leave there, beyond it V = +inf).
+        // In avoidance the state is on the grid (V <= leave there, beyond it V = f32::MAX).
         let evasive = match (self.mode, sample) {
             (Mode::Avoid, Some(s)) => {
                 let [u] = optimal_control::<f32, _, 3, 1, 1>(&self.game, x, &s.gradient, Role::Maximize);
@@ -332,7 +335,7 @@ pub struct Verdict {
     /// In avoidance, the evasive yaw rate to apply (rad/s); `None` in tracking: apply the
     /// nominal command.
     pub evasive: Option<f32>,
-    /// `V` at the state (m); `+inf` beyond the grid.
+    /// `V` at the state (m); `f32::MAX` beyond the grid. Always finite.
     pub value: f32,
     /// Whether the mode changed at this tick.
     pub switched: bool,

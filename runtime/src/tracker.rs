@@ -163,7 +163,7 @@ impl<'a, const D: usize> Tracker<'a, D> {
             return Err(TrackerError::Roles { control });
         }
         let scalar = |name: &'static str| {
-            table.scalar(name).filter(|v| v.is_finite()).map(|v| v as f32).ok_or(TrackerError::Scalar { name })
+            table.scalar(name).and_then(crate::value_table::f32_of).ok_or(TrackerError::Scalar { name })
         };
         let teb = scalar("teb")?;
         let value_at_origin = scalar("value_at_origin")?;
@@ -228,8 +228,12 @@ impl<'a, const D: usize> Tracker<'a, D> {
 
     /// The command at `r` given the performance controller's `performance` (see the band in
     /// the module docs). `performance` must have the model's control dimension and lie in its
-    /// control box; a wrong length is answered with the optimal control alone.
+    /// control box; a wrong length is answered with the optimal control alone, a non-finite
+    /// entry is an error.
     pub fn blend(&self, r: &[f32; D], performance: &InputVec) -> Result<TrackStep, QueryError> {
+        if !performance.as_slice().iter().all(|v| v.is_finite()) {
+            return Err(QueryError::NonFiniteInput { what: "performance command" });
+        }
         let s = self.table.value_and_gradient(r)?;
         let optimal = self.table.optimal_control_for(r, &s.gradient)?;
         let inside = s.value <= self.level;
@@ -242,6 +246,9 @@ impl<'a, const D: usize> Tracker<'a, D> {
         let mut mixed = [0f32; crate::models::MAX_INPUTS];
         for ((m, &a), &b) in mixed.iter_mut().zip(o).zip(p) {
             *m = b + weight * (a - b);
+            if !m.is_finite() {
+                return Err(QueryError::NonFiniteAnswer { what: "control" });
+            }
         }
         let control = InputVec::from_slice(mixed.get(..o.len()).unwrap_or(&[])).unwrap_or(optimal);
         Ok(TrackStep { control, value: s.value, inside, weight })

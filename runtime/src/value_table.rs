@@ -12,8 +12,8 @@ pub enum DomainPolicy {
     /// Return [`QueryError::OutOfDomain`]. The default: nothing is extrapolated silently.
     #[default]
     Reject,
-    /// Answer with the conservative value (see [`ValueTable::conservative_value`]) and the
-    /// gradient at the nearest point of the grid, and mark the sample `in_domain: false`.
+    /// Answer with the conservative value (see [`ValueTable::conservative_value`], finite) and
+    /// the gradient at the nearest point of the grid, and mark the sample `in_domain: false`.
     Conservative,
 }
 
@@ -88,6 +88,18 @@ pub enum QueryError {
     /// An index fell outside the value section. Cannot happen for a validated table; reported
     /// rather than panicking.
     Corrupt,
+    /// The answer would not be finite: the table's finite numbers overflow `f32` where they
+    /// are combined at this state (values near `f32::MAX` of opposite signs in one cell, or a
+    /// slope beyond `f32::MAX`). Never answered with a guess.
+    NonFiniteAnswer {
+        /// Which quantity (`"value"`, `"gradient"`, `"control"`).
+        what: &'static str,
+    },
+    /// An input the caller passed alongside the state is NaN or infinite.
+    NonFiniteInput {
+        /// Which input.
+        what: &'static str,
+    },
 }
 
 impl fmt::Display for QueryError {
@@ -98,6 +110,8 @@ impl fmt::Display for QueryError {
             Self::NoModel => write!(f, "table has no model, so no optimal input"),
             Self::Model(e) => write!(f, "{e}"),
             Self::Corrupt => write!(f, "value index outside the table (corrupt view)"),
+            Self::NonFiniteAnswer { what } => write!(f, "the {what} at this state is not finite in f32"),
+            Self::NonFiniteInput { what } => write!(f, "the {what} is not finite"),
         }
     }
 }
@@ -122,7 +136,8 @@ pub struct Sample<const D: usize> {
 }
 
 impl<const D: usize> Sample<D> {
-    /// Whether the state is in the set the table describes (`V <= 0`).
+    /// Whether the state is in the set the table describes (`V <= 0`). Every sample a
+    /// [`ValueTable`] returns has a finite value, so this is never asked of a NaN.
     pub fn inside(&self) -> bool {
         self.value <= 0.0
     }
@@ -135,10 +150,23 @@ struct GridAxis {
     inv_dx: f32,
     /// Nodes along the axis.
     n: usize,
-    /// `n` as a float (the period in cells, on a periodic axis).
-    n_f: f32,
     stride: usize,
-    periodic: bool,
+    /// `Some` on a periodic axis: the wrap is done in `f64`.
+    wrap: Option<Wrap>,
+}
+
+/// A periodic axis in `f64`, where reducing any finite `f32` angle is exact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Wrap {
+    lo: f64,
+    period: f64,
+    inv_dx: f64,
+}
+
+/// `v` as `f32` when it stays finite (no saturation to infinity).
+pub(crate) fn f32_of(v: f64) -> Option<f32> {
+    let x = v as f32;
+    x.is_finite().then_some(x)
 }
 
 /// Where a state falls along one axis: offsets of the two bracketing nodes and the fraction.
@@ -150,18 +178,23 @@ struct Bracket {
 }
 
 impl GridAxis {
-    /// `None` if `x` is outside a non-periodic axis.
+    /// `None` if `x` is outside a non-periodic axis. `x` is finite.
     #[inline(always)]
     fn bracket(&self, x: f32) -> Option<Bracket> {
-        let s = (x - self.lo) * self.inv_dx;
-        if self.periodic {
-            // Wrap into [0, n) cells; a tiny negative remainder can round up to exactly n.
-            let mut s = s % self.n_f;
-            if s < 0.0 {
-                s += self.n_f;
-            }
+        if let Some(w) = self.wrap {
+            // Reduce modulo the period before scaling, in f64: exact for every finite f32
+            // (`%` is exact), so an angle of 1e38 reads the cell of its true remainder.
+            let r = f64::from(x) - w.lo;
+            let r = if r >= 0.0 && r < w.period {
+                r
+            } else {
+                let m = r % w.period;
+                if m < 0.0 { m + w.period } else { m }
+            };
+            // r in [0, period]; a tiny negative remainder can round up to exactly the period.
+            let s = r * w.inv_dx;
             let mut i = s as usize;
-            let mut t = s - i as f32;
+            let mut t = (s - i as f64) as f32;
             if i >= self.n {
                 i = 0;
                 t = 0.0;
@@ -172,7 +205,10 @@ impl GridAxis {
             if !(x >= self.lo && x <= self.hi) {
                 return None;
             }
-            // s >= 0 here, so the cast is a floor; the last cell also holds x == hi.
+            // The format keeps hi - lo finite in f32, so s is finite and >= 0 here, and the
+            // cast is a floor; the last cell also holds x == hi. Indices are below 2^24, so
+            // `i as f32` is exact.
+            let s = (x - self.lo) * self.inv_dx;
             let i = (s as usize).min(self.n - 2);
             let t = (s - i as f32).clamp(0.0, 1.0);
             Some(Bracket { off0: i * self.stride, off1: (i + 1) * self.stride, t })
@@ -212,19 +248,22 @@ impl<'a, const D: usize> ValueTable<'a, D> {
             .ok_or(ViewError::Format(FormatError::MissingSection { kind: "value" }))?;
         let values = section.as_f32().ok_or(ViewError::ValueDtype)?;
 
-        let mut axes = [GridAxis { lo: 0.0, hi: 0.0, inv_dx: 0.0, n: 2, n_f: 2.0, stride: 1, periodic: false }; D];
+        let mut axes = [GridAxis { lo: 0.0, hi: 0.0, inv_dx: 0.0, n: 2, stride: 1, wrap: None }; D];
         // Row-major: the last axis is contiguous.
         let mut stride = 1usize;
-        for (out, a) in axes.iter_mut().zip(axes_in).rev() {
+        for (k, (out, a)) in axes.iter_mut().zip(axes_in).enumerate().rev() {
             let n = usize::try_from(a.n).map_err(|_| FormatError::ElementCountOverflow { section: None })?;
+            // The reader checked these (FORMAT.md, axis rules); checked again, never saturated.
+            a.check_f32().map_err(|what| FormatError::AxisF32 { axis: k, what })?;
+            let f32_or = |v: f64, what| f32_of(v).ok_or(FormatError::AxisF32 { axis: k, what });
+            let inv_dx = 1.0 / a.spacing();
             *out = GridAxis {
-                lo: a.lo as f32,
-                hi: a.hi as f32,
-                inv_dx: (1.0 / a.spacing()) as f32,
+                lo: f32_or(a.lo, "a bound")?,
+                hi: f32_or(a.hi, "a bound")?,
+                inv_dx: f32_or(inv_dx, "the inverse spacing")?,
                 n,
-                n_f: n as f32,
                 stride,
-                periodic: a.periodic,
+                wrap: a.periodic.then_some(Wrap { lo: a.lo, period: a.hi - a.lo, inv_dx }),
             };
             stride = stride.saturating_mul(n);
         }
@@ -273,26 +312,27 @@ impl<'a, const D: usize> ValueTable<'a, D> {
     }
 
     /// The value reported outside the grid under [`DomainPolicy::Conservative`]: the worst
-    /// value for the controller. Where the control maximizes V or there is none (an avoid or
-    /// capture set: V <= 0 is unsafe) that is `-inf`, "inside, not safe"; where it minimizes
-    /// (a reach set: V <= 0 is the goal) it is `+inf`, "cannot reach".
+    /// value for the controller, finite like every answer. Where the control maximizes V or
+    /// there is none (an avoid or capture set: V <= 0 is unsafe) that is `-f32::MAX`,
+    /// "inside, not safe"; where it minimizes (a reach set: V <= 0 is the goal) it is
+    /// `f32::MAX`, "cannot reach".
     pub fn conservative_value(&self) -> f32 {
         match self.control_role {
-            Role::Minimize => f32::INFINITY,
-            Role::Maximize | Role::Absent => f32::NEG_INFINITY,
+            Role::Minimize => f32::MAX,
+            Role::Maximize | Role::Absent => -f32::MAX,
         }
     }
 
     /// The smallest stored value on the grid's outer faces (the first and last node of every
-    /// non-periodic axis); `+inf` when every axis is periodic. A scan over the whole table
+    /// non-periodic axis); `f32::MAX` when every axis is periodic. A scan over the whole table
     /// (no allocation), meant for set-up: a controller that treats states beyond the grid as
     /// "far" checks with it that the set it guards lies well inside the grid.
     pub fn boundary_min(&self) -> f32 {
-        let mut min = f32::INFINITY;
+        let mut min = f32::MAX;
         for (flat, &v) in self.values.iter().enumerate() {
             let on_face = self.axes.iter().any(|ax| {
                 let i = (flat / ax.stride) % ax.n;
-                !ax.periodic && (i == 0 || i + 1 == ax.n)
+                ax.wrap.is_none() && (i == 0 || i + 1 == ax.n)
             });
             if on_face && v < min {
                 min = v;
@@ -306,10 +346,11 @@ impl<'a, const D: usize> ValueTable<'a, D> {
     fn locate(&self, x: &[f32; D]) -> Result<([Bracket; D], bool), QueryError> {
         let mut b = [Bracket { off0: 0, off1: 0, t: 0.0 }; D];
         let mut in_domain = true;
+        // A NaN anywhere is named as such, even where another axis is out of the grid.
+        if let Some(axis) = x.iter().position(|c| !c.is_finite()) {
+            return Err(QueryError::NonFiniteState { axis });
+        }
         for (axis, ((out, ax), &xk)) in b.iter_mut().zip(&self.axes).zip(x).enumerate() {
-            if !xk.is_finite() {
-                return Err(QueryError::NonFiniteState { axis });
-            }
             *out = match ax.bracket(xk) {
                 Some(br) => br,
                 None => match self.policy {
@@ -403,14 +444,14 @@ impl<'a, const D: usize> ValueTable<'a, D> {
         Ok((value, gradient))
     }
 
-    /// Interpolated value (multilinear, 2^D reads).
+    /// Interpolated value (multilinear, 2^D reads); finite, or an error.
     pub fn value(&self, x: &[f32; D]) -> Result<f32, QueryError> {
         let (b, in_domain) = self.locate(x)?;
         if !in_domain {
             return Ok(self.conservative_value());
         }
         // The buffer only needs 2^D entries; the branch is resolved at compile time.
-        if D <= 2 {
+        let v = if D <= 2 {
             self.reduce_value::<4>(&b)
         } else if D <= 4 {
             self.reduce_value::<16>(&b)
@@ -418,7 +459,8 @@ impl<'a, const D: usize> ValueTable<'a, D> {
             self.reduce_value::<64>(&b)
         } else {
             self.reduce_value::<256>(&b)
-        }
+        }?;
+        finite(v, "value")
     }
 
     /// Gradient of the multilinear interpolant. On a cell face the one-sided derivative of the
@@ -427,7 +469,7 @@ impl<'a, const D: usize> ValueTable<'a, D> {
         Ok(self.value_and_gradient(x)?.gradient)
     }
 
-    /// Value and gradient from one set of 2^D reads.
+    /// Value and gradient from one set of 2^D reads; both finite, or an error.
     pub fn value_and_gradient(&self, x: &[f32; D]) -> Result<Sample<D>, QueryError> {
         let (b, in_domain) = self.locate(x)?;
         let (value, gradient) = if D <= 2 {
@@ -439,7 +481,10 @@ impl<'a, const D: usize> ValueTable<'a, D> {
         } else {
             self.reduce_value_and_gradient::<256>(&b)?
         };
-        let value = if in_domain { value } else { self.conservative_value() };
+        let value = if in_domain { finite(value, "value")? } else { self.conservative_value() };
+        for g in &gradient {
+            finite(*g, "gradient")?;
+        }
         Ok(Sample { value, gradient, in_domain })
     }
 
@@ -455,7 +500,8 @@ impl<'a, const D: usize> ValueTable<'a, D> {
         self.optimal_control_for(x, &s.gradient)
     }
 
-    /// The optimal control at `x` for an already computed gradient `p` (saves the reads).
+    /// The optimal control at `x` for an already computed gradient `p` (saves the reads). A
+    /// non-finite `x` or `p` is an error.
     pub fn optimal_control_for(&self, x: &[f32; D], p: &[f32; D]) -> Result<InputVec, QueryError> {
         let m = self.model.as_ref().ok_or(QueryError::NoModel)?;
         Ok(m.optimal_control(x, p, self.control_role)?)
@@ -472,4 +518,9 @@ impl<'a, const D: usize> ValueTable<'a, D> {
         let m = self.model.as_ref().ok_or(QueryError::NoModel)?;
         Ok(m.optimal_disturbance(x, p, self.disturbance_role)?)
     }
+}
+
+#[inline(always)]
+fn finite(v: f32, what: &'static str) -> Result<f32, QueryError> {
+    if v.is_finite() { Ok(v) } else { Err(QueryError::NonFiniteAnswer { what }) }
 }

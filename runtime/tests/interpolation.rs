@@ -185,7 +185,7 @@ fn edges_are_in_the_domain_and_beyond_them_the_policy_decides() {
     let axes = axes3();
     let c = [1.0, 0.5, -0.25, 2.0, 0.1, -0.3, 0.2, 0.05];
     let values = tabulate(&axes, &|x| multilinear3(&c, x));
-    for (role, conservative) in [(Role::Maximize, f32::NEG_INFINITY), (Role::Minimize, f32::INFINITY)] {
+    for (role, conservative) in [(Role::Maximize, -f32::MAX), (Role::Minimize, f32::MAX)] {
         let bytes = build(&axes, &values, Some((ModelId::Air3d as u32, &[5.0, 5.0, 1.0, 1.0])), role);
         let table = Table::from_bytes(&bytes).unwrap();
         let v = ValueTable::<3>::new(&table).unwrap();
@@ -299,4 +299,121 @@ fn optimal_control_is_the_models_answer_for_the_interpolated_gradient() {
         );
     }
     assert!(agree > 190);
+}
+
+/// The periodic reduction the wrap must match: `lo + ((x - lo) mod period)` in f64.
+fn reduced(x: f32, lo: f64, period: f64) -> f32 {
+    (lo + (f64::from(x) - lo).rem_euclid(period)) as f32
+}
+
+#[test]
+fn the_periodic_wrap_is_exact_for_every_finite_angle() {
+    use std::f64::consts::PI;
+    // Heading on [-pi, pi) with 16 nodes, air3D's layout; V varies in both axes.
+    let axes = [Axis::bounded(0.0, 1.0, 3), Axis::periodic(-PI, PI, 16)];
+    let bytes = build(&axes, &tabulate(&axes, &|x| x[0] + (2.0 * x[1]).sin() + 0.3 * x[1].cos()), None, Role::Absent);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let v = ValueTable::<2>::new(&table).unwrap();
+    let period = 2.0 * PI;
+    let mut angles =
+        vec![1e38f32, -1e38, f32::MAX, -f32::MAX, 4e37, -4e37, 1e-45, -1e-45, f32::MIN_POSITIVE, -0.0, 0.0];
+    for k in [1i64, 2, 3, 100, 12_345, 1 << 20, 1 << 40] {
+        for sign in [1.0, -1.0] {
+            let m = sign * k as f64 * period;
+            angles.extend([m as f32, (m - PI) as f32, (m + 0.3) as f32, (m + PI - 1e-3) as f32]);
+        }
+    }
+    for x in angles {
+        let want_angle = reduced(x, -PI, period);
+        assert!((-PI as f32..=PI as f32).contains(&want_angle), "{x}: reduced to {want_angle}");
+        let got = v.value_and_gradient(&[0.5, x]).unwrap_or_else(|e| panic!("{x}: {e}"));
+        let want = v.value_and_gradient(&[0.5, want_angle]).unwrap();
+        // The reduced angle is rounded to f32 once more before it is read: a few 1e-7 rad,
+        // times slopes of about 2.3, plus the lerps' rounding.
+        assert!(
+            got.value.is_finite() && (got.value - want.value).abs() <= 2e-5,
+            "{x}: {} against {}",
+            got.value,
+            want.value
+        );
+        // The gradient is piecewise constant: equal unless the rounding crossed a node.
+        let cell = period / 16.0;
+        let r = (f64::from(want_angle) + PI).rem_euclid(cell);
+        let at_node = r.min(cell - r) < 1e-5;
+        for (g, w) in got.gradient.iter().zip(&want.gradient) {
+            assert!((g - w).abs() <= 1e-4 || at_node, "{x}: {g} vs {w}");
+        }
+        assert!(got.in_domain);
+    }
+    // Multiples of the period land on node 0 exactly when they are exact in f32: 2^k periods
+    // of a period that is a power of two.
+    let axes = [Axis::periodic(0.0, 4.0, 4)];
+    let bytes = build(&axes, &[10.0, 20.0, 30.0, 50.0], None, Role::Absent);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let v = ValueTable::<1>::new(&table).unwrap();
+    for k in [1.0f32, 2.0, 1024.0, 2f32.powi(100), 2f32.powi(125), -2f32.powi(125)] {
+        assert_eq!(v.value(&[4.0 * k]).unwrap(), 10.0, "{k} periods");
+        if 4.0 * k + 3.25 - 4.0 * k == 3.25 {
+            assert_eq!(v.value(&[4.0 * k + 3.25]).unwrap(), 40.0, "{k} periods + 3.25");
+        }
+    }
+    assert_eq!(v.value(&[f32::MAX]).unwrap(), 10.0, "f32::MAX is a multiple of 4");
+}
+
+#[test]
+fn numbers_that_overflow_where_they_are_combined_are_errors_not_answers() {
+    // Corners f32::MAX and -f32::MAX in one cell: every finite, but their difference is not.
+    let axes = [Axis::bounded(0.0, 1.0, 2)];
+    let bytes = build(&axes, &[f32::MAX, -f32::MAX], None, Role::Absent);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let v = ValueTable::<1>::new(&table).unwrap();
+    assert_eq!(v.value(&[0.0]), Err(QueryError::NonFiniteAnswer { what: "value" }));
+    assert_eq!(v.value(&[0.5]), Err(QueryError::NonFiniteAnswer { what: "value" }));
+    assert!(matches!(v.value_and_gradient(&[0.5]), Err(QueryError::NonFiniteAnswer { .. })));
+    assert!(v.is_inside(&[0.5]).is_err());
+    // Values of one sign near f32::MAX interpolate finitely, but the slope of a tiny cell
+    // does not fit: the value answers, the gradient is refused.
+    let axes = [Axis::bounded(0.0, 1e-30, 2)];
+    let bytes = build(&axes, &[1e38, 2e38], None, Role::Absent);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let v = ValueTable::<1>::new(&table).unwrap();
+    assert_eq!(v.value(&[0.0]), Ok(1e38));
+    assert_eq!(v.value_and_gradient(&[0.0]), Err(QueryError::NonFiniteAnswer { what: "gradient" }));
+    let e = v.gradient(&[0.0]).unwrap_err().to_string();
+    assert!(e.contains("gradient") && e.contains("not finite"), "{e}");
+}
+
+#[test]
+fn models_refuse_non_finite_arguments_and_parameters_that_f32_cannot_hold() {
+    let dubins = |p: &[f64]| Model::from_params(ModelId::DubinsCar as u32, p);
+    assert!(dubins(&[1.0, 1.0, 0.1]).is_ok());
+    // Positive in f64, zero in f32: refused, not a zero turn-rate bound.
+    for (p, name) in [
+        ([1.0, 1e-300, 0.1], "max_turn_rate"),
+        ([1.0, 1e-46, 0.1], "max_turn_rate"),
+        ([1e39, 1.0, 0.1], "speed"),
+        ([1.0, 1.0, f64::MAX], "max_disturbance"),
+    ] {
+        assert_eq!(dubins(&p), Err(models::ModelError::BadParam { name }), "{p:?}");
+    }
+    let m = dubins(&[1.0, 1.0, 0.1]).unwrap();
+    let nan = models::ModelError::NonFinite { what: "gradient" };
+    assert_eq!(m.optimal_control(&[0.0, 0.0, 0.0], &[0.0, 0.0, f32::NAN], Role::Minimize), Err(nan));
+    assert_eq!(m.optimal_disturbance(&[0.0, 0.0, 0.0], &[f32::INFINITY, 0.0, 0.0], Role::Maximize), Err(nan));
+    let state = models::ModelError::NonFinite { what: "state" };
+    assert_eq!(m.optimal_control(&[f32::NAN, 0.0, 0.0], &[0.0, 0.0, 1.0], Role::Minimize), Err(state));
+    assert_eq!(m.hamiltonian(&[0.0, 0.0, f32::INFINITY], &[0.0; 3], Role::Minimize, Role::Maximize), Err(state));
+    let mut f = [0.0f32; 3];
+    assert_eq!(
+        m.dynamics(&[0.0; 3], &[f32::NAN], &[0.0, 0.0], &mut f),
+        Err(models::ModelError::NonFinite { what: "input" })
+    );
+    // A state whose rates overflow: the answer is refused, not returned as inf.
+    let fast = dubins(&[3e38, 1.0, 3e38]).unwrap();
+    let e = fast.dynamics(&[0.0; 3], &[0.0], &[3e38, 0.0], &mut f);
+    assert_eq!(e, Err(models::ModelError::NonFinite { what: "answer" }));
+    // The midpoint of a box near f32::MAX is finite (halved before it is added).
+    let quad = Model::from_params(ModelId::QuadrotorVertical as u32, &[9.8, 1.0, 3e38, 0.0]).unwrap();
+    let u = quad.optimal_control(&[0.0, 0.0], &[0.0, 0.0], Role::Minimize).unwrap();
+    assert_eq!(u.as_slice(), &[1.5e38]);
 }

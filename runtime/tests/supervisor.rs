@@ -114,12 +114,21 @@ fn beyond_the_grid_is_far_and_a_nan_state_is_an_error() {
     let t = Table::from_bytes(&bytes).unwrap();
     let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap();
     let d = sup.filter(&[2.0, -3.0, 0.0], 0.3).unwrap();
-    assert_eq!((d.mode, d.control, d.value), (Mode::Track, 0.3, f32::INFINITY));
-    // Enter avoidance, then a pursuer beyond the grid ends it (V = inf > alpha2).
+    assert_eq!((d.mode, d.control, d.value), (Mode::Track, 0.3, f32::MAX));
+    // Enter avoidance, then a pursuer beyond the grid ends it (V = f32::MAX > alpha2).
     assert_eq!(sup.filter(&[0.055, 0.0, 0.0], 0.3).unwrap().mode, Mode::Avoid);
     assert!(matches!(sup.filter(&[f32::NAN, 0.0, 0.0], 0.3), Err(QueryError::NonFiniteState { axis: 0 })));
     assert_eq!(sup.mode(), Mode::Avoid, "an error leaves the mode as it was");
     assert!(matches!(sup.filter(&[0.1, 0.0, f32::INFINITY], 0.3), Err(QueryError::NonFiniteState { axis: 2 })));
+    // A NaN nominal command never passes through as the command to apply.
+    for bad in [f32::NAN, f32::NEG_INFINITY] {
+        let e = sup.filter(&[0.055, 0.0, 0.0], bad);
+        assert_eq!(e, Err(QueryError::NonFiniteInput { what: "nominal command" }));
+        assert_eq!(
+            sup.clone().filter(&[2.0, -3.0, 0.0], bad),
+            Err(QueryError::NonFiniteInput { what: "nominal command" })
+        );
+    }
     assert_eq!(sup.filter(&[0.0, 0.9, 0.0], 0.3).unwrap().mode, Mode::Track);
     sup.reset();
     assert_eq!(sup.mode(), Mode::Track);

@@ -88,6 +88,14 @@ fn relative_states_beyond_the_grid_are_errors() {
     assert!(matches!(tr.control(&[2.5, 0.0, 0.0]), Err(QueryError::OutOfDomain { axis: 0 })));
     assert!(matches!(tr.is_inside(&[0.0, -2.01, 0.0]), Err(QueryError::OutOfDomain { axis: 1 })));
     assert!(matches!(tr.blend(&[f32::NAN, 0.0, 0.0], &InputVec::new(&[0.0])), Err(QueryError::NonFiniteState { .. })));
+    // A NaN performance command is refused, at every weight (never blended into the command).
+    let banded = tr.with_level(1.0).unwrap().with_band(0.2).unwrap();
+    for x in [0.05f32, 0.2, 0.35] {
+        for bad in [f32::NAN, f32::INFINITY] {
+            let e = banded.blend(&[x, 0.0, std::f32::consts::FRAC_PI_2], &InputVec::new(&[bad]));
+            assert_eq!(e, Err(QueryError::NonFiniteInput { what: "performance command" }), "x = {x}");
+        }
+    }
 }
 
 #[test]

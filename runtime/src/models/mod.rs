@@ -114,12 +114,15 @@ fn coefficients<T: Real, const N: usize, const M: usize>(b: &[[T; M]; N], p: &[T
 }
 
 /// The input in `bounds` that optimizes `c · v` as `role` says. Where a coefficient is exactly
-/// zero every value is optimal; the midpoint is returned (no needless full actuation).
+/// zero every value is optimal; the midpoint is returned (no needless full actuation). A NaN
+/// coefficient also selects the midpoint: callers with untrusted gradients go through
+/// [`Model`], which refuses them.
 pub fn bang_bang<T: Float, const M: usize>(c: &[T; M], bounds: &Bounds<T, M>, role: Role) -> [T; M] {
     let two = T::one() + T::one();
     let mut v = [T::zero(); M];
     for (((vj, cj), lo), hi) in v.iter_mut().zip(c).zip(&bounds.lo).zip(&bounds.hi) {
-        let mid = (*lo + *hi) / two;
+        // Halved first: the same number as (lo + hi) / 2, and finite for any finite bounds.
+        let mid = *lo / two + *hi / two;
         // Written as selects (no data-dependent jumps): gradients' signs are unpredictable.
         let (pos, neg) = match role {
             Role::Maximize => (*hi, *lo),

@@ -176,6 +176,11 @@ pub enum ModelError {
         /// Length given.
         found: usize,
     },
+    /// An argument is NaN or infinite, or the answer would be (it overflows `f32`).
+    NonFinite {
+        /// Which (`"state"`, `"gradient"`, `"input"`, `"answer"`).
+        what: &'static str,
+    },
 }
 
 impl fmt::Display for ModelError {
@@ -187,13 +192,16 @@ impl fmt::Display for ModelError {
             }
             Self::BadParam { name } => write!(f, "model parameter `{name}` is not finite or out of range"),
             Self::StateDim { expected, found } => write!(f, "state of length {found}, model has {expected} states"),
+            Self::NonFinite { what } => write!(f, "the model's {what} is not finite"),
         }
     }
 }
 
 impl core::error::Error for ModelError {}
 
-/// Checks a parameter vector of a `P`-parameter model (finite, at least `min`) and converts it.
+/// Checks a parameter vector of a `P`-parameter model and converts it: each entry finite and
+/// at least `min` in `f64`, and still finite (and positive, where `min` is) once converted to
+/// `T`, so that no bound saturates to infinity or rounds to zero in `f32`.
 pub(crate) fn params<T: Float, const P: usize>(
     p: &[f64],
     names: &[&'static str; P],
@@ -205,12 +213,17 @@ pub(crate) fn params<T: Float, const P: usize>(
     }
     let mut out = [T::zero(); P];
     for (((o, v), name), lo) in out.iter_mut().zip(p).zip(names).zip(min) {
-        if !v.is_finite() || *v < *lo {
-            return Err(ModelError::BadParam { name });
+        let converted = T::from(*v).filter(|c| c.is_finite());
+        match converted {
+            Some(c) if v.is_finite() && *v >= *lo && (*lo <= 0.0 || c > T::zero()) => *o = c,
+            _ => return Err(ModelError::BadParam { name }),
         }
-        *o = T::from(*v).ok_or(ModelError::BadParam { name })?;
     }
     Ok(out)
+}
+
+fn all_finite(v: &[f32], what: &'static str) -> Result<(), ModelError> {
+    if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(ModelError::NonFinite { what }) }
 }
 
 /// A fixed-capacity vector of inputs (a control or a disturbance), no allocation.
@@ -285,7 +298,12 @@ fn control_of<S, const N: usize, const M: usize, const K: usize>(
 where
     S: ControlAffine<f32, N, M, K>,
 {
-    Ok(InputVec::new(&optimal_control(m, arr::<N>(x)?, arr::<N>(p)?, role)))
+    let (x, p) = (arr::<N>(x)?, arr::<N>(p)?);
+    all_finite(x, "state")?;
+    all_finite(p, "gradient")?;
+    let u = optimal_control(m, x, p, role);
+    all_finite(&u, "answer")?;
+    Ok(InputVec::new(&u))
 }
 
 fn disturbance_of<S, const N: usize, const M: usize, const K: usize>(
@@ -297,7 +315,12 @@ fn disturbance_of<S, const N: usize, const M: usize, const K: usize>(
 where
     S: ControlAffine<f32, N, M, K>,
 {
-    Ok(InputVec::new(&optimal_disturbance(m, arr::<N>(x)?, arr::<N>(p)?, role)))
+    let (x, p) = (arr::<N>(x)?, arr::<N>(p)?);
+    all_finite(x, "state")?;
+    all_finite(p, "gradient")?;
+    let d = optimal_disturbance(m, x, p, role);
+    all_finite(&d, "answer")?;
+    Ok(InputVec::new(&d))
 }
 
 fn hamiltonian_of<S, const N: usize, const M: usize, const K: usize>(
@@ -309,7 +332,12 @@ fn hamiltonian_of<S, const N: usize, const M: usize, const K: usize>(
 where
     S: ControlAffine<f32, N, M, K>,
 {
-    Ok(hamiltonian(m, arr::<N>(x)?, arr::<N>(p)?, roles.0, roles.1))
+    let (x, p) = (arr::<N>(x)?, arr::<N>(p)?);
+    all_finite(x, "state")?;
+    all_finite(p, "gradient")?;
+    let h = hamiltonian(m, x, p, roles.0, roles.1);
+    all_finite(&[h], "answer")?;
+    Ok(h)
 }
 
 fn dynamics_of<S, const N: usize, const M: usize, const K: usize>(
@@ -324,7 +352,12 @@ where
 {
     let u: &[f32; M] = u.try_into().map_err(|_| ModelError::StateDim { expected: M, found: u.len() })?;
     let d: &[f32; K] = d.try_into().map_err(|_| ModelError::StateDim { expected: K, found: d.len() })?;
-    let f = dynamics(m, arr::<N>(x)?, u, d);
+    let x = arr::<N>(x)?;
+    all_finite(x, "state")?;
+    all_finite(u, "input")?;
+    all_finite(d, "input")?;
+    let f = dynamics(m, x, u, d);
+    all_finite(&f, "answer")?;
     let found = out.len();
     let out: &mut [f32; N] = out.try_into().map_err(|_| ModelError::StateDim { expected: N, found })?;
     *out = f;
@@ -401,7 +434,9 @@ impl Model {
         self.id().state_dim()
     }
 
-    /// Optimal control for gradient `p` at state `x` (see [`optimal_control`]).
+    /// Optimal control for gradient `p` at state `x` (see [`optimal_control`]). Every method
+    /// of `Model` refuses a NaN or infinite argument and an answer that would not be finite
+    /// ([`ModelError::NonFinite`]).
     pub fn optimal_control(&self, x: &[f32], p: &[f32], role: Role) -> Result<InputVec, ModelError> {
         each_model!(self, m => control_of(m, x, p, role))
     }
