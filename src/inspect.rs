@@ -195,21 +195,22 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         let get = |k: usize, default: f64| slice.at.iter().find(|(a, _)| *a == k).map_or(default, |(_, v)| *v);
         let speeds =
             [get(1, table.scalar("slice_v1").unwrap_or(600.0)), get(3, table.scalar("slice_v2").unwrap_or(600.0))];
-        let m = &c.model;
+        let m = c.model();
+        let p = m.params();
         anyhow::ensure!(
-            speeds.iter().all(|v| (m.vmin..=m.vmax).contains(v)),
+            speeds.iter().all(|v| (p.vmin..=p.vmax).contains(v)),
             "--at 1=, 3=: speeds within [{}, {}] mm/s",
-            m.vmin,
-            m.vmax
+            p.vmin,
+            p.vmax
         );
-        let flight: Vec<f64> = (0..c.delay).map(|i| get(4 + i, 0.0f64.clamp(m.u_low, m.u_high))).collect();
+        let flight: Vec<f64> = (0..c.delay()).map(|i| get(4 + i, 0.0f64.clamp(p.u_low, p.u_high))).collect();
         anyhow::ensure!(
-            flight.iter().all(|u| (m.u_low..=m.u_high).contains(u)),
+            flight.iter().all(|u| (p.u_low..=p.u_high).contains(u)),
             "--at 4=...: inputs in flight within [{}, {}] mm/s²",
-            m.u_low,
-            m.u_high
+            p.u_low,
+            p.u_high
         );
-        crate::intersection::draw_slices(m, c.timing, speeds, &flight, None, png)?;
+        crate::intersection::draw_slices(m, c.timing(), speeds, &flight, None, png)?;
         eprintln!("drew {} (C{{A,B}}, C{{A}}, C{{B}} at v1 = {}, v2 = {} mm/s)", png.display(), speeds[0], speeds[1]);
         return Ok(Outcome::Success);
     }
@@ -305,20 +306,21 @@ fn report(table: &Table<'_>, path: String) -> Report {
     let error = error.or(capture_error);
     let capture = capture.map(|c| {
         use reachtab_runtime::capture::Estimate;
-        let m = c.model;
+        let m = c.model();
+        let p = m.params();
         CaptureReport {
-            timing: c.timing.name(),
-            delay_steps: c.delay,
-            dt: m.dt,
-            speed: [m.vmin, m.vmax],
-            input: [m.u_low, m.u_high],
-            d_bar: m.d_bar,
-            bad: m.bad,
-            mode_a: CaptureMode { beta: m.mode_a.beta, gamma: m.mode_a.gamma, band: m.band(Estimate::A) },
-            mode_b: CaptureMode { beta: m.mode_b.beta, gamma: m.mode_b.gamma, band: m.band(Estimate::B) },
+            timing: c.timing().name(),
+            delay_steps: c.delay(),
+            dt: p.dt,
+            speed: [p.vmin, p.vmax],
+            input: [p.u_low, p.u_high],
+            d_bar: p.d_bar,
+            bad: p.bad,
+            mode_a: CaptureMode { beta: p.mode_a.beta, gamma: p.mode_a.gamma, band: m.band(Estimate::A) },
+            mode_b: CaptureMode { beta: p.mode_b.beta, gamma: p.mode_b.gamma, band: m.band(Estimate::B) },
             band_ab: m.band(Estimate::AB),
-            estimator_window: c.window,
-            estimator_tolerance: c.tolerance,
+            estimator_window: c.window(),
+            estimator_tolerance: c.tolerance(),
         }
     });
     Report {

@@ -127,12 +127,12 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
             let file = TableFile::open(path)?;
             let c = CaptureTable::from_table(&file.table()).with_context(|| format!("{}", path.display()))?;
             anyhow::ensure!(
-                c.window + 2 == reachtab_precompute::intersection_study::WINDOW_POSITIONS,
+                c.window() + 2 == reachtab_precompute::intersection_study::WINDOW_POSITIONS,
                 "{}: the study's estimator has the paper's window of 20 samples, the table {}",
                 path.display(),
-                c.window
+                c.window()
             );
-            (c.model, c.timing, c.delay, c.tolerance)
+            (*c.model(), c.timing(), c.delay(), c.tolerance())
         }
         None => (Intersection::paper(), Timing::Swept, 0, 1e-6),
     };
@@ -145,10 +145,10 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
     anyhow::ensure!(delay <= reachtab_precompute::intersection::MAX_DELAY, "--delay-steps: at most 8");
     anyhow::ensure!(a.trials > 0, "--trials must be at least 1");
     anyhow::ensure!(
-        a.nominal_speed.is_finite() && (model.vmin..=model.vmax).contains(&a.nominal_speed),
+        a.nominal_speed.is_finite() && (model.vmin()..=model.vmax()).contains(&a.nominal_speed),
         "--nominal-speed must lie in [{}, {}] mm/s",
-        model.vmin,
-        model.vmax
+        model.vmin(),
+        model.vmax()
     );
     if let Some(i) = a.png_trial {
         anyhow::ensure!(i < a.trials, "--png-trial {i}: there are {} trials", a.trials);
@@ -180,7 +180,7 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
     };
     let started = Instant::now();
     let r = run_study(&cfg).map_err(anyhow::Error::msg)?;
-    let flight = vec![0.0f64.clamp(model.u_low, model.u_high); delay];
+    let flight = vec![0.0f64.clamp(model.u_low(), model.u_high()); delay];
     let areas = Estimate::ALL.map(|e| slice_area(&model, e, timing, SLICE, &flight, DOMAIN[0], DOMAIN[1], 10.0));
     let wall = started.elapsed().as_secs_f64();
     let rule_name = match rule {
@@ -207,7 +207,7 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
         delay_steps: delay,
         driver: driver.name(),
         seed: a.seed,
-        simulated_s: r.samples as f64 * model.dt,
+        simulated_s: r.samples as f64 * model.dt(),
         slice_area_m2: SliceAreas {
             v1: SLICE[0],
             v2: SLICE[1],
@@ -326,7 +326,7 @@ pub fn draw_slices(
                 }
             }
         }
-        c.rect([m.bad[0][0] + dx, m.bad[1][0]], [m.bad[0][1] + dx, m.bad[1][1]], [90, 90, 90]);
+        c.rect([m.bad()[0][0] + dx, m.bad()[1][0]], [m.bad()[0][1] + dx, m.bad()[1][1]], [90, 90, 90]);
         // Axes through the area's start on each path.
         c.line([lo + dx, 0.0], [hi + dx, 0.0], 1.0, [200, 200, 200]);
         c.line([dx, lo], [dx, hi], 1.0, [200, 200, 200]);

@@ -222,9 +222,10 @@ fn capture(
     out: &mut impl Write,
     format: Format,
 ) -> anyhow::Result<bool> {
-    let m = &c.model;
+    let m = c.model();
+    let p = m.params();
     let mut any_failed = false;
-    let want = 4 + c.delay;
+    let want = 4 + c.delay();
     for (i, line) in lines.enumerate() {
         let line = line.context("reading states")?;
         let trimmed = line.trim();
@@ -239,7 +240,7 @@ fn capture(
             .collect();
         let result = parsed.as_ref().map_err(Clone::clone).and_then(|v| {
             if v.len() != want {
-                let what = if c.delay > 0 { format!("p1,v1,p2,v2 and {} inputs in flight", c.delay) } else { "p1,v1,p2,v2".into() };
+                let what = if c.delay() > 0 { format!("p1,v1,p2,v2 and {} inputs in flight", c.delay()) } else { "p1,v1,p2,v2".into() };
                 return Err(format!("{} coordinates, the table takes {want}: {what}", v.len()));
             }
             if v.iter().any(|x| !x.is_finite()) {
@@ -247,17 +248,17 @@ fn capture(
             }
             let x = [v[0], v[1], v[2], v[3]];
             let flight = &v[4..];
-            let speeds_ok = [x[1], x[3]].iter().all(|s| (m.vmin..=m.vmax).contains(s));
-            let inputs_ok = flight.iter().all(|u| (m.u_low..=m.u_high).contains(u));
+            let speeds_ok = [x[1], x[3]].iter().all(|s| (p.vmin..=p.vmax).contains(s));
+            let inputs_ok = flight.iter().all(|u| (p.u_low..=p.u_high).contains(u));
             let in_domain = speeds_ok && inputs_ok;
             if !in_domain && outside == Outside::Reject {
                 return Err(format!(
                     "speeds must lie in [{}, {}] mm/s and inputs in flight in [{}, {}] mm/s² (--outside conservative answers inside)",
-                    m.vmin, m.vmax, m.u_low, m.u_high
+                    p.vmin, p.vmax, p.u_low, p.u_high
                 ));
             }
-            let pre = |u: f64| m.in_pre_after(x, flight, u, mode, c.timing);
-            let (lo, hi) = if in_domain { (pre(m.u_low), pre(m.u_high)) } else { (true, true) };
+            let pre = |u: f64| m.in_pre_after(x, flight, u, mode, c.timing());
+            let (lo, hi) = if in_domain { (pre(p.u_low), pre(p.u_high)) } else { (true, true) };
             Ok((lo, hi, m.is_bad(x[0], x[2]), in_domain))
         });
         match result {

@@ -182,8 +182,8 @@ fn solve_capture(args: &Args) -> anyhow::Result<Outcome> {
         eprintln!(
             "solved {}: capture sets ({} timing, {} inputs in flight), checked at {} states ({} violations) in {:.3} s",
             problem.name,
-            t.timing.name(),
-            t.delay,
+            t.timing().name(),
+            t.delay(),
             solution.checked,
             solution.violations,
             solution.wall_time_s

@@ -9,7 +9,9 @@
 //! checks the sets on that domain (nesting across estimates, swept containing sampled) and
 //! records the areas of the `(p1, p2)` slice at the spec's speeds for each estimate.
 
-use crate::intersection::{CaptureTable, Estimate, Intersection, MAX_DELAY, Mode, Timing};
+use crate::intersection::{
+    CaptureTable, Estimate, Intersection, IntersectionError, IntersectionParams, MAX_DELAY, Mode, Timing,
+};
 use crate::rng::SplitMix64;
 use crate::spec::{SpecError, line_of};
 use crate::{SOLVER, intersection_study::slice_area};
@@ -164,7 +166,7 @@ impl CaptureProblem {
             message,
         };
         let s = &f.intersection;
-        let model = Intersection {
+        let params = IntersectionParams {
             dt: s.dt,
             vmin: s.speed[0],
             vmax: s.speed[1],
@@ -175,22 +177,27 @@ impl CaptureProblem {
             d_bar: s.d_bar,
             bad: s.bad,
         };
-        if let Err(crate::intersection::IntersectionError::Param { name, why }) = model.validate() {
+        let model = Intersection::new(params).map_err(|IntersectionError::Param { name, why }| {
             let key = match name {
                 "dt" => "intersection.dt",
-                "vmin" => "intersection.speed",
-                "u_low" => "intersection.input",
+                "vmin" | "vmax" => "intersection.speed",
+                "u_low" | "u_high" => "intersection.input",
                 "d_bar" => "intersection.d_bar",
-                "bad" => "intersection.bad",
+                _ if name.starts_with("mode_a") => "intersection.modes.A",
+                _ if name.starts_with("mode_b") => "intersection.modes.B",
+                _ if name.starts_with("bad") => "intersection.bad",
                 _ => "intersection",
             };
-            let why = match name {
-                "vmin" => "need 0 < speed[0] < speed[1] (mm/s)".to_string(),
-                "u_low" => "need input[0] < input[1] (mm/s²)".to_string(),
-                _ => why.to_string(),
+            // The ordering checks in the spec's terms; the others name the model's parameter.
+            let why = if name == "vmin" && why.starts_with("need 0 < vmin < vmax") {
+                "need 0 < speed[0] < speed[1] (mm/s)".to_string()
+            } else if name == "u_low" && why.starts_with("need u_low < u_high") {
+                "need input[0] < input[1] (mm/s²)".to_string()
+            } else {
+                format!("{name}: {why}")
             };
-            return Err(err(key, why));
-        }
+            err(key, why)
+        })?;
         let timing = Timing::from_name(&s.timing)
             .ok_or_else(|| err("intersection.timing", format!("`{}`: expected \"sampled\" or \"swept\"", s.timing)))?;
         if s.delay_steps > MAX_DELAY {
@@ -213,7 +220,7 @@ impl CaptureProblem {
         if !(c.position[0].is_finite() && c.position[1].is_finite() && c.position[0] < c.position[1]) {
             return Err(err("check.position", "need lo < hi (mm)".into()));
         }
-        if c.slice_speeds.iter().any(|v| !(model.vmin..=model.vmax).contains(v)) {
+        if c.slice_speeds.iter().any(|v| !(model.vmin()..=model.vmax()).contains(v)) {
             return Err(err("check.slice_speeds", "each within intersection.speed".into()));
         }
         if !(c.cell.is_finite() && c.cell > 0.0) || (c.position[1] - c.position[0]) / c.cell > 4000.0 {
@@ -223,8 +230,9 @@ impl CaptureProblem {
             return Err(err("check.samples", "1 to 10 000 000 random states".into()));
         }
         // Every checked state within the membership test's reach (MAX_STEPS samples).
-        let reach = crate::intersection::MAX_STEPS as f64 * model.dt * model.vmin;
-        if model.bad[0][1].max(model.bad[1][1]) - c.position[0] > 0.5 * reach {
+        let reach = crate::intersection::MAX_STEPS as f64 * model.dt() * model.vmin();
+        let [[_, hi1], [_, hi2]] = model.bad();
+        if hi1.max(hi2) - c.position[0] > 0.5 * reach {
             return Err(err(
                 "check.position",
                 format!(
@@ -241,7 +249,8 @@ impl CaptureProblem {
         Ok(Self {
             name,
             description: f.description.clone(),
-            table: CaptureTable { model, timing, delay: s.delay_steps, window: e.window, tolerance: e.tolerance },
+            table: CaptureTable::new(model, timing, s.delay_steps, e.window, e.tolerance)
+                .map_err(|x| err("intersection", x.to_string()))?,
             position: c.position,
             slice_speeds: c.slice_speeds,
             cell: c.cell,
@@ -278,27 +287,27 @@ impl CaptureSolution {
 pub fn solve(p: &CaptureProblem) -> CaptureSolution {
     let start = Instant::now();
     let t = &p.table;
-    let m = &t.model;
+    let m = t.model();
     let [lo, hi] = p.position;
     // With a delay, the slice holds the speeds: zero inputs in flight (clamped into the box).
-    let flight = [0.0f64.clamp(m.u_low, m.u_high); MAX_DELAY];
-    let flight = flight.get(..t.delay).unwrap_or(&[]);
-    let areas = Estimate::ALL.map(|e| slice_area(m, e, t.timing, p.slice_speeds, flight, lo, hi, p.cell));
+    let flight = [0.0f64.clamp(m.u_low(), m.u_high()); MAX_DELAY];
+    let flight = flight.get(..t.delay()).unwrap_or(&[]);
+    let areas = Estimate::ALL.map(|e| slice_area(m, e, t.timing(), p.slice_speeds, flight, lo, hi, p.cell));
     let mut rng = SplitMix64::for_stream(0x6361_7074, 0);
     let mut violations = 0;
-    let u = |r: &mut SplitMix64| m.u_low + (m.u_high - m.u_low) * r.next_f64();
+    let u = |r: &mut SplitMix64| m.u_low() + (m.u_high() - m.u_low()) * r.next_f64();
     for _ in 0..p.samples {
         let pos = |r: &mut SplitMix64| lo + (hi - lo) * r.next_f64();
-        let v = |r: &mut SplitMix64| m.vmin + (m.vmax - m.vmin) * r.next_f64();
+        let v = |r: &mut SplitMix64| m.vmin() + (m.vmax() - m.vmin()) * r.next_f64();
         let x = [pos(&mut rng), v(&mut rng), pos(&mut rng), v(&mut rng)];
         let mut flight = [0.0; MAX_DELAY];
-        for f in flight.iter_mut().take(t.delay) {
+        for f in flight.iter_mut().take(t.delay()) {
             *f = u(&mut rng);
         }
-        let flight = &flight[..t.delay];
+        let flight = &flight[..t.delay()];
         let c = |e, timing| m.in_capture_after(x, flight, e, timing);
-        let ab = c(Estimate::AB, t.timing);
-        let narrow = c(Estimate::A, t.timing) || c(Estimate::B, t.timing);
+        let ab = c(Estimate::AB, t.timing());
+        let narrow = c(Estimate::A, t.timing()) || c(Estimate::B, t.timing());
         let bad = (narrow && !ab) || (c(Estimate::AB, Timing::Sampled) && !c(Estimate::AB, Timing::Swept));
         violations += usize::from(bad);
     }
@@ -308,15 +317,15 @@ pub fn solve(p: &CaptureProblem) -> CaptureSolution {
 /// The table for a solved capture-set spec.
 pub fn table_builder(p: &CaptureProblem, s: &CaptureSolution) -> Result<TableBuilder, WriteError> {
     let t = &p.table;
-    let m = &t.model;
+    let m = t.model();
     let [lo, hi] = p.position;
     let mut axes = vec![
         Axis::bounded(lo, hi, 2),
-        Axis::bounded(m.vmin, m.vmax, 2),
+        Axis::bounded(m.vmin(), m.vmax(), 2),
         Axis::bounded(lo, hi, 2),
-        Axis::bounded(m.vmin, m.vmax, 2),
+        Axis::bounded(m.vmin(), m.vmax(), 2),
     ];
-    axes.extend((0..t.delay).map(|_| Axis::bounded(m.u_low, m.u_high, 2)));
+    axes.extend((0..t.delay()).map(|_| Axis::bounded(m.u_low(), m.u_high(), 2)));
     let [ra, rb] = s.reductions();
     let meta = Metadata {
         version: METADATA_VERSION,
@@ -326,10 +335,10 @@ pub fn table_builder(p: &CaptureProblem, s: &CaptureSolution) -> Result<TableBui
         spec_path: p.spec_path.as_ref().map(|q| q.display().to_string()),
         spec_toml: p.spec_text.clone(),
         settings: vec![
-            ("timing".into(), t.timing.name().into()),
-            ("delay_steps".into(), t.delay.to_string()),
-            ("estimator_window".into(), t.window.to_string()),
-            ("estimator_tolerance".into(), t.tolerance.to_string()),
+            ("timing".into(), t.timing().name().into()),
+            ("delay_steps".into(), t.delay().to_string()),
+            ("estimator_window".into(), t.window().to_string()),
+            ("estimator_tolerance".into(), t.tolerance().to_string()),
         ],
         status: SolveStatus::Converged,
         steps: 0,
@@ -338,8 +347,8 @@ pub fn table_builder(p: &CaptureProblem, s: &CaptureSolution) -> Result<TableBui
         notes: vec![format!(
             "capture sets are computed exactly from the state at query time ({} sets{}); \
              checked at {} random states: {} violations",
-            t.timing.name(),
-            if t.delay > 0 { format!(", {} inputs in flight", t.delay) } else { String::new() },
+            t.timing().name(),
+            if t.delay() > 0 { format!(", {} inputs in flight", t.delay()) } else { String::new() },
             s.checked,
             s.violations
         )],

@@ -161,14 +161,15 @@ const SCREEN_DELAY: usize = 3;
 fn start(cfg: &StudyConfig, rng: &mut SplitMix64) -> [f64; 4] {
     let m = &cfg.model;
     let mid = |b: [f64; 2]| 0.5 * (b[0] + b[1]);
-    let nominal = |v1: f64| ((cfg.nominal_speed - v1) / m.dt).clamp(m.u_low, m.u_high);
+    let nominal = |v1: f64| ((cfg.nominal_speed - v1) / m.dt()).clamp(m.u_low(), m.u_high());
+    let [bad1, bad2] = m.bad();
     loop {
-        let p2 = m.bad[1][0] - 1000.0 - 1500.0 * rng.next_f64();
-        let v2 = (350.0 + 550.0 * rng.next_f64()).clamp(m.vmin, m.vmax);
-        let v1 = cfg.nominal_speed.clamp(m.vmin, m.vmax);
-        let t2 = (mid(m.bad[1]) - p2) / v2;
-        let p1 = mid(m.bad[0]) - v1 * (t2 + 4.0 * rng.next_f64() - 2.0);
-        if p1 > m.bad[0][0] - 200.0 {
+        let p2 = bad2[0] - 1000.0 - 1500.0 * rng.next_f64();
+        let v2 = (350.0 + 550.0 * rng.next_f64()).clamp(m.vmin(), m.vmax());
+        let v1 = cfg.nominal_speed.clamp(m.vmin(), m.vmax());
+        let t2 = (mid(bad2) - p2) / v2;
+        let p1 = mid(bad1) - v1 * (t2 + 4.0 * rng.next_f64() - 2.0);
+        if p1 > bad1[0] - 200.0 {
             continue;
         }
         let x = [p1, v1, p2, v2];
@@ -193,15 +194,16 @@ fn inside_times(p: f64, v: f64, lo: f64, hi: f64, dt: f64) -> Option<(f64, f64)>
 /// two of the four lines cross.
 fn step_clearance(m: &Intersection, x: [f64; 4]) -> f64 {
     let [p1, v1, p2, v2] = x;
+    let [[lo1, hi1], [lo2, hi2]] = m.bad();
     // Lines a + b t.
-    let lines = [(m.bad[0][0] - p1, -v1), (p1 - m.bad[0][1], v1), (m.bad[1][0] - p2, -v2), (p2 - m.bad[1][1], v2)];
+    let lines = [(lo1 - p1, -v1), (p1 - hi1, v1), (lo2 - p2, -v2), (p2 - hi2, v2)];
     let f = |t: f64| lines.iter().map(|&(a, b)| a + b * t).fold(f64::NEG_INFINITY, f64::max);
-    let mut best = f(0.0).min(f(m.dt));
+    let mut best = f(0.0).min(f(m.dt()));
     for (i, &(a0, b0)) in lines.iter().enumerate() {
         for &(a1, b1) in &lines[i + 1..] {
             if b0 != b1 {
                 let t = (a1 - a0) / (b0 - b1);
-                if (0.0..=m.dt).contains(&t) {
+                if (0.0..=m.dt()).contains(&t) {
                     best = best.min(f(t));
                 }
             }
@@ -224,7 +226,7 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
     };
     let mut edge_hi = rng.next_f64() < 0.5;
     let constant = band[0] + (band[1] - band[0]) * rng.next_f64();
-    let nominal = |v1: f64| ((cfg.nominal_speed - v1) / m.dt).clamp(m.u_low, m.u_high);
+    let nominal = |v1: f64| ((cfg.nominal_speed - v1) / m.dt()).clamp(m.u_low(), m.u_high());
     let mut ov = Override::new(*m, cfg.timing, cfg.rule, cfg.delay, nominal(x0[1]))
         .map_err(|e| StudyError(format!("override: {e}")))?;
     let mut est = ModeEstimator::<WINDOW_POSITIONS>::new(cfg.tolerance);
@@ -233,8 +235,9 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
     let mut clearance = f64::INFINITY;
     let mut first_overlap = None;
     let mut samples = 0usize;
+    let [[lo1, hi1], [lo2, hi2]] = m.bad();
     // Until both are through (or 60 s): the estimator sees its window in every trial.
-    while (p1 <= m.bad[0][1] || p2 <= m.bad[1][1]) && samples < 600 {
+    while (p1 <= hi1 || p2 <= hi2) && samples < 600 {
         let x = [p1, v1, p2, v2];
         let e = est.push(m, p2);
         if ov.in_capture(x, e) {
@@ -269,8 +272,8 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
                 if edge_hi { band[1] } else { band[0] }
             }
             Driver::Adversarial | Driver::Mix => {
-                let t1 = (0.5 * (m.bad[0][0] + m.bad[0][1]) - p1) / v1;
-                let t2 = (0.5 * (m.bad[1][0] + m.bad[1][1]) - p2) / v2;
+                let t1 = (0.5 * (lo1 + hi1) - p1) / v1;
+                let t2 = (0.5 * (lo2 + hi2) - p2) / v2;
                 if t2 > t1 { band[1] } else { band[0] }
             }
         };
@@ -288,8 +291,7 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
         if m.is_bad(p1, p2) {
             sample_hit = true;
         }
-        if let (Some(a), Some(b)) =
-            (inside_times(p1, v1, m.bad[0][0], m.bad[0][1], m.dt), inside_times(p2, v2, m.bad[1][0], m.bad[1][1], m.dt))
+        if let (Some(a), Some(b)) = (inside_times(p1, v1, lo1, hi1, m.dt()), inside_times(p2, v2, lo2, hi2, m.dt()))
             && a.0.max(b.0) <= a.1.min(b.1)
         {
             if !collided {
@@ -338,12 +340,11 @@ pub fn run_study(cfg: &StudyConfig) -> Result<Report, StudyError> {
 
 fn check(cfg: &StudyConfig) -> Result<(), StudyError> {
     let m = &cfg.model;
-    m.validate().map_err(|e| StudyError(e.to_string()))?;
     if cfg.delay > crate::intersection::MAX_DELAY {
         return Err(StudyError(format!("delay {}: at most {}", cfg.delay, crate::intersection::MAX_DELAY)));
     }
-    if !(cfg.nominal_speed.is_finite() && (m.vmin..=m.vmax).contains(&cfg.nominal_speed)) {
-        return Err(StudyError(format!("nominal speed {} outside [{}, {}]", cfg.nominal_speed, m.vmin, m.vmax)));
+    if !(cfg.nominal_speed.is_finite() && (m.vmin()..=m.vmax()).contains(&cfg.nominal_speed)) {
+        return Err(StudyError(format!("nominal speed {} outside [{}, {}]", cfg.nominal_speed, m.vmin(), m.vmax())));
     }
     if !(cfg.tolerance.is_finite() && cfg.tolerance >= 0.0) {
         return Err(StudyError("estimator tolerance must be finite and >= 0".into()));

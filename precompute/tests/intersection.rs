@@ -3,12 +3,12 @@
 //! witness vehicle-2 sequence against every sampled vehicle-1 sequence for a state called
 //! inside, hand cases, and bad parameters.
 
-use reachtab_precompute::intersection::{Estimate, Intersection, Timing};
+use reachtab_precompute::intersection::{Estimate, Intersection, IntersectionParams, Timing};
 use reachtab_precompute::rng::SplitMix64;
 
 fn random_state(rng: &mut SplitMix64, m: &Intersection) -> [f64; 4] {
     let p = |r: &mut SplitMix64| -2000.0 + 2600.0 * r.next_f64();
-    let v = |r: &mut SplitMix64| m.vmin + (m.vmax - m.vmin) * r.next_f64();
+    let v = |r: &mut SplitMix64| m.vmin() + (m.vmax() - m.vmin()) * r.next_f64();
     [p(rng), v(rng), p(rng), v(rng)]
 }
 
@@ -24,7 +24,7 @@ fn narrower_estimates_give_nested_capture_sets() {
         let b = m.in_capture(x, Estimate::B);
         assert!(!a || ab, "C(A) not inside C(AB) at {x:?}");
         assert!(!b || ab, "C(B) not inside C(AB) at {x:?}");
-        for u in [m.u_low, m.u_high] {
+        for u in [m.u_low(), m.u_high()] {
             assert!(!m.in_pre(x, u, Estimate::A) || m.in_pre(x, u, Estimate::AB), "Pre_u(A) at {x:?}");
         }
         inside_ab += usize::from(ab);
@@ -65,7 +65,7 @@ fn outside_the_capture_set_a_constant_input_avoids_every_sampled_driver() {
             if m.in_capture(x, e) {
                 continue;
             }
-            let u = if !m.in_pre(x, m.u_low, e) { m.u_low } else { m.u_high };
+            let u = if !m.in_pre(x, m.u_low(), e) { m.u_low() } else { m.u_high() };
             let [lo, hi] = m.band(e);
             // Drivers: both band edges held, switching between them at random times, and
             // uniform draws every sample.
@@ -111,13 +111,13 @@ fn inside_the_capture_set_every_sampled_input_sequence_is_caught() {
         let [lo, hi] = m.band(e);
         for trial in 0..30 {
             // Vehicle 1: constant, bang-bang with random switches, or uniform per sample.
-            let c = m.u_low + (m.u_high - m.u_low) * rng.next_f64();
+            let c = m.u_low() + (m.u_high() - m.u_low()) * rng.next_f64();
             let seq: Vec<f64> = (0..=STEPS)
                 .map(|_| match trial % 3 {
                     0 => c,
-                    1 if rng.next_f64() < 0.5 => m.u_low,
-                    1 => m.u_high,
-                    _ => m.u_low + (m.u_high - m.u_low) * rng.next_f64(),
+                    1 if rng.next_f64() < 0.5 => m.u_low(),
+                    1 => m.u_high(),
+                    _ => m.u_low() + (m.u_high() - m.u_low()) * rng.next_f64(),
                 })
                 .collect();
             // Vehicle 1's samples in its bad interval, then a witness for vehicle 2: a constant
@@ -127,7 +127,7 @@ fn inside_the_capture_set_every_sampled_input_sequence_is_caught() {
             let (mut p1, mut v1) = (x[0], x[1]);
             let mut found = false;
             for k in 0..=STEPS {
-                if m.bad[0][0] <= p1 && p1 <= m.bad[0][1] {
+                if m.bad()[0][0] <= p1 && p1 <= m.bad()[0][1] {
                     let at = |a: f64| {
                         let (mut p, mut v) = (x[2], x[3]);
                         for _ in 0..k {
@@ -135,7 +135,7 @@ fn inside_the_capture_set_every_sampled_input_sequence_is_caught() {
                         }
                         p
                     };
-                    let target = 0.5 * (m.bad[1][0] + m.bad[1][1]);
+                    let target = 0.5 * (m.bad()[1][0] + m.bad()[1][1]);
                     let (mut a0, mut a1) = (lo, hi);
                     for _ in 0..60 {
                         let mid = 0.5 * (a0 + a1);
@@ -183,16 +183,17 @@ fn hand_cases() {
 #[test]
 fn bad_parameters_and_names_are_refused() {
     let ok = Intersection::paper();
-    assert_eq!(ok.validate(), Ok(()));
+    assert_eq!(Intersection::new(ok.params()), Ok(ok));
     assert_eq!(ok.band(Estimate::A), [350.5 - 3.0 * 139.6, 350.5 + 3.0 * 139.6]);
     assert_eq!(ok.band(Estimate::AB), [-282.7 - 3.0 * 106.6, 350.5 + 3.0 * 139.6]);
-    let e = Intersection { u_low: 400.0, ..ok }.validate().unwrap_err().to_string();
+    let p = ok.params();
+    let e = Intersection::new(IntersectionParams { u_low: 400.0, ..p }).unwrap_err().to_string();
     assert!(e.contains("u_low"), "{e}");
-    let e = Intersection { vmin: 1100.0, ..ok }.validate().unwrap_err().to_string();
+    let e = Intersection::new(IntersectionParams { vmin: 1100.0, ..p }).unwrap_err().to_string();
     assert!(e.contains("vmin"), "{e}");
-    let e = Intersection { dt: 0.0, ..ok }.validate().unwrap_err().to_string();
+    let e = Intersection::new(IntersectionParams { dt: 0.0, ..p }).unwrap_err().to_string();
     assert!(e.contains("dt"), "{e}");
-    let e = Intersection { d_bar: f64::NAN, ..ok }.validate().unwrap_err().to_string();
+    let e = Intersection::new(IntersectionParams { d_bar: f64::NAN, ..p }).unwrap_err().to_string();
     assert!(e.contains("finite"), "{e}");
     assert_eq!(Estimate::from_name("ab"), Some(Estimate::AB));
     assert_eq!(Estimate::from_name("C"), None);
@@ -209,7 +210,7 @@ fn the_estimator_never_rules_out_the_true_mode_and_narrows_when_it_can() {
         let [lo, hi] = m.band(mode);
         let c = lo + (hi - lo) * rng.next_f64();
         let mut edge = rng.next_f64() < 0.5;
-        let (mut p, mut v) = (-1500.0, m.vmin + (m.vmax - m.vmin) * rng.next_f64());
+        let (mut p, mut v) = (-1500.0, m.vmin() + (m.vmax() - m.vmin()) * rng.next_f64());
         let mut est = ModeEstimator::<22>::new(1e-6);
         for _ in 0..60 {
             let e = est.push(&m, p);
@@ -286,7 +287,7 @@ fn the_estimator_keeps_band_edges_and_flags_impossible_drivers() {
         for e in Estimate::ALL {
             assert!(m.in_capture(x, e), "{x:?}");
             for t in [Timing::Sampled, Timing::Swept] {
-                assert!(m.in_pre_after(x, &[], m.u_low, e, t) && m.in_pre_after(x, &[], m.u_high, e, t), "{x:?}");
+                assert!(m.in_pre_after(x, &[], m.u_low(), e, t) && m.in_pre_after(x, &[], m.u_high(), e, t), "{x:?}");
             }
         }
     }
@@ -305,10 +306,10 @@ fn the_estimator_keeps_band_edges_and_flags_impossible_drivers() {
 /// within the step.
 fn overlaps(m: &Intersection, x: [f64; 4], u: &dyn Fn(usize) -> f64, a2: &dyn Fn(usize) -> f64, steps: usize) -> bool {
     let (mut p1, mut v1, mut p2, mut v2) = (x[0], x[1], x[2], x[3]);
-    let times = |p: f64, v: f64, b: [f64; 2]| (((b[0] - p) / v).max(0.0), ((b[1] - p) / v).min(m.dt));
+    let times = |p: f64, v: f64, b: [f64; 2]| (((b[0] - p) / v).max(0.0), ((b[1] - p) / v).min(m.dt()));
     for k in 0..=steps {
-        let (a0, a1) = times(p1, v1, m.bad[0]);
-        let (b0, b1) = times(p2, v2, m.bad[1]);
+        let (a0, a1) = times(p1, v1, m.bad()[0]);
+        let (b0, b1) = times(p2, v2, m.bad()[1]);
         if a0 <= a1 && b0 <= b1 && a0.max(b0) <= a1.min(b1) {
             return true;
         }
@@ -327,9 +328,9 @@ fn outside_a_swept_set_with_inputs_in_flight_no_driver_overlaps_in_continuous_ti
     for _ in 0..3000 {
         let x = random_state(&mut rng, &m);
         let delay = (rng.next_f64() * 4.0) as usize;
-        let flight: Vec<f64> = (0..delay).map(|_| m.u_low + (m.u_high - m.u_low) * rng.next_f64()).collect();
+        let flight: Vec<f64> = (0..delay).map(|_| m.u_low() + (m.u_high() - m.u_low()) * rng.next_f64()).collect();
         let e = Estimate::ALL[checked % 3];
-        let free = [m.u_low, m.u_high].into_iter().find(|&u| !m.in_pre_after(x, &flight, u, e, Timing::Swept));
+        let free = [m.u_low(), m.u_high()].into_iter().find(|&u| !m.in_pre_after(x, &flight, u, e, Timing::Swept));
         let Some(u) = free else { continue };
         // Swept contains sampled: outside swept means outside sampled.
         assert!(!m.in_pre_after(x, &flight, u, e, Timing::Sampled), "{x:?}");
@@ -360,7 +361,7 @@ fn outside_a_swept_set_with_inputs_in_flight_no_driver_overlaps_in_continuous_ti
         checked += 1;
         // And the sampled set misses overlaps: count states outside it that a driver holding
         // a band edge catches between samples.
-        for u in [m.u_low, m.u_high] {
+        for u in [m.u_low(), m.u_high()] {
             if !m.in_pre_after(x, &flight, u, e, Timing::Sampled) && m.in_pre_after(x, &flight, u, e, Timing::Swept) {
                 let input = |k: usize| flight.get(k).copied().unwrap_or(u);
                 if overlaps(&m, x, &input, &|_| lo, STEPS) || overlaps(&m, x, &input, &|_| hi, STEPS) {
@@ -384,9 +385,9 @@ fn one_step_on_the_remaining_sequence_stays_outside() {
     for i in 0..20_000 {
         let x = random_state(&mut rng, &m);
         let delay = i % 4;
-        let flight: Vec<f64> = (0..delay).map(|_| m.u_low + (m.u_high - m.u_low) * rng.next_f64()).collect();
+        let flight: Vec<f64> = (0..delay).map(|_| m.u_low() + (m.u_high() - m.u_low()) * rng.next_f64()).collect();
         for timing in [Timing::Sampled, Timing::Swept] {
-            for u in [m.u_low, m.u_high] {
+            for u in [m.u_low(), m.u_high()] {
                 if m.in_pre_after(x, &flight, u, Estimate::AB, timing) {
                     continue;
                 }

@@ -12,7 +12,7 @@
 //! conservative the paper's sets are against feedback.
 
 use reachtab_precompute::Problem;
-use reachtab_precompute::intersection::{Estimate, Intersection, Timing};
+use reachtab_precompute::intersection::{Estimate, Intersection, IntersectionParams, Timing};
 use reachtab_precompute::solver::{self, Control, Silent};
 use reachtab_runtime::Role;
 use reachtab_runtime::models::{Bounds, ControlAffine};
@@ -120,14 +120,14 @@ mode = "brt"
     p.control_role = Role::Maximize;
     p.disturbance_role = Role::Minimize;
     let paper = Intersection::paper();
-    let fine = Intersection { dt: 0.01, ..paper };
+    let fine = Intersection::new(IntersectionParams { dt: 0.01, ..paper.params() }).unwrap();
     let mut all = Vec::new();
     for e in [Estimate::A, Estimate::B] {
         let band = paper.band(e);
         let model = Pair {
-            vmin: paper.vmin as f32,
-            vmax: paper.vmax as f32,
-            u: [paper.u_low as f32, paper.u_high as f32],
+            vmin: paper.vmin() as f32,
+            vmax: paper.vmax() as f32,
+            u: [paper.u_low() as f32, paper.u_high() as f32],
             a: [band[0] as f32, band[1] as f32],
         };
         let mut silent = Silent;
@@ -162,8 +162,8 @@ mode = "brt"
                             y[k] += h[k] * ((code % 3) as f64 - 1.0);
                             code /= 3;
                         }
-                        y[1] = y[1].clamp(paper.vmin, paper.vmax);
-                        y[3] = y[3].clamp(paper.vmin, paper.vmax);
+                        y[1] = y[1].clamp(paper.vmin(), paper.vmax());
+                        y[3] = y[3].clamp(paper.vmin(), paper.vmax());
                         if fine.in_capture_after(y, &[], e, Timing::Swept) != exact {
                             flips = true;
                             break;

@@ -336,7 +336,7 @@ fn capture_set_membership_and_the_mode_estimator_allocate_nothing() {
 fn the_capture_override_and_table_view_allocate_nothing() {
     use reachtab_runtime::capture::{CaptureTable, Estimate, Intersection, Override, Rule, Timing};
     let m = Intersection::paper();
-    let c = CaptureTable { model: m, timing: Timing::Swept, delay: 3, window: 20, tolerance: 1e-6 };
+    let c = CaptureTable::new(m, Timing::Swept, 3, 20, 1e-6).unwrap();
     let table_bytes = {
         let axes = [reachtab_tables::Axis::bounded(-3000.0, 500.0, 2); 7];
         let b =
