@@ -52,7 +52,8 @@ enum Outside {
     Conservative,
 }
 
-/// One answer. Non-finite numbers (the conservative value outside the grid) are JSON null.
+/// One answer. Every number in it is finite (the runtime answers nothing else), so no JSON
+/// number field is ever null.
 #[derive(Serialize)]
 struct Answer<'a> {
     state: &'a [f32],
@@ -120,7 +121,12 @@ fn parse_state(line: &str) -> Result<Vec<f32>, String> {
     line.split(',')
         .map(|t| t.trim())
         .enumerate()
-        .map(|(i, t)| t.parse::<f32>().map_err(|_| format!("coordinate {i} `{t}` is not a number")))
+        .map(|(i, t)| match t.parse::<f32>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            // `1e39` parses as inf in f32: say so rather than let it pass as a number.
+            Ok(_) => Err(format!("coordinate {i} `{t}` is not finite in f32 (NaN, inf, or beyond 3.4e38)")),
+            Err(_) => Err(format!("coordinate {i} `{t}` is not a number")),
+        })
         .collect()
 }
 

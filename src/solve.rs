@@ -141,6 +141,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     }
     match reachtab_precompute::write_table(&problem, &solution, &out) {
         Ok(()) => {}
+        // A diverged solve: exit 1, nothing at the output path, and the last checkpoint (if
+        // one was written before the value went bad) kept for diagnosis.
+        Err(reachtab_precompute::TableError::NonFinite(bad)) => {
+            eprintln!("error: {} not written: {bad}", out.display());
+            if ckpt.exists() {
+                eprintln!("the last checkpoint before it is kept: {}", ckpt.display());
+            }
+            return Ok(Outcome::Shortfall);
+        }
         // A tracking solve whose value gives no bound: a numerical shortfall (exit 1), and
         // nothing is written.
         Err(reachtab_precompute::TableError::Bound(e)) => {

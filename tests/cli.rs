@@ -163,13 +163,14 @@ fn bulk_query_answers_in_input_order_and_flags_bad_lines() {
     assert!(lines[2]["error"].as_str().unwrap().contains("1 coordinates, the table has 2 axes"));
     assert!((lines[3]["value"].as_f64().unwrap() - 1.0).abs() < 1e-5, "symmetric state");
     assert!(lines[4]["error"].as_str().unwrap().contains("not finite"));
-    // Conservative policy answers outside the grid instead (reach table: +inf, JSON null).
+    // Conservative policy answers outside the grid instead (reach table: f32::MAX, "cannot
+    // reach"; a number, never null).
     let o = run(&["query", table.to_str().unwrap(), "--state", "3,0", "--outside", "conservative", "--format", "json"]);
     assert!(o.status.success());
     let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
     assert_eq!(
-        (v["value"].is_null(), v["in_domain"].as_bool(), v["inside"].as_bool()),
-        (true, Some(false), Some(false))
+        (v["value"].as_f64().map(|x| x as f32), v["in_domain"].as_bool(), v["inside"].as_bool()),
+        (Some(f32::MAX), Some(false), Some(false))
     );
     // States from stdin.
     let mut child = Command::new(BIN)
@@ -232,6 +233,84 @@ fn a_flipped_byte_is_exit_2_naming_the_checksum() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("checksum mismatch"));
     no_panic(&o);
+}
+
+/// Sets the f64 at `off` and seals the checksum again, as a careless writer would leave it.
+fn patch_sealed(path: &Path, edit: impl FnOnce(&mut Vec<u8>)) {
+    let mut bytes = std::fs::read(path).unwrap();
+    edit(&mut bytes);
+    let c = reachtab_tables::checksum(&bytes);
+    bytes[24..28].copy_from_slice(&c.to_le_bytes());
+    std::fs::write(path, &bytes).unwrap();
+}
+
+#[test]
+fn a_sealed_table_with_a_nan_or_bounds_beyond_f32_is_exit_2_naming_the_problem() {
+    let dir = Dir::new("nan");
+    let table = solved(&dir);
+    let good = std::fs::read(&table).unwrap();
+    let off = u64::from_le_bytes(good[1664 + 8..1664 + 16].try_into().unwrap()) as usize;
+    // One NaN in the value section (element 17), checksum fixed up.
+    patch_sealed(&table, |b| b[off + 4 * 17..off + 4 * 18].copy_from_slice(&f32::NAN.to_le_bytes()));
+    for args in [vec!["inspect"], vec!["inspect", "--format", "json"], vec!["query", "--state", "0,0"]] {
+        let mut a = args.clone();
+        a.insert(1, table.to_str().unwrap());
+        let o = run(&a);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        no_panic(&o);
+        assert!(stderr(&o).contains("element 17 is NaN or infinite"), "{args:?}: {}", stderr(&o));
+    }
+    // Axis bounds of +-1e300: finite in f64, not in f32.
+    std::fs::write(&table, &good).unwrap();
+    patch_sealed(&table, |b| {
+        b[128..136].copy_from_slice(&(-1e300f64).to_le_bytes());
+        b[136..144].copy_from_slice(&1e300f64.to_le_bytes());
+    });
+    for cmd in ["inspect", "query"] {
+        let o = run(&[cmd, table.to_str().unwrap(), "--state", "0,0"][..if cmd == "inspect" { 2 } else { 4 }]);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {}", stderr(&o));
+        assert!(stderr(&o).contains("axis 0: a bound is not a finite, positive f32"), "{cmd}: {}", stderr(&o));
+    }
+    // A spacing below f32's smallest normal number.
+    std::fs::write(&table, &good).unwrap();
+    patch_sealed(&table, |b| {
+        b[128..136].copy_from_slice(&0f64.to_le_bytes());
+        b[136..144].copy_from_slice(&1e-37f64.to_le_bytes());
+    });
+    let o = run(&["query", table.to_str().unwrap(), "--state", "0,0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("axis 0: the spacing"), "{}", stderr(&o));
+}
+
+#[test]
+fn huge_angles_answer_finitely_and_non_finite_states_are_exit_2() {
+    let dir = Dir::new("angles");
+    let spec = dir.path("a.toml");
+    std::fs::write(&spec, air3d_spec([31, 25, 24], 0.3, "")).unwrap();
+    let table = dir.path("a.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", table.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = table.to_str().unwrap();
+    let query = |state: &str| {
+        let o = run(&["query", t, "--state", state, "--format", "json"]);
+        no_panic(&o);
+        let v: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap_or(serde_json::Value::Null);
+        (o.status.code(), v)
+    };
+    // The heading 1e38 is read at its remainder modulo 2 pi, computed exactly: the answer is
+    // that of the reduced angle.
+    let reduced = (1e38f32 as f64).rem_euclid(std::f64::consts::TAU);
+    let (code, big) = query("6,0,1e38");
+    let (_, small) = query(&format!("6,0,{reduced}"));
+    assert_eq!(code, Some(0), "{big}");
+    let (a, b) = (big["value"].as_f64().expect("a number, not null"), small["value"].as_f64().unwrap());
+    assert!((a - b).abs() < 1e-4, "V at 1e38 {a}, at its remainder {reduced}: {b}");
+    for (state, what) in [("6,0,NaN", "not finite"), ("6,inf,0", "not finite"), ("6,0,1e39", "beyond 3.4e38")] {
+        let (code, v) = query(state);
+        assert_eq!(code, Some(2), "{state}: {v}");
+        assert!(v["error"].as_str().unwrap().contains(what), "{state}: {v}");
+        assert!(v.get("value").is_none(), "{state}: no value is printed for it: {v}");
+    }
 }
 
 #[test]

@@ -22,6 +22,17 @@ pub enum CheckpointError {
     /// It was written for a different spec.
     #[error("checkpoint {0} was written for a different spec (text differs); delete it or solve without --resume")]
     OtherSpec(PathBuf),
+    /// It was written by another solver version, whose steps may differ: resuming would mix
+    /// two solvers in one table.
+    #[error("checkpoint {path} was written by {found}, this is {expected}; delete it or solve without --resume")]
+    OtherSolver {
+        /// The file.
+        path: PathBuf,
+        /// The solver that wrote it.
+        found: String,
+        /// This solver.
+        expected: &'static str,
+    },
     /// A section or scalar the state needs is missing or malformed.
     #[error("checkpoint {path} is incomplete: {what}")]
     Incomplete {
@@ -67,6 +78,13 @@ pub fn read(problem: &Problem, path: &Path) -> Result<SolveState, CheckpointErro
     let incomplete = |what| CheckpointError::Incomplete { path: path.to_path_buf(), what };
     let meta =
         Metadata::decode(t.metadata_bytes().ok_or(incomplete("metadata"))?).map_err(|_| incomplete("metadata"))?;
+    if meta.solver != crate::SOLVER {
+        return Err(CheckpointError::OtherSolver {
+            path: path.to_path_buf(),
+            found: meta.solver,
+            expected: crate::SOLVER,
+        });
+    }
     if meta.spec_toml != problem.spec_text || t.axes() != problem.grid.axes() {
         return Err(CheckpointError::OtherSpec(path.to_path_buf()));
     }

@@ -207,12 +207,56 @@ pub enum TableError {
     /// A tracking problem whose value gives no bound (nothing is written).
     #[error(transparent)]
     Bound(#[from] tracking::BoundError),
+    /// The value is not finite somewhere (a diverged solve): no table is made of it.
+    #[error("{0}")]
+    NonFinite(NonFinite),
+}
+
+/// Where a solution's value is first not finite (lowest node index), and when the solve saw it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NonFinite {
+    /// Row-major node index.
+    pub node: usize,
+    /// The node's coordinates.
+    pub coords: Vec<f64>,
+    /// Its value (NaN or infinite).
+    pub value: f32,
+    /// Backward time τ at which the solve stopped (s).
+    pub tau: f64,
+    /// Steps taken.
+    pub steps: u64,
+}
+
+impl std::fmt::Display for NonFinite {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let at: Vec<String> = self.coords.iter().map(|c| format!("{c:.6}")).collect();
+        write!(
+            f,
+            "the value diverged: V = {} at node {} (x = ({})) at t = -{} after {} steps",
+            self.value,
+            self.node,
+            at.join(", "),
+            self.tau,
+            self.steps
+        )
+    }
+}
+
+/// The first node whose value is NaN or infinite, if any (one pass over the value).
+pub fn first_non_finite(problem: &Problem, state: &SolveState) -> Option<NonFinite> {
+    let node = state.value.iter().position(|v| !v.is_finite())?;
+    let mut coords = vec![0.0; problem.grid.ndim()];
+    problem.grid.coords(node, &mut coords);
+    Some(NonFinite { node, coords, value: state.value[node], tau: state.tau, steps: state.steps })
 }
 
 /// Assembles the table for a solution (not yet written). A tracking problem becomes a
 /// tracking-error-bound table with its [`tracking::Bound`] as scalars, or an error if its value
 /// gives no bound.
 pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuilder, TableError> {
+    if let Some(bad) = first_non_finite(problem, &solution.state) {
+        return Err(TableError::NonFinite(bad));
+    }
     let mut meta =
         metadata(problem, solution.status, solution.state.steps, solution.wall_time_s, solution.info.threads);
     let bound = match &problem.tracking {

@@ -543,6 +543,20 @@ fn an_interrupted_and_resumed_solve_equals_an_uninterrupted_one() {
     // A checkpoint of another spec is refused.
     let other = problem(&air3d_spec([27, 21, 20], 0.9, ""));
     assert!(matches!(checkpoint::read(&other, &ckpt), Err(checkpoint::CheckpointError::OtherSpec(_))));
+
+    // So is one written by another solver version (the metadata's solver string patched, the
+    // checksum sealed again), naming both versions.
+    let mut bytes = std::fs::read(&ckpt).unwrap();
+    let name = reachtab_precompute::SOLVER.as_bytes();
+    let at = bytes.windows(name.len()).position(|w| w == name).expect("the solver is named in the metadata");
+    let last = at + name.len() - 1;
+    bytes[last] = if bytes[last] == b'9' { b'8' } else { b'9' };
+    let c = reachtab_tables::checksum(&bytes);
+    bytes[reachtab_tables::OFF_CHECKSUM..reachtab_tables::OFF_CHECKSUM + 4].copy_from_slice(&c.to_le_bytes());
+    std::fs::write(&ckpt, &bytes).unwrap();
+    let err = checkpoint::read(&p, &ckpt).unwrap_err();
+    assert!(matches!(err, checkpoint::CheckpointError::OtherSolver { .. }), "{err}");
+    assert!(err.to_string().contains(reachtab_precompute::SOLVER), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -558,6 +572,31 @@ fn a_non_finite_value_is_reported_as_divergence() {
     };
     assert_eq!(out.ending, solver::Ending::Diverged);
     assert_eq!(out.state.steps, 1, "stops at the first step that sees it");
+
+    // No table is made of it: the error names the first bad node, its coordinates and time.
+    let mut state = solver::initial_state(&p);
+    state.value[5000] = f32::NAN;
+    let mut silent = Silent;
+    let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
+    let sol = reachtab_precompute::solve_with(&p, &SolveOptions::default(), Some(state), &mut control).unwrap();
+    assert_eq!(sol.status, reachtab_precompute::SolveStatus::Diverged);
+    let bad = reachtab_precompute::first_non_finite(&p, &sol.state).expect("a non-finite node");
+    let first = sol.state.value.iter().position(|v| !v.is_finite()).unwrap();
+    assert_eq!(bad.node, first);
+    assert!(first <= 5000, "the NaN spreads only to its stencil: first bad node {first}");
+    let mut x = vec![0.0; 3];
+    p.grid.coords(first, &mut x);
+    assert_eq!(bad.coords, x);
+    assert_eq!((bad.tau, bad.steps), (sol.state.tau, 1));
+    let path = std::env::temp_dir().join(format!("reachtab-diverged-{}.rtab", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    let err = reachtab_precompute::write_table(&p, &sol, &path).unwrap_err();
+    // (NaN != NaN, so compare where, not the value.)
+    let same = |b: &reachtab_precompute::NonFinite| (b.node, &b.coords, b.tau) == (bad.node, &bad.coords, bad.tau);
+    assert!(matches!(err, reachtab_precompute::TableError::NonFinite(ref b) if same(b) && b.value.is_nan()), "{err}");
+    let msg = err.to_string();
+    assert!(msg.contains(&format!("node {first}")) && msg.contains("after 1 steps"), "{msg}");
+    assert!(!path.exists(), "nothing is written for a diverged solve");
 }
 
 #[test]
