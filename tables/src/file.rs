@@ -68,6 +68,13 @@ pub struct TableFile {
 
 impl TableFile {
     /// Maps `path` and validates it (checksum included).
+    ///
+    /// A map reads the file's pages on demand, so if another process truncates the file in
+    /// place while it is mapped, a later read of a page past the new end raises `SIGBUS` and
+    /// ends the process: validation cannot guard bytes that disappear after it. reachtab's
+    /// writer never does that (it renames a new file over the old one, which leaves a mapped
+    /// inode whole). Where other programs may rewrite a table in place, use
+    /// [`TableFile::read`], which copies the file into an aligned buffer once.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, OpenError> {
         Self::open_with(path, ReadOptions::default())
     }
@@ -95,7 +102,8 @@ impl TableFile {
         Self::validate(storage, path, options)
     }
 
-    /// Reads `path` into an aligned buffer (no map) and validates it.
+    /// Reads `path` into an aligned buffer (no map) and validates it: one copy, and nothing a
+    /// later change to the file can do to the bytes held.
     pub fn read(path: impl AsRef<Path>) -> Result<Self, OpenError> {
         let path = path.as_ref();
         let io_err = |source| OpenError::Io { path: path.to_path_buf(), source };

@@ -45,4 +45,4 @@ pub use file::{OpenError, TableFile};
 #[cfg(feature = "std")]
 pub use metadata::{MAX_METADATA_LEN, METADATA_VERSION, Metadata, MetadataError, SolveStatus};
 #[cfg(feature = "std")]
-pub use writer::{TableBuilder, WriteError, write_atomic};
+pub use writer::{TableBuilder, WriteError, stale_temporaries, write_atomic};

@@ -10,6 +10,7 @@ use std::fs::{self, File};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::string::String;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::vec::Vec;
 
 /// Why a table could not be built or written.
@@ -235,18 +236,20 @@ impl TableBuilder {
 /// crash leaves either the old file or the complete new one under the real name, and a reader
 /// that has the old file mapped keeps seeing the old bytes (rename replaces the directory
 /// entry, not the mapped inode).
+///
+/// The temporary file is `.<name>.tmp-<pid>-<n>`, `n` counting this process's writes, so two
+/// threads or processes writing the same path never share one (the last rename wins, and each
+/// rename installs a complete table). A writer that was killed leaves its temporary behind;
+/// after a successful write, those of `path` whose process is gone are removed (see
+/// [`stale_temporaries`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path.file_name().ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "path has no file name"))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(std::format!(".tmp-{}", std::process::id()));
+    static WRITES: AtomicU64 = AtomicU64::new(0);
+    let (dir, name) = dir_and_name(path)?;
+    let mut tmp_name = temp_prefix(name);
+    tmp_name.push(std::format!("{}-{}", std::process::id(), WRITES.fetch_add(1, Ordering::Relaxed)));
     let tmp = dir.join(tmp_name);
     let result = (|| {
-        let mut f = File::create(&tmp)?;
+        let mut f = File::create_new(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
         drop(f);
@@ -258,6 +261,51 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     })();
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
+    } else {
+        for stale in stale_temporaries(path) {
+            let _ = fs::remove_file(stale);
+        }
     }
     result
+}
+
+/// Temporary files of [`write_atomic`] for `path` left by writers that are no longer running
+/// (killed mid-write): `.<name>.tmp-<pid>-<n>` whose process does not exist. Where processes
+/// cannot be looked up (no `/proc`), none are reported.
+pub fn stale_temporaries(path: &Path) -> Vec<PathBuf> {
+    let Ok((dir, name)) = dir_and_name(path) else { return Vec::new() };
+    let prefix = temp_prefix(name);
+    let Some(prefix) = prefix.to_str() else { return Vec::new() };
+    let proc_fs = Path::new("/proc/self").exists();
+    let Ok(entries) = fs::read_dir(&dir) else { return Vec::new() };
+    let mut out = Vec::new();
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(prefix)) else { continue };
+        let Some((pid, n)) = rest.split_once('-') else { continue };
+        if pid.parse::<u32>().is_err() || n.parse::<u64>().is_err() {
+            continue;
+        }
+        if proc_fs && !Path::new("/proc").join(pid).exists() {
+            out.push(dir.join(&file));
+        }
+    }
+    out.sort();
+    out
+}
+
+fn dir_and_name(path: &Path) -> io::Result<(PathBuf, &std::ffi::OsStr)> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path.file_name().ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "path has no file name"))?;
+    Ok((dir, name))
+}
+
+fn temp_prefix(name: &std::ffi::OsStr) -> std::ffi::OsString {
+    let mut p = std::ffi::OsString::from(".");
+    p.push(name);
+    p.push(".tmp-");
+    p
 }

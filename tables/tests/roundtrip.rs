@@ -143,6 +143,48 @@ fn atomic_write_replaces_the_file_and_leaves_an_open_map_intact() {
 }
 
 #[test]
+fn writers_of_one_path_never_share_a_temporary_and_dead_writers_leftovers_are_removed() {
+    let dir = std::env::temp_dir().join(format!("reachtab-writers-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("t.rtab");
+    // What a killed writer leaves: a temporary of a process that does not exist (pids are
+    // below 2^22 on Linux), and one of this live process, which must stay.
+    let dead = dir.join(".t.rtab.tmp-4294967295-0");
+    let alive = dir.join(format!(".t.rtab.tmp-{}-999999", std::process::id()));
+    let other = dir.join(".u.rtab.tmp-4294967295-0");
+    for f in [&dead, &alive, &other] {
+        std::fs::write(f, b"partial").unwrap();
+    }
+    assert_eq!(stale_temporaries(&path), vec![dead.clone()]);
+    // Eight threads write the same path 20 times each, each its own table.
+    std::thread::scope(|s| {
+        for k in 0..8u8 {
+            let path = &path;
+            s.spawn(move || {
+                for i in 0..20u8 {
+                    let v = f32::from(k * 20 + i);
+                    TableBuilder::new(TableKind::ValueFunction, &[Axis::bounded(0.0, 1.0, 4)])
+                        .section_f32(SectionKind::Value, &[4], &[v; 4])
+                        .write(path)
+                        .unwrap();
+                }
+            });
+        }
+    });
+    // The file is one complete table of one writer.
+    let t = TableFile::open(&path).unwrap();
+    let v = t.table().section(SectionKind::Value).unwrap().as_f32().unwrap().to_vec();
+    assert!(v.iter().all(|x| *x == v[0]) && v[0] < 160.0, "{v:?}");
+    assert!(!dead.exists(), "the dead writer's temporary is removed");
+    assert!(alive.exists() && other.exists(), "a live writer's and another file's temporaries stay");
+    let mut left: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    left.sort();
+    assert_eq!(left.len(), 3, "no temporary of the 160 writes is left: {left:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn opening_errors_name_the_file() {
     let missing = std::env::temp_dir().join("reachtab-definitely-missing.rtab");
     let e = TableFile::open(&missing).err().unwrap();
