@@ -289,14 +289,18 @@ fn fastrack_car(a: &FtArgs, table: &reachtab_runtime::Table<'_>) -> anyhow::Resu
             println!("  {wall:.2} s");
         }
     }
-    // A run may exceed the value it started at by the grid's error: up to 1.5 position cells
-    // (the shipped table's worst case: 1.2 cells, docs/fastrack.md).
-    let ax = table.axes()[0];
-    let cell = (ax.hi - ax.lo) / (ax.n - 1) as f64;
-    // The limits hold to within V / ENVELOPE_WEIGHT (the starts have V <= teb + margin).
-    let slack = r.max_start_value / table.scalar("envelope_weight").unwrap_or(10.0);
+    // A run may exceed the value it started at by the grid's error, MAX_EXCESS_CELLS position
+    // cells (the allowance of the shipped tables' tests).
+    let cell = table.axes()[0].spacing();
+    let max_excess = reachtab_precompute::car_study::MAX_EXCESS_CELLS * cell;
+    // The limits hold to within V / envelope_weight (the starts have V <= teb + margin).
+    let weight = table
+        .scalar("envelope_weight")
+        .filter(|w| *w > 0.0)
+        .with_context(|| format!("{}: a 5D car table records a positive `envelope_weight`", a.table.display()))?;
+    let slack = r.max_start_value / weight;
     let limits = r.max_speed_excess <= slack && r.max_turn_excess <= slack;
-    Ok(if r.left_grid == 0 && r.max_excess <= 1.5 * cell && limits { Outcome::Success } else { Outcome::Shortfall })
+    Ok(if r.left_grid == 0 && r.max_excess <= max_excess && limits { Outcome::Success } else { Outcome::Shortfall })
 }
 
 /// The 5D car planning through random worlds behind a Dubins planner.

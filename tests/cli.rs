@@ -371,27 +371,26 @@ fn ctrl_c_leaves_a_checkpoint_and_resume_gives_the_same_table() {
     assert!(o.status.success(), "{}", stderr(&o));
 
     let out = dir.path("cut.rtab");
-    let child = Command::new(BIN)
-        .args(["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap()])
+    let ckpt = dir.path("cut.rtab.ckpt");
+    // The same spec with a checkpoint every 20 ms: its first checkpoint says the solve is under
+    // way, so the signal is sent mid-solve on a machine of any speed (no sleep to guess).
+    let cut_spec = dir.path("cut.toml");
+    std::fs::write(&cut_spec, air3d_spec([41, 33, 30], 6.0, "threads = 1\ncheckpoint_every = 0.02")).unwrap();
+    let mut child = Command::new(BIN)
+        .args(["solve", cut_spec.to_str().unwrap(), "-o", out.to_str().unwrap()])
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(400));
+    while !ckpt.exists() {
+        assert!(child.try_wait().unwrap().is_none(), "the solve ended before its first checkpoint");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
     // SIGINT through the system's `kill` (procps), as a terminal's Ctrl-C would send it.
-    let Ok(killed) = Command::new("kill").args(["-INT", &child.id().to_string()]).status() else {
-        eprintln!("no `kill` program on this machine; skipping the interrupt check");
-        let _ = child.wait_with_output();
-        return;
-    };
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let killed = killed.expect("`kill` (procps) is needed to send SIGINT: apt-get install procps");
     assert!(killed.success());
     let o = child.wait_with_output().unwrap();
     no_panic(&o);
-    let ckpt = dir.path("cut.rtab.ckpt");
-    if o.status.code() == Some(0) {
-        // The solve finished before the signal arrived; nothing to test on this machine.
-        eprintln!("solve finished before Ctrl-C; skipping the interrupt check");
-        return;
-    }
     assert_eq!(o.status.code(), Some(1), "interrupted solve exits 1: {}", stderr(&o));
     assert!(stderr(&o).contains("interrupted") && stderr(&o).contains("--resume"), "{}", stderr(&o));
     assert!(ckpt.exists(), "checkpoint written");
@@ -401,7 +400,7 @@ fn ctrl_c_leaves_a_checkpoint_and_resume_gives_the_same_table() {
     assert!(o.status.success());
     assert!(v["scalars"]["checkpoint.tau"].as_f64().unwrap() > 0.0);
 
-    let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap(), "--resume", "--quiet"]);
+    let o = run(&["solve", cut_spec.to_str().unwrap(), "-o", out.to_str().unwrap(), "--resume", "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!ckpt.exists(), "checkpoint removed once the table is written");
     assert_eq!(value_section(&out), value_section(&whole), "resumed table equals the uninterrupted one");

@@ -117,6 +117,12 @@ pub(crate) fn advance_pair(
     }
 }
 
+/// How far above the value it started at a closed-loop run of the study may end, in position
+/// cells of the table's grid (its interpolation error): both `simulate fastrack --open-space`
+/// and the shipped tables' tests allow this much. The shipped 5D tables stay below their start
+/// values (docs/fastrack.md, "The 5D car").
+pub const MAX_EXCESS_CELLS: f64 = 0.25;
+
 /// Runs the study on a `dynamic_car_relative` tracking table.
 pub fn run_car_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<CarReport, StudyError> {
     let tracker = DynamicCarTracker::new(Tracker::<5>::new(table)?)?;

@@ -113,10 +113,11 @@ fn car_specs_that_cannot_give_a_bound_are_refused_at_the_key() {
 /// Solves a car spec, then 1000 closed-loop runs against the table's worst-case planner turn
 /// and disturbances, in world coordinates: every run stays in the table, inside the car's
 /// limits (to within `V / ENVELOPE_WEIGHT`), below the checked level `value_at_origin`, and
-/// within `over` position cells of the value it started at. Then 100 random worlds behind the
+/// within `MAX_EXCESS_CELLS` position cells of the value it started at. Then 100 random worlds behind the
 /// Dubins planner, obstacles inflated by the level V(start) + 0.05 m, worst-case disturbances:
 /// no collision, every goal reached, the car never farther from the planner than the level.
-fn car_table_holds_its_bound(text: &str, over: f64) {
+fn car_table_holds_its_bound(text: &str) {
+    let over = reachtab_precompute::car_study::MAX_EXCESS_CELLS;
     use reachtab_precompute::car_study::run_car_study;
     use reachtab_precompute::car_world::{CarWorldConfig, run_car_worlds};
     use reachtab_precompute::tracking_study::{Adversary, StudyConfig};
@@ -153,11 +154,11 @@ fn car_table_holds_its_bound(text: &str, over: f64) {
 /// its 4 cm cell. (The grid shipped before, with 17 speed and 25 turn-rate nodes, held too, on
 /// a 5 s window; on a 0.5 s window it went +0.024 m in the 120 s runs; the one before that,
 /// with 12 and 17 nodes, went 0.049 m, 1.2 cells, over in 20 s.) Passed on this grid in 1206 s
-/// beside another 5D solve (fourteenth session).
+/// beside another 5D solve.
 #[test]
 #[ignore = "13 min 5D solve; run with --ignored"]
 fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
-    car_table_holds_its_bound(&shipped(), 0.25);
+    car_table_holds_its_bound(&shipped());
 }
 
 /// The fine grid (speed and turn rate 1.5x finer, 18.0 M nodes, about 40 min), the shipped
@@ -167,5 +168,5 @@ fn the_shipped_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds(
 #[test]
 #[ignore = "40 min 5D solve; run with --ignored"]
 fn the_fine_car_table_holds_its_bound_in_1000_worst_case_runs_and_100_worlds() {
-    car_table_holds_its_bound(&fine(), 0.25);
+    car_table_holds_its_bound(&fine());
 }

@@ -128,7 +128,7 @@ fn double_integrator_tube_matches_the_minimum_time_set_and_converges() {
 }
 
 #[test]
-fn double_integrator_reach_from_a_small_ball_contains_the_analytic_set_with_margin() {
+fn double_integrator_reach_from_a_small_ball_lies_between_analytic_inner_and_outer_sets() {
     // The shipped kind of problem: target a small ball; the tube at T must contain every
     // state whose minimum time to the origin is <= T (reaching the origin reaches the ball),
     // away from the grid's resolution.
@@ -142,6 +142,28 @@ fn double_integrator_reach_from_a_small_ball_contains_the_analytic_set_with_marg
             assert!(*v <= 0.0, "state {x:?} reaches the origin by t* = {} but V = {v}", min_time(x[0], x[1]));
         }
     }
+    // And the other side: a state that cannot reach the ball by T is outside. With |u| <= 1,
+    // after t the speed lies within t of v and the position in [x + v t - t^2/2, x + v t +
+    // t^2/2]; where that interval stays more than 4 cells from [-0.1, 0.1] for every t <= T,
+    // or the speed cannot fall to 0.1 in time, the ball is out of reach.
+    let margin = 4.0 * dx;
+    let unreachable = |x: f64, v: f64| {
+        v.abs() - 1.0 > 0.1 + margin
+            || (0..=1000).all(|k| {
+                let t = f64::from(k) / 1000.0;
+                let (lo, hi) = (x + v * t - t * t / 2.0, x + v * t + t * t / 2.0);
+                lo > 0.1 + margin || hi < -0.1 - margin
+            })
+    };
+    let mut outside = 0;
+    for (i, v) in sol.values().iter().enumerate() {
+        p.grid.coords(i, &mut x);
+        if unreachable(x[0], x[1]) {
+            assert!(*v > 0.0, "state {x:?} cannot reach the ball by T = 1 but V = {v}");
+            outside += 1;
+        }
+    }
+    assert!(outside > 121 * 121 / 4, "the check reaches a quarter of the grid: {outside} nodes");
 }
 
 // ---------------------------------------------------------------------------------------
