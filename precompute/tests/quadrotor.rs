@@ -405,7 +405,7 @@ fn a_semi_lagrangian_z_table_pinned_at_l_is_flagged_and_the_local_lf_one_is_not(
     // own worst case went 0.0154 m past its level (docs/fastrack.md). The flag must tell them
     // apart, and only the semi-Lagrangian one gets the warning.
     let shipped = include_str!("../../specs/fastrack_quad10d_z.toml");
-    // The grid this was measured on (the shipped one until the thirteenth session).
+    // The grid this was measured on, coarser than the shipped 241 x 241.
     let text = shipped.replace("n = [241, 241]", "n = [121, 121]");
     let sl = text.replace("dissipation = \"local\"", "scheme = \"semi_lagrangian\"\ncfl = 4");
     assert!(text != shipped && sl != text, "specs/fastrack_quad10d_z.toml changed");
