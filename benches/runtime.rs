@@ -352,9 +352,30 @@ fn capture(c: &mut Criterion) {
     g.finish();
 }
 
+/// Opening a table: the reader's one pass over the bytes (CRC-32 and the finiteness of every
+/// value, 16 KiB at a time) against the CRC-32 alone, on a 33 MB value table (2900 x 2900 f32).
+fn open(c: &mut Criterion) {
+    let axes = [Axis::bounded(-1.0, 1.0, 2900), Axis::bounded(-1.0, 1.0, 2900)];
+    let bytes = table(&axes, ModelId::DoubleIntegrator, &[1.0, 0.0]);
+    let mut g = c.benchmark_group("open 33 MB");
+    g.sample_size(20);
+    g.throughput(criterion::Throughput::Bytes(bytes.len() as u64));
+    g.bench_function("checksum alone (baseline)", |b| {
+        b.iter(|| black_box(reachtab_tables::checksum(black_box(&bytes))))
+    });
+    g.bench_function("from_bytes (checksum and values)", |b| {
+        b.iter(|| black_box(Table::from_bytes(black_box(&bytes)).is_ok()))
+    });
+    let unverified = reachtab_tables::ReadOptions { verify_checksum: false };
+    g.bench_function("from_bytes without checksum (values only)", |b| {
+        b.iter(|| black_box(Table::from_bytes_with(black_box(&bytes), unverified).is_ok()))
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = runtime, supervisor, tracker, capture
+    targets = runtime, supervisor, tracker, capture, open
 }
 criterion_main!(benches);
