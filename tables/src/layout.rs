@@ -247,3 +247,88 @@ pub const fn align_up(x: u64) -> Option<u64> {
         None => None,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The numbers and names below are the file format (FORMAT.md's tables) and the CLI's JSON:
+    // a change to any of them breaks files or scripts written today.
+
+    #[test]
+    fn table_kinds_decode_to_their_numbers_and_names() {
+        let all = [
+            (1, TableKind::ValueFunction, "value_function"),
+            (2, TableKind::TrackingErrorBound, "tracking_error_bound"),
+            (3, TableKind::CaptureSet, "capture_set"),
+            (4, TableKind::SafeDistance, "safe_distance"),
+            (5, TableKind::Occupancy, "occupancy"),
+        ];
+        for (n, kind, name) in all {
+            assert_eq!(TableKind::from_u32(n), Some(kind), "kind {n}");
+            assert_eq!(kind as u32, n);
+            assert_eq!(kind.name(), name);
+        }
+        for n in [0, 6, 7, u32::MAX] {
+            assert_eq!(TableKind::from_u32(n), None, "kind {n}");
+        }
+    }
+
+    #[test]
+    fn section_kinds_decode_to_their_numbers_and_names() {
+        let all = [
+            (1, SectionKind::Metadata, "metadata"),
+            (2, SectionKind::Value, "value"),
+            (3, SectionKind::Times, "times"),
+            (4, SectionKind::ValueSlices, "value_slices"),
+            (5, SectionKind::TimeToReach, "time_to_reach"),
+            (6, SectionKind::WindowStart, "window_start"),
+        ];
+        for (n, kind, name) in all {
+            assert_eq!(SectionKind::from_u32(n), Some(kind), "section kind {n}");
+            assert_eq!(kind as u32, n);
+            assert_eq!(kind.name(), name);
+        }
+        for n in [0, 7, u32::MAX] {
+            assert_eq!(SectionKind::from_u32(n), None, "section kind {n}");
+        }
+    }
+
+    #[test]
+    fn dtypes_decode_to_their_numbers_names_and_sizes() {
+        let all =
+            [(1, Dtype::U8, "u8", 1), (2, Dtype::F32, "f32", 4), (3, Dtype::F64, "f64", 8), (4, Dtype::U32, "u32", 4)];
+        for (n, dtype, name, size) in all {
+            assert_eq!(Dtype::from_u32(n), Some(dtype), "dtype {n}");
+            assert_eq!(dtype as u32, n);
+            assert_eq!(dtype.name(), name);
+            assert_eq!(dtype.size(), size);
+        }
+        for n in [0, 5, u32::MAX] {
+            assert_eq!(Dtype::from_u32(n), None, "dtype {n}");
+        }
+    }
+
+    #[test]
+    fn roles_decode_to_their_numbers_and_names() {
+        let all = [(0, Role::Absent, "absent"), (1, Role::Minimize, "minimize"), (2, Role::Maximize, "maximize")];
+        for (n, role, name) in all {
+            assert_eq!(Role::from_u32(n), Some(role), "role {n}");
+            assert_eq!(role as u32, n);
+            assert_eq!(role.name(), name);
+        }
+        for n in [3, u32::MAX] {
+            assert_eq!(Role::from_u32(n), None, "role {n}");
+        }
+    }
+
+    #[test]
+    fn align_up_rounds_to_the_next_multiple_and_reports_overflow() {
+        let a = SECTION_ALIGN as u64;
+        for (x, want) in [(0, 0), (1, a), (a - 1, a), (a, a), (a + 1, 2 * a), (5 * a + 7, 6 * a)] {
+            assert_eq!(align_up(x), Some(want), "align_up({x})");
+        }
+        assert_eq!(align_up(u64::MAX - a + 2), None);
+        assert_eq!(align_up(u64::MAX - a + 1), Some(u64::MAX - a + 1));
+    }
+}

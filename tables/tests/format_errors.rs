@@ -121,6 +121,16 @@ fn header_length() {
 #[test]
 fn file_too_large() {
     assert_eq!(verdict(|b| put_u64(b, FILE_LEN, 1 << 41)), FormatError::FileTooLarge { declared: 1 << 41 });
+    // Exactly MAX_FILE_LEN is a length the reader accepts: this buffer is then truncated.
+    let n = valid().len() as u64;
+    assert_eq!(
+        verdict(|b| put_u64(b, FILE_LEN, MAX_FILE_LEN)),
+        FormatError::Truncated { declared: MAX_FILE_LEN, actual: n }
+    );
+    assert_eq!(
+        verdict(|b| put_u64(b, FILE_LEN, MAX_FILE_LEN + 1)),
+        FormatError::FileTooLarge { declared: MAX_FILE_LEN + 1 }
+    );
 }
 
 #[test]
@@ -166,6 +176,57 @@ fn non_zero_reserved() {
     assert_eq!(verdict(|b| b[4000] = 1), FormatError::NonZeroReserved { offset: 4000 });
     // An unused axis slot.
     assert_eq!(verdict(|b| b[AXES + 2 * 32 + 5] = 1), FormatError::NonZeroReserved { offset: AXES + 64 + 5 });
+}
+
+/// Everything the reader decodes from a table's header, for comparing two reads.
+fn decoded(t: &Table) -> String {
+    format!(
+        "{:?}",
+        (
+            t.kind(),
+            t.version(),
+            t.axes(),
+            t.model_id(),
+            t.params(),
+            (t.control_role(), t.disturbance_role()),
+            t.scalars(),
+            t.sections(),
+            t.header().file_len()
+        )
+    )
+}
+
+#[test]
+fn every_byte_is_a_field_section_data_or_checked_zero() {
+    // Invariant of the strict (same minor version) reader: a byte it ignores is a byte a
+    // corrupted or hand-made file could carry unnoticed. So changing any one byte, then
+    // re-sealing, must either be refused or change what the reader decodes, unless the byte
+    // is section data (which the reader hands out as it is).
+    let original = valid();
+    let reference = decoded(&Table::from_bytes(&original).unwrap());
+    let data: Vec<(usize, usize)> = Table::from_bytes(&original)
+        .unwrap()
+        .sections()
+        .iter()
+        .map(|s| (s.offset as usize, (s.offset + s.length) as usize))
+        .collect();
+    let mut ignored = Vec::new();
+    for p in 0..original.len() {
+        if (OFF_CHECKSUM..OFF_CHECKSUM + 4).contains(&p) || data.iter().any(|&(a, e)| (a..e).contains(&p)) {
+            continue;
+        }
+        for flip in [0x01u8, 0x80] {
+            let mut b = valid();
+            b[p] ^= flip;
+            reseal(&mut b);
+            if let Ok(t) = Table::from_bytes(&b)
+                && decoded(&t) == reference
+            {
+                ignored.push((p, flip));
+            }
+        }
+    }
+    assert!(ignored.is_empty(), "bytes changed without being refused or read: {ignored:?}");
 }
 
 #[test]
@@ -523,6 +584,106 @@ fn with_value_sections() -> TableBuilder {
         .section_f32(SectionKind::TimeToReach, &[2, 40], &ttr)
         .section_f64(SectionKind::Times, &[2], &[-1.0, 0.0])
         .section_f32(SectionKind::ValueSlices, &[2, 2, 40], &slices)
+}
+
+#[test]
+fn non_finite_values_are_refused_in_f64_sections_too() {
+    let grid = [Axis::bounded(0.0, 1.0, 2), Axis::periodic(0.0, 4.0, 40)];
+    let values: Vec<f64> = (0..80).map(|i| f64::from(i) * 0.5 - 3.0).collect();
+    let ttr: Vec<f64> = (0..80).map(|i| if i % 3 == 0 { f64::INFINITY } else { f64::from(i) * 0.1 }).collect();
+    let slices: Vec<f64> = values.iter().chain(&values).copied().collect();
+    let build = || {
+        TableBuilder::new(TableKind::ValueFunction, &grid)
+            .section_f64(SectionKind::Value, &[2, 40], &values)
+            .section_f64(SectionKind::TimeToReach, &[2, 40], &ttr)
+            .section_f64(SectionKind::Times, &[2], &[-1.0, 0.0])
+            .section_f64(SectionKind::ValueSlices, &[2, 2, 40], &slices)
+            .build()
+            .expect("finite f64 tables build, +inf in time_to_reach is allowed")
+    };
+    let with = |i: usize, at: usize, v: f64| {
+        let mut b = build();
+        let off = section_start(&b, i) + 8 * at;
+        b[off..off + 8].copy_from_slice(&v.to_le_bytes());
+        reseal(&mut b);
+        Table::from_bytes(&b).map(|_| ())
+    };
+    assert_eq!(with(1, 4, f64::INFINITY), Ok(()));
+    assert_eq!(with(1, 4, -1e300), Ok(()), "time_to_reach may hold any finite f64");
+    for v in [f64::NAN, f64::NEG_INFINITY] {
+        assert_eq!(with(1, 4, v), Err(FormatError::NonFiniteValue { section: 1, kind: "time_to_reach", index: 4 }));
+    }
+    for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        assert_eq!(with(0, 79, v), Err(FormatError::NonFiniteValue { section: 0, kind: "value", index: 79 }));
+        assert_eq!(with(3, 80, v), Err(FormatError::NonFiniteValue { section: 3, kind: "value_slices", index: 80 }));
+    }
+}
+
+#[test]
+fn value_slices_must_repeat_the_grid_shape() {
+    // Same rank and length as the grid's [2, 2, 40], axes swapped: refused.
+    let mut b = with_value_sections().build().unwrap();
+    put_u64(&mut b, section(3) + 40, 40);
+    put_u64(&mut b, section(3) + 48, 2);
+    reseal(&mut b);
+    assert_eq!(Table::from_bytes(&b).unwrap_err(), FormatError::SectionShape { section: 3 });
+}
+
+#[test]
+fn value_slices_need_a_times_section_of_their_length() {
+    let grid = [Axis::bounded(0.0, 1.0, 2), Axis::periodic(0.0, 4.0, 40)];
+    let slices = vec![0.5f32; 3 * 80];
+    let base =
+        || TableBuilder::new(TableKind::ValueFunction, &grid).section_f32(SectionKind::Value, &[2, 40], &[0.0; 80]);
+    // Three slices, two times: refused.
+    let err = base()
+        .section_f64(SectionKind::Times, &[2], &[-1.0, 0.0])
+        .section_f32(SectionKind::ValueSlices, &[3, 2, 40], &slices)
+        .build()
+        .unwrap_err();
+    assert!(matches!(err, WriteError::Invalid(FormatError::SectionShape { section: 2 })), "{err}");
+    // No times at all: refused.
+    let err = base().section_f32(SectionKind::ValueSlices, &[3, 2, 40], &slices).build().unwrap_err();
+    assert!(matches!(err, WriteError::Invalid(FormatError::SectionShape { section: 1 })), "{err}");
+    // Three and three: accepted.
+    let ok = base().section_f64(SectionKind::Times, &[3], &[-2.0, -1.0, 0.0]).section_f32(
+        SectionKind::ValueSlices,
+        &[3, 2, 40],
+        &slices,
+    );
+    assert!(ok.build().is_ok());
+}
+
+#[test]
+fn the_largest_counts_of_params_and_scalars_are_allowed() {
+    let params: Vec<f64> = (0..MAX_PARAMS).map(|i| i as f64).collect();
+    let mut b = TableBuilder::new(TableKind::ValueFunction, &[Axis::bounded(0.0, 1.0, 2)])
+        .model(1, &params)
+        .section_f32(SectionKind::Value, &[2], &[0.0, 1.0]);
+    for i in 0..MAX_SCALARS {
+        b = b.scalar(&format!("s{i}"), i as f64);
+    }
+    let bytes = b.build().expect("MAX_PARAMS params and MAX_SCALARS scalars fit");
+    let t = Table::from_bytes(&bytes).unwrap();
+    assert_eq!((t.params().len(), t.scalars().len()), (MAX_PARAMS, MAX_SCALARS));
+    assert_eq!(t.scalar(&format!("s{}", MAX_SCALARS - 1)), Some((MAX_SCALARS - 1) as f64));
+}
+
+#[test]
+fn eight_axes_with_value_slices_use_the_largest_rank() {
+    let grid = [Axis::bounded(0.0, 1.0, 2); MAX_DIMS];
+    let nodes = 1 << MAX_DIMS;
+    let mut slice_shape = vec![1u64];
+    slice_shape.extend([2u64; MAX_DIMS]);
+    assert_eq!(slice_shape.len(), MAX_RANK);
+    let b = TableBuilder::new(TableKind::ValueFunction, &grid)
+        .section_f32(SectionKind::Value, &[2; MAX_DIMS], &vec![1.0; nodes])
+        .section_f64(SectionKind::Times, &[1], &[0.0])
+        .section_f32(SectionKind::ValueSlices, &slice_shape, &vec![1.0; nodes])
+        .build()
+        .expect("rank MAX_RANK is allowed");
+    let t = Table::from_bytes(&b).unwrap();
+    assert_eq!(t.section(SectionKind::ValueSlices).unwrap().info.shape(), &slice_shape[..]);
 }
 
 fn section_start(b: &[u8], i: usize) -> usize {

@@ -66,6 +66,7 @@ proptest! {
 
         prop_assert_eq!(t.kind(), TableKind::ValueFunction);
         prop_assert_eq!(t.axes(), &axes[..]);
+        prop_assert_eq!(t.nodes(), nodes as u64);
         prop_assert_eq!(t.params(), &params[..]);
         prop_assert_eq!(t.model_id(), 2);
         prop_assert_eq!(t.control_role(), Role::Maximize);
@@ -75,6 +76,8 @@ proptest! {
         }
         let value = t.section(SectionKind::Value).unwrap();
         prop_assert_eq!(value.info.shape(), &shape[..]);
+        prop_assert_eq!(value.info.elements(), nodes as u64);
+        prop_assert_eq!(t.section(SectionKind::ValueSlices).unwrap().info.elements(), (nodes * times) as u64);
         prop_assert_eq!(value.as_f32().unwrap(), &values[..]);
         prop_assert!(value.as_f64().is_none());
         prop_assert_eq!(t.section(SectionKind::Times).unwrap().as_f64().unwrap(), &stamps[..]);
@@ -90,6 +93,11 @@ proptest! {
         let m = Metadata::decode(t.metadata_bytes().unwrap()).unwrap();
         prop_assert_eq!(m, meta(text, steps));
         prop_assert!(t.checksum_ok());
+        prop_assert_eq!(t.checksum(), checksum(&bytes));
+        // A header read once rebuilds the table over the same bytes, and only over as many.
+        let again = Table::from_validated(&bytes, *t.header()).unwrap();
+        prop_assert_eq!(again.sections(), t.sections());
+        prop_assert!(Table::from_validated(&bytes[..bytes.len() - 1], *t.header()).is_none());
     }
 
     #[test]
@@ -111,6 +119,37 @@ fn metadata_decoder_refuses_garbage_and_newer_versions() {
     m.version = 9;
     let bytes = m.encode().unwrap();
     assert!(matches!(Metadata::decode(&bytes), Err(MetadataError::UnknownVersion(9))));
+}
+
+#[test]
+fn solve_statuses_keep_their_names_and_exit_meaning() {
+    // The names are the CLI's JSON; the success split decides `solve`'s exit code.
+    let all = [
+        (SolveStatus::Initial, "initial", true),
+        (SolveStatus::HorizonReached, "horizon_reached", true),
+        (SolveStatus::Converged, "converged", true),
+        (SolveStatus::NotConverged, "not_converged", false),
+        (SolveStatus::Interrupted, "interrupted", false),
+        (SolveStatus::Diverged, "diverged", false),
+    ];
+    for (status, name, success) in all {
+        assert_eq!(status.name(), name);
+        assert_eq!(status.is_success(), success, "{name}");
+    }
+}
+
+#[test]
+fn metadata_errors_say_what_is_wrong() {
+    let mut m = meta(String::new(), 0);
+    m.version = 9;
+    let newer = Metadata::decode(&m.encode().unwrap()).unwrap_err().to_string();
+    assert_eq!(newer, format!("metadata version 9 is newer than this reader's {METADATA_VERSION}"));
+    let long = Metadata::decode(&vec![0; MAX_METADATA_LEN + 1]).unwrap_err().to_string();
+    assert_eq!(long, format!("metadata section of {} bytes exceeds {MAX_METADATA_LEN}", MAX_METADATA_LEN + 1));
+    let mut bytes = meta(String::new(), 0).encode().unwrap();
+    bytes.push(0);
+    let trailing = Metadata::decode(&bytes).unwrap_err().to_string();
+    assert!(trailing.starts_with("cannot decode metadata: ") && trailing.contains("1 trailing bytes"), "{trailing}");
 }
 
 #[test]
@@ -195,4 +234,14 @@ fn opening_errors_name_the_file() {
     let e = TableFile::open(&empty).err().unwrap();
     assert_eq!(e.format_error(), Some(FormatError::TooShort { len: 0 }));
     std::fs::remove_file(&empty).unwrap();
+}
+
+#[test]
+fn aligned_buffers_know_their_length() {
+    let mut b = AlignedBytes::zeroed(13);
+    assert_eq!((b.len(), b.is_empty(), b.as_slice().len()), (13, false, 13));
+    assert_eq!(b.as_ptr() as usize % BUFFER_ALIGN, 0);
+    b.truncate(0);
+    assert!(b.is_empty() && b.as_slice().is_empty());
+    assert!(AlignedBytes::zeroed(0).is_empty());
 }
