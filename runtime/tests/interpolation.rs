@@ -417,3 +417,79 @@ fn models_refuse_non_finite_arguments_and_parameters_that_f32_cannot_hold() {
     let u = quad.optimal_control(&[0.0, 0.0], &[0.0, 0.0], Role::Minimize).unwrap();
     assert_eq!(u.as_slice(), &[1.5e38]);
 }
+
+#[test]
+fn boundary_min_is_the_smallest_value_on_the_outer_faces_of_the_bounded_axes() {
+    // Against a direct scan by multi-index: node (i_0, ..) is on a face when some bounded
+    // axis k has i_k = 0 or i_k = n_k - 1. Each table plants its smallest face value on one
+    // face in turn (first or last node, each bounded axis), and a smaller value inside.
+    let axes = [Axis::bounded(0.0, 1.0, 4), Axis::periodic(0.0, 1.0, 5), Axis::bounded(-1.0, 1.0, 6)];
+    let shape = [4usize, 5, 6];
+    let total = 4 * 5 * 6;
+    let flat = |i: [usize; 3]| (i[0] * 5 + i[1]) * 6 + i[2];
+    for (axis, last) in [(0, false), (0, true), (2, false), (2, true)] {
+        let mut values: Vec<f32> = (0..total).map(|k| 10.0 + k as f32 * 0.01).collect();
+        values[flat([1, 2, 3])] = -5.0; // inside: ignored
+        let mut at = [1, 3, 2];
+        at[axis] = if last { shape[axis] - 1 } else { 0 };
+        values[flat(at)] = 3.0;
+        let bytes = build(&axes, &values, None, Role::Maximize);
+        let t = Table::from_bytes(&bytes).unwrap();
+        let view = ValueTable::<3>::new(&t).unwrap();
+        let mut want = f32::MAX;
+        for i in 0..4 {
+            for j in 0..5 {
+                for k in 0..6 {
+                    if i == 0 || i == 3 || k == 0 || k == 5 {
+                        want = want.min(values[flat([i, j, k])]);
+                    }
+                }
+            }
+        }
+        assert_eq!(want, 3.0);
+        assert_eq!(view.boundary_min(), want, "planted on axis {axis}, last {last}");
+    }
+    // Every axis periodic: no face.
+    let ring = [Axis::periodic(0.0, 1.0, 4), Axis::periodic(0.0, 2.0, 3)];
+    let bytes = build(&ring, &[-1.0; 12], None, Role::Maximize);
+    let t = Table::from_bytes(&bytes).unwrap();
+    assert_eq!(ValueTable::<2>::new(&t).unwrap().boundary_min(), f32::MAX);
+}
+
+#[test]
+fn a_periodic_axis_before_a_bounded_one_interpolates_across_its_seam() {
+    // The periodic axis first (stride 3), against the bilinear blend of the four corners
+    // written out by hand, the last cell's upper corner being node 0.
+    let axes = [Axis::periodic(0.0, 4.0, 8), Axis::bounded(0.0, 1.0, 3)];
+    let f = |i: usize, j: usize| ((i * 7 + j * 3) % 11) as f32 - 4.0;
+    let values: Vec<f32> = (0..8).flat_map(|i| (0..3).map(move |j| f(i, j))).collect();
+    let bytes = build(&axes, &values, None, Role::Maximize);
+    let t = Table::from_bytes(&bytes).unwrap();
+    let view = ValueTable::<2>::new(&t).unwrap();
+    for &(x0, x1) in &[(0.2f32, 0.3f32), (1.7, 0.9), (3.6, 0.1), (3.99, 0.75), (-0.3, 0.5), (6.1, 0.25)] {
+        let r = x0.rem_euclid(4.0) / 0.5;
+        let (i, a) = (r.floor() as usize, r - r.floor());
+        let (j, b) = (((x1 / 0.5).floor() as usize).min(1), x1 / 0.5 - ((x1 / 0.5).floor()).min(1.0));
+        let i1 = (i + 1) % 8;
+        let want = (1.0 - a) * (1.0 - b) * f(i, j)
+            + a * (1.0 - b) * f(i1, j)
+            + (1.0 - a) * b * f(i, j + 1)
+            + a * b * f(i1, j + 1);
+        let got = view.value(&[x0, x1]).unwrap();
+        assert!((got - want).abs() < 1e-5, "({x0}, {x1}): {got}, by hand {want}");
+    }
+}
+
+#[test]
+fn a_view_reports_the_policy_it_was_given() {
+    let axes = [Axis::bounded(0.0, 1.0, 2)];
+    let bytes = build(&axes, &[0.0, 1.0], None, Role::Maximize);
+    let t = Table::from_bytes(&bytes).unwrap();
+    let view = ValueTable::<1>::new(&t).unwrap();
+    assert_eq!(view.policy(), DomainPolicy::Reject, "the default");
+    assert_eq!(view.with_policy(DomainPolicy::Conservative).policy(), DomainPolicy::Conservative);
+    assert_eq!(
+        view.with_policy(DomainPolicy::Conservative).with_policy(DomainPolicy::Reject).policy(),
+        DomainPolicy::Reject
+    );
+}

@@ -2,6 +2,7 @@
 //! where it enters and leaves avoidance (hysteresis), the evasive turn it commands, how it
 //! treats states beyond the grid, and the clear errors for tables and thresholds it cannot use.
 
+use reachtab_runtime::models::Air3d;
 use reachtab_runtime::supervisor::{Mode, Supervisor, SupervisorError};
 use reachtab_runtime::*;
 use reachtab_tables::{AlignedBytes, TableBuilder};
@@ -13,6 +14,11 @@ const PARAMS: [f64; 4] = [0.42, 0.42, 2.6, 2.6];
 
 /// An air3D-shaped table on [-h, h]^2 x [0, 2π) with `V = |(x1, x2)| - β + c cos x3`.
 fn table(h: f64, n: usize, c: f64, model: u32, control: Role, kind: TableKind) -> AlignedBytes {
+    game_table(h, n, c, model, if model == 2 { &PARAMS } else { &[1.0, 1.5, 0.0] }, control, kind)
+}
+
+/// [`table`] for the model parameters `params`.
+fn game_table(h: f64, n: usize, c: f64, model: u32, params: &[f64], control: Role, kind: TableKind) -> AlignedBytes {
     let nt = 36;
     let axes = [Axis::bounded(-h, h, n as u64), Axis::bounded(-h, h, n as u64), Axis::periodic(0.0, TAU, nt)];
     let dx = 2.0 * h / (n - 1) as f64;
@@ -26,7 +32,7 @@ fn table(h: f64, n: usize, c: f64, model: u32, control: Role, kind: TableKind) -
         }
     }
     TableBuilder::new(kind, &axes)
-        .model(model, if model == 2 { &PARAMS } else { &[1.0, 1.5, 0.0] })
+        .model(model, params)
         .roles(control, Role::Minimize)
         .section_f32(SectionKind::Value, &[n as u64, n as u64, nt], &values)
         .build()
@@ -42,6 +48,7 @@ fn hysteresis_enters_at_alpha1_and_leaves_past_alpha2() {
     let bytes = cone();
     let t = Table::from_bytes(&bytes).unwrap();
     let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap();
+    assert_eq!(sup.thresholds(), (0.01, 0.08));
     // The pursuer straight ahead; V = r - 0.05 up to interpolation error (< 1e-4 m on this
     // 5 mm grid away from r = 0). Radii step by 2.5 mm; the thresholds fall at r = 0.06 and
     // r = 0.13, 1.25 mm from the nearest radius visited.
@@ -74,6 +81,7 @@ fn without_hysteresis_the_mode_follows_the_single_level() {
     let bytes = cone();
     let t = Table::from_bytes(&bytes).unwrap();
     let mut sup = Supervisor::single_threshold(&t, 0.01).unwrap();
+    assert_eq!(sup.thresholds(), (0.01, 0.01));
     let mut switches = 0;
     // Hovering around r = 0.06: +-2 mm.
     for i in 0..40 {
@@ -209,4 +217,210 @@ fn the_lookahead_enters_before_a_head_on_pursuer_crosses_alpha1_and_goes_straigh
     // A period that is not positive and finite turns the look-ahead off.
     assert_eq!(Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(f32::NAN).lookahead(), 0.0);
     assert_eq!(Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(-1.0).lookahead(), 0.0);
+}
+
+/// The relative state one period on with both turn rates held, by RK4 on the air3D dynamics
+/// (400 steps): the independent check of the supervisor's closed-form arcs.
+fn integrated(game: &Air3d<f32>, x: [f32; 3], ue: f64, up: f64, period: f64) -> [f32; 3] {
+    let m = Air3d {
+        evader_speed: f64::from(game.evader_speed),
+        pursuer_speed: f64::from(game.pursuer_speed),
+        evader_turn_rate: f64::from(game.evader_turn_rate),
+        pursuer_turn_rate: f64::from(game.pursuer_turn_rate),
+    };
+    let f = |s: &[f64; 3]| models::dynamics(&m, s, &[ue], &[up]);
+    let h = period / 400.0;
+    let mut s = x.map(f64::from);
+    for _ in 0..400 {
+        let k1 = f(&s);
+        let k2 = f(&core::array::from_fn(|i| s[i] + 0.5 * h * k1[i]));
+        let k3 = f(&core::array::from_fn(|i| s[i] + 0.5 * h * k2[i]));
+        let k4 = f(&core::array::from_fn(|i| s[i] + h * k3[i]));
+        s = core::array::from_fn(|i| s[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+    }
+    s.map(|v| v as f32)
+}
+
+#[test]
+fn the_lookahead_predicts_what_integrating_the_game_gives() {
+    // V = r - β + 0.02 cos x3: the heading matters, so the pursuer's arcs must end at the
+    // right heading as well as the right place. On each random state, the worst V one period
+    // on (three held pursuer turns, by RK4) decides the look-ahead's mode, and in avoidance
+    // the best held turn of (bang-bang, straight, opposite); states whose deciding margin is
+    // under 2e-4 m (rounding of the arcs in f32) are skipped.
+    // The toy cars, and a pursuer that can barely turn (its arcs are then straight lines: the
+    // closed form divides by the turn rate).
+    for (game, states) in [(PARAMS, 2000), ([0.42, 0.42, 2.6, 1e-6], 600)] {
+        lookahead_against_rk4(&game_table(0.6, 121, 0.02, 2, &game, Role::Maximize, TableKind::ValueFunction), states);
+    }
+}
+
+fn lookahead_against_rk4(bytes: &AlignedBytes, states: usize) {
+    let t = Table::from_bytes(bytes).unwrap();
+    let view = ValueTable::<3>::new(&t).unwrap().with_policy(DomainPolicy::Reject);
+    let (enter, leave, period) = (0.01f32, 0.08f32, 0.08f32);
+    let game = *Supervisor::new(&t, enter, leave).unwrap().game();
+    let (we, wp) = (game.evader_turn_rate, game.pursuer_turn_rate);
+    let worst = |x: [f32; 3], ue: f32| {
+        [-wp, 0.0, wp]
+            .into_iter()
+            .filter_map(|up| view.value(&integrated(&game, x, f64::from(ue), f64::from(up), f64::from(period))).ok())
+            .fold(f32::MAX, f32::min)
+    };
+    let mut seed = 0x2545_F491_4F6C_DD1Du64;
+    let mut uniform = |lo: f32, hi: f32| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        lo + (hi - lo) * ((seed >> 40) as f32 / (1u32 << 24) as f32)
+    };
+    let (mut predicted, mut entered, mut turns) = (0, 0, 0);
+    let mut sup = Supervisor::new(&t, enter, leave).unwrap().with_lookahead(period);
+    let mut plain = Supervisor::new(&t, enter, leave).unwrap();
+    let mut blind = Supervisor::new(&t, enter, leave).unwrap().with_lookahead(period);
+    for _ in 0..states {
+        let (r, bearing) = (uniform(0.02, 0.3), uniform(-std::f32::consts::PI, std::f32::consts::PI));
+        let x = [r * bearing.cos(), r * bearing.sin(), uniform(0.0, std::f32::consts::TAU)];
+        let nominal = uniform(-we, we);
+        let value = view.value(&x).unwrap();
+        sup.reset();
+        let d = sup.filter(&x, nominal).unwrap();
+        if value > enter {
+            let w = worst(x, nominal);
+            if value > enter + 2.0 * (game.evader_speed + game.pursuer_speed) * period {
+                // The cut-off: so far from the set that no prediction reaches the threshold.
+                assert!(w > enter, "x={x:?}: beyond the cut-off, yet V one period on is {w}");
+            }
+            if (w - enter).abs() > 2e-4 {
+                let want = if w <= enter { Mode::Avoid } else { Mode::Track };
+                assert_eq!(d.mode, want, "x={x:?} u={nominal}: worst V one period on {w}, enter {enter}");
+                predicted += 1;
+                entered += usize::from(want == Mode::Avoid);
+            }
+            // Without a nominal command, the look-ahead assumes the worse of the two hard turns.
+            let w = worst(x, we).min(worst(x, -we));
+            if (w - enter).abs() > 2e-4 {
+                blind.reset();
+                let want = if w <= enter { Mode::Avoid } else { Mode::Track };
+                assert_eq!(blind.update(&x).unwrap().mode, want, "x={x:?}: worse hard turn gives V {w}");
+            }
+        }
+        if d.mode == Mode::Avoid {
+            plain.reset();
+            let bang = plain.update(&x).unwrap().evasive;
+            if let Some(bang) = bang.filter(|_| value <= enter) {
+                let order = if bang == 0.0 { [0.0, we, -we] } else { [bang, 0.0, -bang] };
+                let mut scored: Vec<(f32, f32)> = order.iter().map(|&u| (u, worst(x, u))).collect();
+                let best = scored.iter().fold(scored[0], |b, &c| if c.1 > b.1 { c } else { b });
+                scored.sort_by(|a, b| b.1.total_cmp(&a.1));
+                if scored[0].1 - scored[1].1 > 2e-4 {
+                    assert_eq!(d.control, best.0, "x={x:?}: turns scored {scored:?}");
+                    turns += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        predicted > states / 2 && entered > states / 40 && turns > states / 40,
+        "{states} states: {predicted} predicted, {entered} entered, {turns} turns"
+    );
+}
+
+#[test]
+fn equal_predictions_keep_the_documented_order() {
+    // V = 0 over the middle of the grid (a plateau), 1 near its edges: in avoidance every held
+    // turn predicts V = 0 and the gradient is zero, so the order (straight, left, right)
+    // decides: straight.
+    let n = 41;
+    let axes = [Axis::bounded(-1.0, 1.0, n), Axis::bounded(-1.0, 1.0, n), Axis::periodic(0.0, TAU, 12)];
+    let values: Vec<f32> = (0..n * n * 12)
+        .map(|i| {
+            let (a, b) = ((i / 12 / n) as i64 - 20, (i / 12 % n) as i64 - 20);
+            if a.abs().max(b.abs()) < 16 { 0.0 } else { 1.0 }
+        })
+        .collect();
+    let bytes = TableBuilder::new(TableKind::ValueFunction, &axes)
+        .model(2, &PARAMS)
+        .roles(Role::Maximize, Role::Minimize)
+        .section_f32(SectionKind::Value, &[n, n, 12], &values)
+        .build()
+        .unwrap();
+    let t = Table::from_bytes(&bytes).unwrap();
+    let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    let v = sup.update(&[0.1, 0.05, 1.0]).unwrap();
+    assert_eq!((v.mode, v.evasive), (Mode::Avoid, Some(0.0)));
+    // Leaving needs V > α2: at V = α2 exactly (a node whose neighbours are all α2), the
+    // supervisor stays in avoidance; just above it, it leaves.
+    let mut values = values;
+    let ring = |i: usize| {
+        let (a, b) = ((i / 12 / n as usize) as i64 - 20, (i / 12 % n as usize) as i64 - 20);
+        (8..16).contains(&a.abs().max(b.abs()))
+    };
+    for (i, v) in values.iter_mut().enumerate() {
+        if ring(i) {
+            *v = 0.08;
+        }
+    }
+    let at = |x: &[f32; 3], bytes: &AlignedBytes| {
+        let t = Table::from_bytes(bytes).unwrap();
+        let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap();
+        assert_eq!(sup.update(&[0.0, 0.0, 0.0]).unwrap().mode, Mode::Avoid);
+        sup.update(x).unwrap()
+    };
+    let with = |vals: &[f32]| {
+        TableBuilder::new(TableKind::ValueFunction, &axes)
+            .model(2, &PARAMS)
+            .roles(Role::Maximize, Role::Minimize)
+            .section_f32(SectionKind::Value, &[n, n, 12], vals)
+            .build()
+            .unwrap()
+    };
+    // Node (a, b) = (12, 0) lies at x = 12 * 0.05 = 0.6, y = 0; heading at a node too.
+    let node = [0.6f32, 0.0, 0.0];
+    let v = at(&node, &with(&values));
+    assert_eq!((v.value, v.mode), (0.08, Mode::Avoid));
+    let above: Vec<f32> = values.iter().map(|&v| if v == 0.08 { 0.080_001 } else { v }).collect();
+    assert_eq!(at(&node, &with(&above)).mode, Mode::Track);
+}
+
+#[test]
+fn with_no_bang_bang_preference_a_strictly_better_hard_turn_is_taken() {
+    // V = max(0, |x2| - 0.1) + 5 max(0, |x1| - 0.7): flat (zero gradient, so the bang-bang
+    // coefficient is 0) in the band |x2| < 0.1 where the pursuer sits at x2 = 0.09. Turning one
+    // way rotates it out of the band (V > 0 one period on), straight and the other way keep it
+    // in (V = 0): the look-ahead must try the hard turns, not only going straight.
+    let n = 41;
+    let axes = [Axis::bounded(-1.0, 1.0, n), Axis::bounded(-1.0, 1.0, n), Axis::periodic(0.0, TAU, 12)];
+    // From the node indices (20 is 0 m, 0.05 m apart), so that the band is exactly flat.
+    let value = |i: u64| {
+        let (a, b) = ((i / 12 / n) as i64 - 20, (i / 12 % n) as i64 - 20);
+        (0.05 * ((b.abs() - 2).max(0) as f64 + 5.0 * (a.abs() - 14).max(0) as f64)) as f32
+    };
+    let values: Vec<f32> = (0..n * n * 12).map(value).collect();
+    let bytes = TableBuilder::new(TableKind::ValueFunction, &axes)
+        .model(2, &PARAMS)
+        .roles(Role::Maximize, Role::Minimize)
+        .section_f32(SectionKind::Value, &[n, n, 12], &values)
+        .build()
+        .unwrap();
+    let t = Table::from_bytes(&bytes).unwrap();
+    let view = ValueTable::<3>::new(&t).unwrap().with_policy(DomainPolicy::Reject);
+    let x = [0.5f32, 0.09, 0.0];
+    let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    let game = *sup.game();
+    let v = sup.update(&x).unwrap();
+    assert_eq!(v.mode, Mode::Avoid);
+    let s = view.value_and_gradient(&x).unwrap();
+    assert_eq!(s.gradient, [0.0; 3], "the pursuer sits on the flat band");
+    let worst = |ue: f32| {
+        [-game.pursuer_turn_rate, 0.0, game.pursuer_turn_rate]
+            .into_iter()
+            .map(|up| view.value(&integrated(&game, x, f64::from(ue), f64::from(up), 0.08)).unwrap())
+            .fold(f32::MAX, f32::min)
+    };
+    let we = game.evader_turn_rate;
+    let (left, straight, right) = (worst(we), worst(0.0), worst(-we));
+    let best = if left > right { we } else { -we };
+    assert!(left.max(right) > straight.max(left.min(right)) + 0.01, "{left} {straight} {right}");
+    assert_eq!(v.evasive, Some(best), "predicted V: left {left}, straight {straight}, right {right}");
 }

@@ -121,8 +121,11 @@ fn unusable_tables_levels_and_bands_are_refused() {
     assert!(matches!(tr.with_band(0.1), Err(TrackerError::Band { .. })), "no room below teb");
     let wide = tr.with_level(1.0).unwrap();
     assert!(wide.with_band(0.5).is_ok() && wide.with_band(0.51).is_err() && wide.with_band(-0.1).is_err());
-    // Lowering the level under a band that no longer fits is refused too.
+    // Lowering the level under a band that no longer fits is refused too; a band that ends
+    // exactly at teb fits (1.0 - 0.5 = 0.5, all exact in f32).
     assert!(matches!(wide.with_band(0.4).unwrap().with_level(0.8), Err(TrackerError::Band { .. })));
+    let edge = wide.with_band(0.5).unwrap();
+    assert!(edge.with_level(1.0).is_ok() && edge.with_level(0.99).is_err());
     // The messages name what is wrong and the numbers that make it wrong.
     assert!(TrackerError::NoModel.to_string().contains("no model"));
     let e = TrackerError::Level { level: 0.4, teb: 0.5, checked: 1.2 }.to_string();
@@ -188,6 +191,16 @@ fn the_quadrotor_tracker_maps_the_10d_state_to_its_chains() {
     }
     assert!(!s.inside, "levels are the tebs (0.1)");
     assert_eq!(q.bound_box(), [0.1, 0.1, 0.1]);
+    // At level 1 (value_at_origin): with the x error at -0.3 (V = 0.97) and z at rest
+    // (V = 1), the y error at +0.5 (V = 1.05) alone puts the quadrotor outside; at -0.5 it
+    // is inside. Inside means every chain inside.
+    let (x1, y1) = (x.with_level(1.0).unwrap(), y.with_level(1.0).unwrap());
+    let q1 = QuadrotorTracker::new(x1, y1, Tracker::<2>::new(&tz).unwrap().with_level(1.0).unwrap()).unwrap();
+    let planner = [5.0, -2.5, 1.0];
+    let outside_y = [4.7, 0.0, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    let inside_all = [4.7, 0.0, 0.0, 0.0, -3.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    assert!(!q1.control(&outside_y, &planner).unwrap().inside);
+    assert!(q1.control(&inside_all, &planner).unwrap().inside);
     // The chains must be the right models, in the right places.
     assert_eq!(QuadrotorTracker::new(x, y, Tracker::<2>::new(&tz).unwrap()).map(|_| ()), Ok(()));
     let dub = tracking();

@@ -14,10 +14,14 @@ fn brute_force_h(x: &[f64; 3], p: &[f64; 3], c: Role, d: Role) -> f64 {
     let m = air();
     let grid = |r: f64| (0..=40).map(move |i| -r + 2.0 * r * i as f64 / 40.0);
     let pick = |role: Role, a: f64, b: f64| if role == Role::Maximize { a.max(b) } else { a.min(b) };
+    // An absent player holds the middle of its box (0 in both symmetric boxes).
+    let inputs = |role: Role, r: f64| -> std::vec::Vec<f64> {
+        if role == Role::Absent { std::vec![0.0] } else { grid(r).collect() }
+    };
     let mut best_u: Option<f64> = None;
-    for u in grid(1.0) {
+    for u in inputs(c, 1.0) {
         let mut best_d: Option<f64> = None;
-        for dd in grid(0.5) {
+        for dd in inputs(d, 0.5) {
             let f = dynamics(&m, x, &[u], &[dd]);
             let v: f64 = f.iter().zip(p).map(|(a, b)| a * b).sum();
             best_d = Some(best_d.map_or(v, |b| pick(d, b, v)));
@@ -34,7 +38,13 @@ fn air3d_hamiltonian_matches_brute_force_over_the_input_boxes() {
     let grads = [[0.5, -1.0, 0.25], [-2.0, 0.1, 1.0], [0.0, 0.0, -1.0]];
     for x in &states {
         for p in &grads {
-            for (c, d) in [(Role::Maximize, Role::Minimize), (Role::Minimize, Role::Maximize)] {
+            for (c, d) in [
+                (Role::Maximize, Role::Minimize),
+                (Role::Minimize, Role::Maximize),
+                (Role::Maximize, Role::Absent),
+                (Role::Absent, Role::Minimize),
+                (Role::Absent, Role::Absent),
+            ] {
                 let h = hamiltonian(&air(), x, p, c, d);
                 let b = brute_force_h(x, p, c, d);
                 assert!((h - b).abs() < 1e-9, "x={x:?} p={p:?}: closed form {h}, brute force {b}");
@@ -269,4 +279,134 @@ fn dynamic_car_relative_is_the_planner_frame_kinematics_and_matches_vertex_enume
     let mut bad = m.to_params();
     bad[1] = 0.0;
     assert_eq!(Model::from_params(10, &bad), Err(ModelError::BadParam { name: "max_accel" }));
+}
+
+#[test]
+fn bounds_contain_their_faces_and_nothing_beyond() {
+    let b = Bounds { lo: [-1.0, 0.5], hi: [2.0, 0.75] };
+    for v in [[-1.0, 0.5], [2.0, 0.75], [0.0, 0.6]] {
+        assert!(b.contains(&v), "{v:?}");
+    }
+    for v in
+        [[-1.0 - 1e-12, 0.6], [2.0 + 1e-12, 0.6], [0.0, 0.5 - 1e-12], [0.0, 0.76], [f64::NAN, 0.6], [0.0, f64::NAN]]
+    {
+        assert!(!b.contains(&v), "{v:?}");
+    }
+    assert!(Bounds::symmetric(0.5).contains(&[0.5, -0.5]) && !Bounds::symmetric(0.5).contains(&[0.0, 0.51]));
+}
+
+#[test]
+fn box_partial_bounds_cover_every_gradient_in_the_box_and_are_exact_where_inputs_are_fixed() {
+    // Over a box of gradients, |∂H/∂p_i| = |f_i(x, u*(p), d*(p))| with the optimal inputs at
+    // p. The box bound must cover it at every p in the box, be at most the global bound, and
+    // equal it on a one-point box (each input then fixed, its coefficient being non-zero).
+    // Input bounds other than 1, so that a bound and its inverse differ.
+    let m = Air3d { evader_turn_rate: 1.5, ..air() };
+    let roles = (Role::Maximize, Role::Minimize);
+    let (cb, db) = (m.control_bounds(), m.disturbance_bounds());
+    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+    let mut uniform = |lo: f64, hi: f64| {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let (mut checked, mut exact) = (0, 0);
+    for trial in 0..3000 {
+        let x = [uniform(-5.0, 5.0), uniform(-5.0, 5.0), uniform(-3.2, 3.2)];
+        let c = [uniform(-2.0, 2.0), uniform(-2.0, 2.0), uniform(-2.0, 2.0)];
+        let r = [0.0, 0.01, 0.5, 3.0][trial % 4];
+        let (lo, hi) = (c.map(|v| v - r), c.map(|v| v + r));
+        let parts = Parts::of(&m, &x);
+        let b = partial_bounds_over_box(&parts, (&cb, &db), roles, &lo, &hi);
+        let g = max_abs_partials_from_parts(&parts, (&cb, &db));
+        let slope = |p: &[f64; 3]| {
+            let u = optimal_control(&m, &x, p, roles.0);
+            let d = optimal_disturbance(&m, &x, p, roles.1);
+            dynamics(&m, &x, &u, &d)
+        };
+        for i in 0..3 {
+            assert!(b[i] <= g[i] + TOL, "box bound {b:?} above the global {g:?}");
+        }
+        for s in 0..12 {
+            let p: [f64; 3] =
+                core::array::from_fn(|i| if s < 8 { [lo[i], hi[i]][(s >> i) & 1] } else { uniform(lo[i], hi[i]) });
+            let f = slope(&p);
+            for i in 0..3 {
+                assert!(
+                    f[i].abs() <= b[i] + TOL,
+                    "x={x:?} p={p:?}: |f_{i}| = {} above the box bound {}",
+                    f[i].abs(),
+                    b[i]
+                );
+            }
+            checked += 1;
+        }
+        if r == 0.0 {
+            let f = slope(&c);
+            for i in 0..3 {
+                assert!(
+                    (f[i].abs() - b[i]).abs() < TOL,
+                    "x={x:?} p={c:?}: one-point box bound {} is not |f_{i}| = {}",
+                    b[i],
+                    f[i].abs()
+                );
+            }
+            exact += 1;
+        }
+    }
+    assert!(checked == 36_000 && exact == 750);
+}
+
+#[test]
+fn every_model_gives_back_its_parameters_and_has_the_registered_dimensions() {
+    for id in ModelId::ALL {
+        // Distinct, exact in f32, and valid for every model (positive, max_angle < π/2).
+        let p: std::vec::Vec<f64> = (0..id.param_names().len()).map(|i| 0.5 + 0.125 * i as f64).collect();
+        let m = Model::from_params(id as u32, &p).unwrap_or_else(|e| panic!("{id:?}: {e:?}"));
+        assert_eq!(m.id(), id);
+        let back: std::vec::Vec<f64> = match &m {
+            Model::DoubleIntegrator(m) => m.to_params().to_vec(),
+            Model::Air3d(m) => m.to_params().to_vec(),
+            Model::PlanarPointMass(m) => m.to_params().to_vec(),
+            Model::SpatialPointMass(m) => m.to_params().to_vec(),
+            Model::DubinsCar(m) => m.to_params().to_vec(),
+            Model::TrackingIntegrator(m) => m.to_params().to_vec(),
+            Model::PlanarTrackingIntegrator(m) => m.to_params().to_vec(),
+            Model::QuadrotorLateral(m) => m.to_params().to_vec(),
+            Model::QuadrotorVertical(m) => m.to_params().to_vec(),
+            Model::DynamicCarRelative(m) => m.to_params().to_vec(),
+        };
+        assert_eq!(back, p, "{id:?}");
+        let n = id.state_dim();
+        assert_eq!((m.state_dim(), id.state_names().len()), (n, n));
+        let (x, g) = (std::vec![0.25f32; n], std::vec![1.0f32; n]);
+        let u = m.optimal_control(&x, &g, Role::Maximize).unwrap();
+        let d = m.optimal_disturbance(&x, &g, Role::Minimize).unwrap();
+        assert_eq!((u.as_slice().len(), d.as_slice().len()), (id.control_dim(), id.disturbance_dim()), "{id:?}");
+        let mut out = std::vec![0.0f32; n];
+        assert_eq!(m.dynamics(&x, u.as_slice(), d.as_slice(), &mut out), Ok(()), "{id:?}");
+        assert!(m.dynamics(&x[..n - 1], u.as_slice(), d.as_slice(), &mut out).is_err(), "{id:?}");
+    }
+}
+
+#[test]
+fn dubins_car_dynamics_are_the_unicycle_with_position_disturbance() {
+    let m = DubinsCar { speed: 2.0, max_turn_rate: 1.0, max_disturbance: 0.1 };
+    for (th, u, d) in [(0.3, 0.5, [0.05, -0.02]), (2.5, -1.0, [0.0, 0.1]), (-1.2, 0.0, [-0.1, 0.0])] {
+        let f = dynamics(&m, &[4.0, -1.0, th], &[u], &d);
+        let want = [2.0 * f64::cos(th) + d[0], 2.0 * f64::sin(th) + d[1], u];
+        for i in 0..3 {
+            assert!((f[i] - want[i]).abs() < TOL, "θ={th}: {f:?} vs {want:?}");
+        }
+    }
+}
+
+#[test]
+fn input_vectors_hold_up_to_max_inputs_entries() {
+    let full: std::vec::Vec<f32> = (0..MAX_INPUTS).map(|i| i as f32 + 0.5).collect();
+    assert_eq!(InputVec::from_slice(&full).map(|v| v.as_slice().to_vec()), Some(full.clone()));
+    assert_eq!(InputVec::from_slice(&[]).map(|v| v.as_slice().len()), Some(0));
+    let mut long = full.clone();
+    long.push(9.0);
+    assert!(InputVec::from_slice(&long).is_none());
+    assert_eq!(InputVec::new(&[1.0, 2.0]).as_slice(), &[1.0, 2.0]);
 }

@@ -3,19 +3,39 @@
 //! witness vehicle-2 sequence against every sampled vehicle-1 sequence for a state called
 //! inside, hand cases, and bad parameters.
 
-use reachtab_precompute::intersection::{Estimate, Intersection, IntersectionParams, Timing};
-use reachtab_precompute::rng::SplitMix64;
+use reachtab_runtime::capture::{
+    Estimate, Intersection, IntersectionParams, Mode, ModeEstimator, Override, Rule, Timing,
+};
 
-fn random_state(rng: &mut SplitMix64, m: &Intersection) -> [f64; 4] {
-    let p = |r: &mut SplitMix64| -2000.0 + 2600.0 * r.next_f64();
-    let v = |r: &mut SplitMix64| m.vmin() + (m.vmax() - m.vmin()) * r.next_f64();
+/// Marsaglia's xorshift64* (Vigna 2016): fixed streams, so every run checks the same states.
+struct Rng(u64);
+
+impl Rng {
+    /// Stream `stream` of test `seed`; the state is never zero.
+    fn for_stream(seed: u64, stream: u64) -> Self {
+        Self((seed << 32 | stream).wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+
+    fn next_f64(&mut self) -> f64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        (x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+}
+
+fn random_state(rng: &mut Rng, m: &Intersection) -> [f64; 4] {
+    let p = |r: &mut Rng| -2000.0 + 2600.0 * r.next_f64();
+    let v = |r: &mut Rng| m.vmin() + (m.vmax() - m.vmin()) * r.next_f64();
     [p(rng), v(rng), p(rng), v(rng)]
 }
 
 #[test]
 fn narrower_estimates_give_nested_capture_sets() {
     let m = Intersection::paper();
-    let mut rng = SplitMix64::for_stream(6, 0);
+    let mut rng = Rng::for_stream(6, 0);
     let (mut inside_ab, mut inside_a, mut inside_b) = (0, 0, 0);
     for _ in 0..200_000 {
         let x = random_state(&mut rng, &m);
@@ -57,7 +77,7 @@ const STEPS: usize = 120; // 12 s: from p >= -2000 mm at >= 350 mm/s both are pa
 #[test]
 fn outside_the_capture_set_a_constant_input_avoids_every_sampled_driver() {
     let m = Intersection::paper();
-    let mut rng = SplitMix64::for_stream(6, 1);
+    let mut rng = Rng::for_stream(6, 1);
     let mut checked = 0;
     for _ in 0..3000 {
         let x = random_state(&mut rng, &m);
@@ -100,7 +120,7 @@ fn outside_the_capture_set_a_constant_input_avoids_every_sampled_driver() {
 #[test]
 fn inside_the_capture_set_every_sampled_input_sequence_is_caught() {
     let m = Intersection::paper();
-    let mut rng = SplitMix64::for_stream(6, 2);
+    let mut rng = Rng::for_stream(6, 2);
     let mut checked = 0;
     while checked < 1500 {
         let x = random_state(&mut rng, &m);
@@ -201,9 +221,8 @@ fn bad_parameters_and_names_are_refused() {
 
 #[test]
 fn the_estimator_never_rules_out_the_true_mode_and_narrows_when_it_can() {
-    use reachtab_precompute::intersection::ModeEstimator;
     let m = Intersection::paper();
-    let mut rng = SplitMix64::for_stream(6, 3);
+    let mut rng = Rng::for_stream(6, 3);
     let (mut narrowed, mut trials) = (0, 0);
     for trial in 0..1000 {
         let (mode, wrong) = if trial % 2 == 0 { (Estimate::A, Estimate::B) } else { (Estimate::B, Estimate::A) };
@@ -244,7 +263,6 @@ fn the_estimator_never_rules_out_the_true_mode_and_narrows_when_it_can() {
 
 #[test]
 fn the_estimator_keeps_band_edges_and_flags_impossible_drivers() {
-    use reachtab_precompute::intersection::ModeEstimator;
     let m = Intersection::paper();
     // Three accelerations (5 positions), short enough that no speed saturates: the measured
     // mean is exactly the driver's up to rounding.
@@ -322,7 +340,7 @@ fn overlaps(m: &Intersection, x: [f64; 4], u: &dyn Fn(usize) -> f64, a2: &dyn Fn
 #[test]
 fn outside_a_swept_set_with_inputs_in_flight_no_driver_overlaps_in_continuous_time() {
     let m = Intersection::paper();
-    let mut rng = SplitMix64::for_stream(6, 5);
+    let mut rng = Rng::for_stream(6, 5);
     let mut checked = 0;
     let mut sampled_only = 0;
     for _ in 0..3000 {
@@ -380,7 +398,7 @@ fn one_step_on_the_remaining_sequence_stays_outside() {
     // one step with any vehicle-2 acceleration in the band the state is outside Pre for the
     // rest of that sequence; and a narrower estimate's set is inside the wider one's.
     let m = Intersection::paper();
-    let mut rng = SplitMix64::for_stream(6, 6);
+    let mut rng = Rng::for_stream(6, 6);
     let mut checked = 0;
     for i in 0..20_000 {
         let x = random_state(&mut rng, &m);
@@ -413,7 +431,6 @@ fn one_step_on_the_remaining_sequence_stays_outside() {
 
 #[test]
 fn the_override_applies_each_command_delay_samples_later() {
-    use reachtab_precompute::intersection::{Override, Rule};
     let m = Intersection::paper();
     // With vehicle 2 through the area every nominal input passes: the applied inputs are the initial one
     // for `delay` samples, then the commands in order.
@@ -434,4 +451,269 @@ fn the_override_applies_each_command_delay_samples_later() {
     assert!(Override::new(m, Timing::Swept, Rule::Exact, 9, 0.0).is_err());
     assert!(Override::new(m, Timing::Swept, Rule::Predict { steps: 0 }, 0, 0.0).is_err());
     assert!(Override::new(m, Timing::Swept, Rule::Exact, 0, f64::NAN).is_err());
+}
+
+#[test]
+fn names_are_the_specs_and_the_command_lines() {
+    for (e, name) in [(Estimate::AB, "AB"), (Estimate::A, "A"), (Estimate::B, "B")] {
+        assert_eq!(e.name(), name);
+        assert_eq!(Estimate::from_name(&name.to_lowercase()), Some(e));
+    }
+    for (t, name) in [(Timing::Sampled, "sampled"), (Timing::Swept, "swept")] {
+        assert_eq!(t.name(), name);
+        assert_eq!(Timing::from_name(&name.to_uppercase()), Some(t));
+    }
+    assert_eq!(Timing::from_name("continuous"), None);
+}
+
+#[test]
+fn the_overflow_limits_sit_where_the_docs_put_them() {
+    let p = Intersection::paper().params();
+    // (MAX_STEPS + 2) dt vmax: finite at 0.9 f64::MAX, refused, naming vmax, at 1.1 f64::MAX.
+    let steps = (reachtab_runtime::capture::MAX_STEPS + 2) as f64;
+    let vmax = |share: f64| share * f64::MAX / (steps * p.dt);
+    assert!(Intersection::new(IntersectionParams { vmax: vmax(0.9), ..p }).is_ok());
+    let e = Intersection::new(IntersectionParams { vmax: vmax(1.1), ..p }).unwrap_err().to_string();
+    assert!(e.starts_with("vmax: "), "{e}");
+    // Band ends beta ± gamma d_bar up to f64::MAX / 2 in magnitude, on either side.
+    let band = |beta: f64, gamma: f64| IntersectionParams { mode_a: Mode { beta, gamma }, d_bar: 2.0, ..p };
+    assert!(Intersection::new(band(0.2 * f64::MAX, 0.1 * f64::MAX)).is_ok());
+    for (beta, gamma) in [(0.4 * f64::MAX, 0.1 * f64::MAX), (-0.4 * f64::MAX, 0.1 * f64::MAX), (0.0, 0.3 * f64::MAX)] {
+        let e = Intersection::new(band(beta, gamma)).unwrap_err().to_string();
+        assert!(e.starts_with("mode_a: "), "beta {beta:e}, gamma {gamma:e}: {e}");
+    }
+}
+
+#[test]
+fn a_fast_state_is_answered_exactly_while_its_sums_stay_finite() {
+    // A bad interval far out (0.25 to 0.3 of f64::MAX): vehicle 1 past it at 1.5 vmax is
+    // outside; the displacement sums are finite, so the answer is computed, not assumed.
+    let p = Intersection::paper().params();
+    let far =
+        Intersection::new(IntersectionParams { bad: [[0.25 * f64::MAX, 0.3 * f64::MAX], [0.0, 500.0]], ..p }).unwrap();
+    let x = [0.31 * f64::MAX, 1.5 * far.vmax(), 0.0, 500.0];
+    for t in [Timing::Sampled, Timing::Swept] {
+        assert!(!far.in_pre_after(x, &[], far.u_low(), Estimate::AB, t), "{t:?}");
+    }
+    // Before it, the same speed is inside.
+    let before = [0.25 * f64::MAX, 1.5 * far.vmax(), 100.0, 500.0];
+    assert!(far.in_capture(before, Estimate::AB));
+}
+
+/// The override's decision as its documentation states it: for `Rule::Exact`, the nominal
+/// input (clamped) passes when after the inputs in flight and it, holding uL or uH is certain
+/// to avoid the bad set; otherwise the certain escape nearer the nominal input (uL on a tie),
+/// or uL, captured, when there is none. For `Rule::Predict`, the paper's rule: a threat when
+/// a prediction `steps` samples ahead (vehicle 1 at the nominal input, vehicle 2 at either end
+/// or the middle of the band) enters the capture set; then uH where braking is caught, uL
+/// where accelerating is, the nearer one when both are free.
+fn documented_decision(
+    m: &Intersection,
+    rule: Rule,
+    timing: Timing,
+    flight: &[f64],
+    x: [f64; 4],
+    e: Estimate,
+    nominal: f64,
+) -> (f64, bool, bool) {
+    let (lo, hi) = (m.u_low(), m.u_high());
+    let u_nom = if nominal.is_finite() { nominal.clamp(lo, hi) } else { lo };
+    let nearer = |a: bool, b: bool| match (a, b) {
+        (true, true) => (if (lo - u_nom).abs() <= (hi - u_nom).abs() { lo } else { hi }, true, false),
+        (true, false) => (lo, true, false),
+        (false, true) => (hi, true, false),
+        (false, false) => (lo, true, true),
+    };
+    match rule {
+        Rule::Exact => {
+            let certain = |next: f64, hold: f64| {
+                let mut seq = flight.to_vec();
+                seq.push(next);
+                !m.in_pre_after(x, &seq, hold, e, timing)
+            };
+            if nominal.is_finite() && (certain(u_nom, lo) || certain(u_nom, hi)) {
+                return (u_nom, false, false);
+            }
+            nearer(certain(lo, lo), certain(hi, hi))
+        }
+        Rule::Predict { steps } => {
+            let [amin, amax] = m.band(e);
+            let threat = [amin, (amin + amax) / 2.0, amax].into_iter().any(|a2| {
+                let mut s = x;
+                (0..=steps).any(|_| {
+                    let hit = m.in_capture_after(s, &[], e, timing);
+                    let (p1, v1) = m.step(s[0], s[1], u_nom);
+                    let (p2, v2) = m.step(s[2], s[3], a2);
+                    s = [p1, v1, p2, v2];
+                    hit
+                })
+            });
+            if nominal.is_finite() && !threat {
+                return (u_nom, false, false);
+            }
+            nearer(!m.in_pre_after(x, &[], lo, e, timing), !m.in_pre_after(x, &[], hi, e, timing))
+        }
+    }
+}
+
+#[test]
+fn the_override_decides_as_documented_and_the_exact_rule_never_lets_the_pair_meet() {
+    let m = Intersection::paper();
+    let mut rng = Rng::for_stream(6, 7);
+    let (mut runs, mut passed, mut overridden, mut nearer_of_two) = (0, 0, 0, 0);
+    for trial in 0..800 {
+        let timing = if trial % 2 == 0 { Timing::Sampled } else { Timing::Swept };
+        let rule = if trial % 4 < 2 { Rule::Exact } else { Rule::Predict { steps: 1 + trial % 5 } };
+        let delay = if rule == Rule::Exact { trial / 4 % 4 } else { 0 };
+        let e = Estimate::ALL[trial % 3];
+        let x0 = random_state(&mut rng, &m);
+        let mut ov = Override::new(m, timing, rule, delay, 0.0).unwrap();
+        // The exact rule's guarantee holds from outside the capture set of its delay.
+        let guaranteed = rule == Rule::Exact && !ov.in_capture(x0, e);
+        let [lo, hi] = m.band(e);
+        let mut edge = rng.next_f64() < 0.5;
+        let mut x = x0;
+        for _ in 0..STEPS {
+            let nominal = match (rng.next_f64() * 20.0) as u32 {
+                0 => f64::NAN,
+                1 => 1e6,
+                _ => -600.0 + 1200.0 * rng.next_f64(),
+            };
+            let flight = ov.in_flight().to_vec();
+            let want = documented_decision(&m, rule, timing, &flight, x, e, nominal);
+            let d = ov.decide(x, e, nominal);
+            assert_eq!((d.commanded, d.overridden, d.captured), want, "{rule:?} {timing:?} {flight:?} at {x:?}");
+            assert_eq!(d.applied, flight.first().copied().unwrap_or(d.commanded));
+            passed += usize::from(!d.overridden);
+            overridden += usize::from(d.overridden && !d.captured);
+            let both_free = |s: &[f64]| {
+                [m.u_low(), m.u_high()].iter().all(|&u| {
+                    let mut q = s.to_vec();
+                    q.push(u);
+                    !m.in_pre_after(x, &q, u, e, timing)
+                })
+            };
+            nearer_of_two += usize::from(d.overridden && rule == Rule::Exact && both_free(&flight));
+            if guaranteed {
+                assert!(!d.captured, "{timing:?} delay {delay}: captured at {x:?}, started at {x0:?}");
+            }
+            if rng.next_f64() < 0.15 {
+                edge = !edge;
+            }
+            let a2 = if rng.next_f64() < 0.5 {
+                lo + (hi - lo) * rng.next_f64()
+            } else if edge {
+                hi
+            } else {
+                lo
+            };
+            if guaranteed {
+                let met = match timing {
+                    Timing::Sampled => m.is_bad(x[0], x[2]),
+                    Timing::Swept => overlaps(&m, x, &|_| d.applied, &|_| a2, 0),
+                };
+                assert!(!met, "{timing:?} delay {delay}: met at {x:?}, started at {x0:?}");
+            }
+            let (p1, v1) = m.step(x[0], x[1], d.applied);
+            let (p2, v2) = m.step(x[2], x[3], a2);
+            x = [p1, v1, p2, v2];
+        }
+        runs += usize::from(guaranteed);
+    }
+    // Not vacuous: many guaranteed runs, nominal inputs passed and replaced, and overrides
+    // that had two certain escapes to choose from.
+    assert!(
+        runs > 150 && passed > 10_000 && overridden > 1000 && nearer_of_two > 50,
+        "{runs} {passed} {overridden} {nearer_of_two}"
+    );
+}
+
+#[test]
+fn a_capture_table_gives_back_its_parameters() {
+    use reachtab_runtime::capture::CaptureTable;
+    for (timing, code) in [(Timing::Sampled, 0.0), (Timing::Swept, 1.0)] {
+        for (delay, window) in [(0, 1), (3, 20), (8, 1000)] {
+            let c = CaptureTable::new(Intersection::paper(), timing, delay, window, 0.5).unwrap();
+            let p = c.to_params();
+            assert_eq!(p[14..], [code, delay as f64, window as f64, 0.5]);
+            let back = CaptureTable::from_params(&p).unwrap();
+            assert_eq!((back.timing(), back.delay(), back.window()), (timing, delay, window));
+            assert_eq!((back.tolerance(), back.model().params()), (0.5, Intersection::paper().params()));
+        }
+    }
+}
+
+#[test]
+fn an_override_with_two_certain_escapes_takes_the_one_nearer_the_nominal_input() {
+    // Where the nominal input must give way and both uL and uH are certain escapes (Exact),
+    // or both are free of Pre (the paper's rule), a nominal input above the middle of
+    // [uL, uH] gets uH and one below it gets uL.
+    // Half-second samples: one step of the nominal input weighs more than at 0.1 s, so such
+    // states are common enough to find.
+    let m = Intersection::new(IntersectionParams { dt: 0.5, ..Intersection::paper().params() }).unwrap();
+    let mut rng = Rng::for_stream(6, 8);
+    let mut seen = [[0usize; 3]; 2];
+    for i in 0..200_000 {
+        let (p1, p2) = (-5000.0 + 5000.0 * rng.next_f64(), -5000.0 + 5000.0 * rng.next_f64());
+        let v = |r: &mut Rng| m.vmin() + (m.vmax() - m.vmin()) * r.next_f64();
+        let x = [p1, v(&mut rng), p2, v(&mut rng)];
+        let e = Estimate::ALL[i % 3];
+        let timing = if i % 2 == 0 { Timing::Sampled } else { Timing::Swept };
+        let rule = if i % 4 < 2 { Rule::Exact } else { Rule::Predict { steps: 1 + i % 5 } };
+        // Every eighth nominal input exactly in the middle, where the tie goes to uL.
+        let mid = 0.5 * (m.u_low() + m.u_high());
+        let nominal = if i % 8 == 7 || (rule == Rule::Exact && i % 2 == 1) {
+            mid
+        } else {
+            m.u_low() + (m.u_high() - m.u_low()) * rng.next_f64()
+        };
+        let free = |u: f64| !m.in_pre_after(x, &[u], u, e, timing);
+        if !(free(m.u_low()) && free(m.u_high())) {
+            continue;
+        }
+        let d = Override::new(m, timing, rule, 0, 0.0).unwrap().decide(x, e, nominal);
+        if !d.overridden {
+            continue;
+        }
+        let want = if nominal > mid { m.u_high() } else { m.u_low() };
+        assert_eq!(d.commanded, want, "{rule:?} {timing:?} at {x:?}, nominal {nominal}");
+        let side = if nominal == mid { 2 } else { usize::from(nominal > mid) };
+        seen[usize::from(rule == Rule::Exact)][side] += 1;
+    }
+    assert!(seen.iter().flatten().all(|&n| n > 5), "{seen:?}");
+}
+
+#[test]
+fn the_checks_draw_their_lines_at_the_documented_values() {
+    let p = Intersection::paper().params();
+    // vmin = 0 fails the first speed rule, by its own message.
+    let e = Intersection::new(IntersectionParams { vmin: 0.0, ..p }).unwrap_err().to_string();
+    assert!(e.starts_with("vmin: need 0 < vmin < vmax"), "{e}");
+    // gamma = 0 (a mode with no deviation) and d_bar = 0 are allowed.
+    assert!(Intersection::new(IntersectionParams { mode_a: Mode { beta: 350.5, gamma: 0.0 }, ..p }).is_ok());
+    assert!(Intersection::new(IntersectionParams { d_bar: 0.0, ..p }).is_ok());
+    let e = Intersection::new(IntersectionParams { mode_b: Mode { beta: 0.0, gamma: -1e-300 }, ..p }).unwrap_err();
+    assert!(e.to_string().starts_with("mode_b.gamma: "), "{e}");
+}
+
+#[test]
+fn a_first_speed_whose_sums_could_overflow_is_answered_inside() {
+    // dT v = 0.1 f64::MAX (v = f64::MAX, finite) plus the farthest reach of the membership
+    // test (about 0.95 f64::MAX, from a far-out bad set, or from a huge vmax) overflows:
+    // inside, though vehicle 2 is already through the area (the exact answer, were the sums
+    // finite, is outside).
+    let p = Intersection::paper().params();
+    let steps = (reachtab_runtime::capture::MAX_STEPS + 2) as f64;
+    let far_area = IntersectionParams { bad: [[0.9 * f64::MAX, 0.95 * f64::MAX], [0.0, 500.0]], ..p };
+    let far_reach = IntersectionParams { vmax: 0.95 * f64::MAX / (steps * p.dt), ..p };
+    for q in [far_area, far_reach] {
+        let m = Intersection::new(q).unwrap();
+        let fast = f64::MAX;
+        let x = [0.0, fast, 600.0, 500.0];
+        for t in [Timing::Sampled, Timing::Swept] {
+            assert!(m.in_pre_after(x, &[], m.u_low(), Estimate::AB, t), "{q:?} {t:?}");
+        }
+        // At vmax the sums are finite and the answer exact: vehicle 2 is through, outside.
+        assert!(!m.in_capture([0.0, m.vmax(), 600.0, 500.0], Estimate::AB), "{q:?}");
+    }
 }
