@@ -4,9 +4,9 @@
 use crate::simulate::Canvas;
 use crate::{Format, Outcome};
 use anyhow::Context;
-use reachtab_precompute::intersection::{CaptureTable, Estimate, Intersection, Rule, Timing};
 use reachtab_precompute::intersection_study::{Driver, StudyConfig, Trace, run_study, slice_area, trace_trial};
 use reachtab_runtime::TableFile;
+use reachtab_runtime::capture::{CaptureTable, Estimate, Intersection, Rule, Timing};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -142,7 +142,7 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
         None => timing,
     };
     let delay = a.delay_steps.unwrap_or(delay);
-    anyhow::ensure!(delay <= reachtab_precompute::intersection::MAX_DELAY, "--delay-steps: at most 8");
+    anyhow::ensure!(delay <= reachtab_runtime::capture::MAX_DELAY, "--delay-steps: at most 8");
     anyhow::ensure!(a.trials > 0, "--trials must be at least 1");
     anyhow::ensure!(
         a.nominal_speed.is_finite() && (model.vmin()..=model.vmax()).contains(&a.nominal_speed),

@@ -9,12 +9,12 @@
 //! checks the sets on that domain (nesting across estimates, swept containing sampled) and
 //! records the areas of the `(p1, p2)` slice at the spec's speeds for each estimate.
 
-use crate::intersection::{
-    CaptureTable, Estimate, Intersection, IntersectionError, IntersectionParams, MAX_DELAY, Mode, Timing,
-};
 use crate::rng::SplitMix64;
 use crate::spec::{SpecError, line_of};
 use crate::{SOLVER, intersection_study::slice_area};
+use reachtab_runtime::capture::{
+    CaptureTable, Estimate, Intersection, IntersectionError, IntersectionParams, MAX_DELAY, Mode, Timing,
+};
 use reachtab_tables::{Axis, METADATA_VERSION, Metadata, SolveStatus, TableBuilder, TableKind, WriteError};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -230,7 +230,7 @@ impl CaptureProblem {
             return Err(err("check.samples", "1 to 10 000 000 random states".into()));
         }
         // Every checked state within the membership test's reach (MAX_STEPS samples).
-        let reach = crate::intersection::MAX_STEPS as f64 * model.dt() * model.vmin();
+        let reach = reachtab_runtime::capture::MAX_STEPS as f64 * model.dt() * model.vmin();
         let [[_, hi1], [_, hi2]] = model.bad();
         if hi1.max(hi2) - c.position[0] > 0.5 * reach {
             return Err(err(

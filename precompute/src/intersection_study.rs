@@ -1,13 +1,13 @@
 //! The closed-loop study of the intersection (Verma & Del Vecchio, Sec. V): vehicle 1 drives
-//! at a nominal speed under the override of [`crate::intersection`], vehicle 2's driver picks a
+//! at a nominal speed under the override of [`reachtab_runtime::capture`], vehicle 2's driver picks a
 //! mode at the decision point and accelerates inside its band, the mode estimator narrows
 //! `{A, B}` from vehicle 2's sampled positions. Collisions are counted in continuous time: the
 //! sampled model moves each vehicle at its step's speed, so within a step each position is
 //! linear in time, and a collision is an instant at which both are in their bad intervals.
 
-use crate::intersection::{Estimate, Intersection, Override, Rule, Timing};
 use crate::rng::SplitMix64;
 use reachtab_runtime::capture::ModeEstimator;
+use reachtab_runtime::capture::{Estimate, Intersection, Override, Rule, Timing};
 
 /// The paper's estimator window N = 20 accelerations, so 22 positions.
 pub const WINDOW_POSITIONS: usize = 22;
@@ -129,7 +129,7 @@ pub struct Trace {
     /// Whether the override replaced the nominal input there.
     pub overridden: Vec<bool>,
     /// The inputs in flight there (the first `delay`).
-    pub in_flight: Vec<[f64; crate::intersection::MAX_DELAY]>,
+    pub in_flight: Vec<[f64; reachtab_runtime::capture::MAX_DELAY]>,
     /// The driver's true mode.
     pub mode: Estimate,
     /// Whether the trial collided (continuous time).
@@ -173,7 +173,7 @@ fn start(cfg: &StudyConfig, rng: &mut SplitMix64) -> [f64; 4] {
             continue;
         }
         let x = [p1, v1, p2, v2];
-        let flight = [nominal(v1); crate::intersection::MAX_DELAY];
+        let flight = [nominal(v1); reachtab_runtime::capture::MAX_DELAY];
         let screen = SCREEN_DELAY.max(cfg.delay);
         if (0..=screen).all(|d| !m.in_capture_after(x, &flight[..d], Estimate::AB, Timing::Swept)) {
             return x;
@@ -243,7 +243,7 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
         if ov.in_capture(x, e) {
             entered = true;
         }
-        let mut flight_before = [0.0; crate::intersection::MAX_DELAY];
+        let mut flight_before = [0.0; reachtab_runtime::capture::MAX_DELAY];
         for (dst, src) in flight_before.iter_mut().zip(ov.in_flight()) {
             *dst = *src;
         }
@@ -281,7 +281,7 @@ fn trial(cfg: &StudyConfig, i: usize, report: &mut Report, mut trace: Option<&mu
             t.states.push(x);
             t.estimates.push(e);
             t.overridden.push(d.overridden);
-            let mut f = [0.0; crate::intersection::MAX_DELAY];
+            let mut f = [0.0; reachtab_runtime::capture::MAX_DELAY];
             for (dst, src) in f.iter_mut().zip(flight_before.iter()) {
                 *dst = *src;
             }
@@ -340,8 +340,8 @@ pub fn run_study(cfg: &StudyConfig) -> Result<Report, StudyError> {
 
 fn check(cfg: &StudyConfig) -> Result<(), StudyError> {
     let m = &cfg.model;
-    if cfg.delay > crate::intersection::MAX_DELAY {
-        return Err(StudyError(format!("delay {}: at most {}", cfg.delay, crate::intersection::MAX_DELAY)));
+    if cfg.delay > reachtab_runtime::capture::MAX_DELAY {
+        return Err(StudyError(format!("delay {}: at most {}", cfg.delay, reachtab_runtime::capture::MAX_DELAY)));
     }
     if !(cfg.nominal_speed.is_finite() && (m.vmin()..=m.vmax()).contains(&cfg.nominal_speed)) {
         return Err(StudyError(format!("nominal speed {} outside [{}, {}]", cfg.nominal_speed, m.vmin(), m.vmax())));

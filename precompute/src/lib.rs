@@ -10,7 +10,6 @@ pub mod car_world;
 pub mod checkpoint;
 pub mod fastrack_world;
 pub mod grid;
-pub mod intersection;
 pub mod intersection_study;
 pub mod ode;
 pub mod problem;

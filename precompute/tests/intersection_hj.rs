@@ -12,9 +12,9 @@
 //! conservative the paper's sets are against feedback.
 
 use reachtab_precompute::Problem;
-use reachtab_precompute::intersection::{Estimate, Intersection, IntersectionParams, Timing};
 use reachtab_precompute::solver::{self, Control, Silent};
 use reachtab_runtime::Role;
+use reachtab_runtime::capture::{Estimate, Intersection, IntersectionParams, Timing};
 use reachtab_runtime::models::{Bounds, ControlAffine};
 
 /// The pair in continuous time: p1' = v1, v1' = u, p2' = v2, v2' = a2, speeds saturated. Each
