@@ -326,61 +326,47 @@ fn lookahead_against_rk4(bytes: &AlignedBytes, states: usize) {
     );
 }
 
+/// A toy-car table on a 41 x 41 x 12 grid over [-1, 1]^2 x [0, 2π) (nodes 0.05 m apart),
+/// its value given per node by the position indices `(a, b)` counted from the centre.
+fn node_table(value: impl Fn(i64, i64) -> f32) -> AlignedBytes {
+    let n = 41u64;
+    let axes = [Axis::bounded(-1.0, 1.0, n), Axis::bounded(-1.0, 1.0, n), Axis::periodic(0.0, TAU, 12)];
+    let values: Vec<f32> = (0..n * n * 12).map(|i| value((i / 12 / n) as i64 - 20, (i / 12 % n) as i64 - 20)).collect();
+    TableBuilder::new(TableKind::ValueFunction, &axes)
+        .model(2, &PARAMS)
+        .roles(Role::Maximize, Role::Minimize)
+        .section_f32(SectionKind::Value, &[n, n, 12], &values)
+        .build()
+        .unwrap()
+}
+
 #[test]
 fn equal_predictions_keep_the_documented_order() {
     // V = 0 over the middle of the grid (a plateau), 1 near its edges: in avoidance every held
     // turn predicts V = 0 and the gradient is zero, so the order (straight, left, right)
     // decides: straight.
-    let n = 41;
-    let axes = [Axis::bounded(-1.0, 1.0, n), Axis::bounded(-1.0, 1.0, n), Axis::periodic(0.0, TAU, 12)];
-    let values: Vec<f32> = (0..n * n * 12)
-        .map(|i| {
-            let (a, b) = ((i / 12 / n) as i64 - 20, (i / 12 % n) as i64 - 20);
-            if a.abs().max(b.abs()) < 16 { 0.0 } else { 1.0 }
-        })
-        .collect();
-    let bytes = TableBuilder::new(TableKind::ValueFunction, &axes)
-        .model(2, &PARAMS)
-        .roles(Role::Maximize, Role::Minimize)
-        .section_f32(SectionKind::Value, &[n, n, 12], &values)
-        .build()
-        .unwrap();
+    let plateau = |a: i64, b: i64| if a.abs().max(b.abs()) < 16 { 0.0 } else { 1.0 };
+    let bytes = node_table(plateau);
     let t = Table::from_bytes(&bytes).unwrap();
     let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
     let v = sup.update(&[0.1, 0.05, 1.0]).unwrap();
     assert_eq!((v.mode, v.evasive), (Mode::Avoid, Some(0.0)));
     // Leaving needs V > α2: at V = α2 exactly (a node whose neighbours are all α2), the
     // supervisor stays in avoidance; just above it, it leaves.
-    let mut values = values;
-    let ring = |i: usize| {
-        let (a, b) = ((i / 12 / n as usize) as i64 - 20, (i / 12 % n as usize) as i64 - 20);
-        (8..16).contains(&a.abs().max(b.abs()))
+    let ringed = |level: f32| {
+        node_table(move |a, b| if (8..16).contains(&a.abs().max(b.abs())) { level } else { plateau(a, b) })
     };
-    for (i, v) in values.iter_mut().enumerate() {
-        if ring(i) {
-            *v = 0.08;
-        }
-    }
     let at = |x: &[f32; 3], bytes: &AlignedBytes| {
         let t = Table::from_bytes(bytes).unwrap();
         let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap();
         assert_eq!(sup.update(&[0.0, 0.0, 0.0]).unwrap().mode, Mode::Avoid);
         sup.update(x).unwrap()
     };
-    let with = |vals: &[f32]| {
-        TableBuilder::new(TableKind::ValueFunction, &axes)
-            .model(2, &PARAMS)
-            .roles(Role::Maximize, Role::Minimize)
-            .section_f32(SectionKind::Value, &[n, n, 12], vals)
-            .build()
-            .unwrap()
-    };
     // Node (a, b) = (12, 0) lies at x = 12 * 0.05 = 0.6, y = 0; heading at a node too.
     let node = [0.6f32, 0.0, 0.0];
-    let v = at(&node, &with(&values));
+    let v = at(&node, &ringed(0.08));
     assert_eq!((v.value, v.mode), (0.08, Mode::Avoid));
-    let above: Vec<f32> = values.iter().map(|&v| if v == 0.08 { 0.080_001 } else { v }).collect();
-    assert_eq!(at(&node, &with(&above)).mode, Mode::Track);
+    assert_eq!(at(&node, &ringed(0.080_001)).mode, Mode::Track);
 }
 
 #[test]
@@ -389,20 +375,8 @@ fn with_no_bang_bang_preference_a_strictly_better_hard_turn_is_taken() {
     // coefficient is 0) in the band |x2| < 0.1 where the pursuer sits at x2 = 0.09. Turning one
     // way rotates it out of the band (V > 0 one period on), straight and the other way keep it
     // in (V = 0): the look-ahead must try the hard turns, not only going straight.
-    let n = 41;
-    let axes = [Axis::bounded(-1.0, 1.0, n), Axis::bounded(-1.0, 1.0, n), Axis::periodic(0.0, TAU, 12)];
-    // From the node indices (20 is 0 m, 0.05 m apart), so that the band is exactly flat.
-    let value = |i: u64| {
-        let (a, b) = ((i / 12 / n) as i64 - 20, (i / 12 % n) as i64 - 20);
-        (0.05 * ((b.abs() - 2).max(0) as f64 + 5.0 * (a.abs() - 14).max(0) as f64)) as f32
-    };
-    let values: Vec<f32> = (0..n * n * 12).map(value).collect();
-    let bytes = TableBuilder::new(TableKind::ValueFunction, &axes)
-        .model(2, &PARAMS)
-        .roles(Role::Maximize, Role::Minimize)
-        .section_f32(SectionKind::Value, &[n, n, 12], &values)
-        .build()
-        .unwrap();
+    // From the node indices, so that the band is exactly flat.
+    let bytes = node_table(|a, b| (0.05 * ((b.abs() - 2).max(0) as f64 + 5.0 * (a.abs() - 14).max(0) as f64)) as f32);
     let t = Table::from_bytes(&bytes).unwrap();
     let view = ValueTable::<3>::new(&t).unwrap().with_policy(DomainPolicy::Reject);
     let x = [0.5f32, 0.09, 0.0];
