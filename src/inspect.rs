@@ -210,7 +210,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             p.u_low,
             p.u_high
         );
-        crate::intersection::draw_slices(m, c.timing(), speeds, &flight, None, png)?;
+        crate::simulate::intersection::draw_slices(m, c.timing(), speeds, &flight, None, png)?;
         eprintln!("drew {} (C{{A,B}}, C{{A}}, C{{B}} at v1 = {}, v2 = {} mm/s)", png.display(), speeds[0], speeds[1]);
         return Ok(Outcome::Success);
     }

@@ -4,7 +4,6 @@
 //! 2 bad input or I/O. A closed stdout (`| head`) is not an error.
 
 mod inspect;
-mod intersection;
 mod picture;
 mod query;
 mod simulate;

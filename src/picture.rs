@@ -125,16 +125,83 @@ fn render_d<const D: usize>(table: &Table<'_>, slice: &Slice, level: f32, path: 
             rgb[(r * w + c) * 3..(r * w + c) * 3 + 3].copy_from_slice(&px);
         }
     }
+    write_png(path, w, h, &rgb)
+}
+
+/// Writes `w x h` RGB pixels (row by row, 3 bytes each) as an 8-bit PNG.
+fn write_png(path: &Path, w: usize, h: usize, rgb: &[u8]) -> anyhow::Result<()> {
     let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     let mut writer = enc.write_header().context("writing PNG header")?;
-    writer.write_image_data(&rgb).context("writing PNG data")?;
+    writer.write_image_data(rgb).context("writing PNG data")?;
     writer.finish().context("finishing PNG")?;
     Ok(())
 }
 
 fn shade(a: [u8; 3], b: [u8; 3], t: f32) -> [u8; 3] {
     std::array::from_fn(|i| (f32::from(a[i]) + (f32::from(b[i]) - f32::from(a[i])) * t).round() as u8)
+}
+
+/// A small RGB canvas with world coordinates.
+pub(crate) struct Canvas {
+    pub(crate) w: usize,
+    pub(crate) h: usize,
+    pub(crate) rgb: Vec<u8>,
+    pub(crate) lo: [f64; 2],
+    pub(crate) scale: f64,
+}
+
+impl Canvas {
+    pub(crate) fn px(&self, p: [f64; 2]) -> (f64, f64) {
+        ((p[0] - self.lo[0]) * self.scale, self.h as f64 - 1.0 - (p[1] - self.lo[1]) * self.scale)
+    }
+
+    pub(crate) fn dot(&mut self, x: f64, y: f64, r: f64, c: [u8; 3]) {
+        let ri = r.ceil() as i64 + 1;
+        for dy in -ri..=ri {
+            for dx in -ri..=ri {
+                let (px, py) = (x.round() as i64 + dx, y.round() as i64 + dy);
+                let d = ((px as f64 - x).powi(2) + (py as f64 - y).powi(2)).sqrt();
+                if d <= r && px >= 0 && py >= 0 && (px as usize) < self.w && (py as usize) < self.h {
+                    let i = (py as usize * self.w + px as usize) * 3;
+                    self.rgb[i..i + 3].copy_from_slice(&c);
+                }
+            }
+        }
+    }
+
+    pub(crate) fn line(&mut self, a: [f64; 2], b: [f64; 2], width: f64, c: [u8; 3]) {
+        let ((x0, y0), (x1, y1)) = (self.px(a), self.px(b));
+        let n = ((x1 - x0).hypot(y1 - y0).ceil() as usize).max(1);
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            self.dot(x0 + t * (x1 - x0), y0 + t * (y1 - y0), width / 2.0, c);
+        }
+    }
+
+    /// A box filled with `c`.
+    pub(crate) fn rect(&mut self, lo: [f64; 2], hi: [f64; 2], c: [u8; 3]) {
+        let ((x0, y1), (x1, y0)) = (self.px(lo), self.px(hi));
+        let clamp = |v: f64, n: usize| v.round().clamp(0.0, n as f64) as usize;
+        for y in clamp(y0, self.h)..clamp(y1, self.h) {
+            for x in clamp(x0, self.w)..clamp(x1, self.w) {
+                let i = (y * self.w + x) * 3;
+                self.rgb[i..i + 3].copy_from_slice(&c);
+            }
+        }
+    }
+
+    pub(crate) fn save(&self, path: &Path) -> anyhow::Result<()> {
+        write_png(path, self.w, self.h, &self.rgb)
+    }
+
+    pub(crate) fn ring(&mut self, p: [f64; 2], r: f64, c: [u8; 3]) {
+        let (x, y) = self.px(p);
+        for k in 0..64 {
+            let t = k as f64 / 64.0 * std::f64::consts::TAU;
+            self.dot(x + r * t.cos(), y + r * t.sin(), 1.2, c);
+        }
+    }
 }

@@ -85,7 +85,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             .progress_chars("=> "),
     );
     let mut observer = Bar { bar: bar.clone() };
-    let every = problem.solve.checkpoint_every;
+    let every = problem.checkpoint_every;
     let mut save = |s: &SolveState| save_checkpoint(&problem, s, &ckpt);
     let mut control = Control {
         observer: &mut observer,

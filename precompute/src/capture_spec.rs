@@ -9,9 +9,9 @@
 //! checks the sets on that domain (nesting across estimates, swept containing sampled) and
 //! records the areas of the `(p1, p2)` slice at the spec's speeds for each estimate.
 
+use crate::SOLVER;
 use crate::rng::SplitMix64;
 use crate::spec::{SpecError, line_of};
-use crate::{SOLVER, intersection_study::slice_area};
 use reachtab_runtime::capture::{
     CaptureTable, Estimate, Intersection, IntersectionError, IntersectionParams, MAX_DELAY, Mode, Timing,
 };
@@ -365,4 +365,29 @@ pub fn table_builder(p: &CaptureProblem, s: &CaptureSolution) -> Result<TableBui
         .scalar("checked_states", s.checked as f64)
         .scalar("violations", s.violations as f64)
         .metadata(&meta)
+}
+
+/// Area (m²) of the capture set's `(p1, p2)` slice at speeds `(v1, v2)` with `in_flight`
+/// inputs over `[lo, hi]²` (mm), counted on square cells of `cell` mm at their centres.
+#[allow(clippy::too_many_arguments)]
+pub fn slice_area(
+    m: &Intersection,
+    e: Estimate,
+    timing: Timing,
+    speeds: [f64; 2],
+    in_flight: &[f64],
+    lo: f64,
+    hi: f64,
+    cell: f64,
+) -> f64 {
+    let n = ((hi - lo) / cell).round() as usize;
+    let mut inside = 0usize;
+    for i in 0..n {
+        let p1 = lo + (i as f64 + 0.5) * cell;
+        for j in 0..n {
+            let p2 = lo + (j as f64 + 0.5) * cell;
+            inside += usize::from(m.in_capture_after([p1, speeds[0], p2, speeds[1]], in_flight, e, timing));
+        }
+    }
+    inside as f64 * cell * cell * 1e-6
 }

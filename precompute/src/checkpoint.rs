@@ -92,7 +92,7 @@ pub fn read(problem: &Problem, path: &Path) -> Result<SolveState, CheckpointErro
     let f32s = |k| t.section(k).and_then(|s| s.as_f32()).map(<[f32]>::to_vec);
     let value = f32s(SectionKind::Value).ok_or(incomplete("value"))?;
     let time_to_reach = f32s(SectionKind::TimeToReach);
-    if problem.solve.time_to_reach != time_to_reach.is_some() {
+    if problem.settings.time_to_reach != time_to_reach.is_some() {
         return Err(CheckpointError::OtherSpec(path.to_path_buf()));
     }
     let mut slices = Vec::new();
@@ -112,7 +112,7 @@ pub fn read(problem: &Problem, path: &Path) -> Result<SolveState, CheckpointErro
         time_to_reach,
         slices,
         window_start: scalar("checkpoint.window_start")?,
-        window_value: match (problem.solve.converge_tol, f32s(SectionKind::WindowStart)) {
+        window_value: match (problem.settings.converge_tol, f32s(SectionKind::WindowStart)) {
             (Some(_), Some(w)) => Some(w),
             (Some(_), None) => return Err(incomplete("window_start section (convergence window)")),
             (None, _) => None,

@@ -5,28 +5,21 @@
 //! [`Solution`], not an error; errors are bad input and I/O.
 
 pub mod capture_spec;
-pub mod car_study;
-pub mod car_world;
 pub mod checkpoint;
-pub mod fastrack_world;
 pub mod grid;
-pub mod intersection_study;
 pub mod ode;
 pub mod problem;
-pub mod pursuit_evasion;
-pub mod quad_world;
 pub mod rng;
 pub mod shapes;
 pub mod solver;
 pub mod spec;
 pub mod tracking;
-pub mod tracking_study;
 
 pub use grid::Grid;
-pub use problem::{ModelSpec, Problem};
+pub use problem::Problem;
 pub use reachtab_tables::SolveStatus;
 pub use shapes::Shape;
-pub use solver::{Control, Ending, Observer, Progress, RunInfo, Silent, SolveState};
+pub use solver::{Control, Ending, Job, ModelSpec, Observer, Progress, RunInfo, Settings, Silent, SolveState};
 pub use spec::SpecError;
 pub use tracking::{Bound, BoundError, Tracking};
 
@@ -82,7 +75,7 @@ pub enum SolveError {
 
 /// Threads a solve of `problem` will use.
 pub fn thread_count(problem: &Problem, options: &SolveOptions) -> usize {
-    match options.threads.filter(|&t| t > 0).unwrap_or(problem.solve.threads) {
+    match options.threads.filter(|&t| t > 0).unwrap_or(problem.threads) {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         t => t,
     }
@@ -109,12 +102,13 @@ pub fn solve_with(
         .map_err(|e| SolveError::Threads { threads, message: e.to_string() })?;
     let start = Instant::now();
     let outcome = pool.install(|| {
-        let state = resume.unwrap_or_else(|| solver::initial_state(problem));
-        solver::run(problem, state, threads, control)
+        let job = problem.job();
+        let state = resume.unwrap_or_else(|| solver::initial_state(&job));
+        solver::run(&job, state, threads, control)
     });
     let status = match outcome.ending {
-        _ if problem.solve.horizon == 0.0 => SolveStatus::Initial,
-        Ending::Horizon if problem.solve.converge_tol.is_some() => SolveStatus::NotConverged,
+        _ if problem.settings.horizon == 0.0 => SolveStatus::Initial,
+        Ending::Horizon if problem.settings.converge_tol.is_some() => SolveStatus::NotConverged,
         Ending::Horizon => SolveStatus::HorizonReached,
         Ending::Converged => SolveStatus::Converged,
         Ending::Interrupted => SolveStatus::Interrupted,
@@ -131,7 +125,7 @@ pub fn solve_with(
 
 /// The solver settings as text pairs, for the metadata.
 pub fn settings(problem: &Problem) -> Vec<(String, String)> {
-    let s = &problem.solve;
+    let s = &problem.settings;
     let name = |d: &dyn std::fmt::Debug| {
         let t = format!("{d:?}");
         let mut out = String::new();
@@ -272,14 +266,14 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
     let kind = if bound.is_some() { TableKind::TrackingErrorBound } else { TableKind::ValueFunction };
     let mut b = TableBuilder::new(kind, problem.grid.axes())
         .roles(problem.control_role, problem.disturbance_role)
-        .scalar("horizon", problem.solve.horizon)
+        .scalar("horizon", problem.settings.horizon)
         .scalar("time_reached", solution.state.tau)
         .scalar("steps", solution.state.steps as f64);
     if solution.info.dt.is_finite() && solution.state.steps > 0 {
-        b = b.scalar("dt", solution.info.dt).scalar("cfl", problem.solve.cfl);
+        b = b.scalar("dt", solution.info.dt).scalar("cfl", problem.settings.cfl);
     }
-    if let Some(tol) = problem.solve.converge_tol {
-        b = b.scalar("converge_tol", tol).scalar("converge_window", problem.solve.converge_window);
+    if let Some(tol) = problem.settings.converge_tol {
+        b = b.scalar("converge_tol", tol).scalar("converge_window", problem.settings.converge_window);
     }
     match &bound {
         Some(bound) => {

@@ -3,6 +3,7 @@
 
 use crate::grid::Grid;
 use crate::shapes::Shape;
+use crate::solver::{self, ConvergeRegion, Job, Mode, ModelSpec, Settings, SettingsError};
 use crate::spec::{self, GameSpec, PlannerSpec, RoleSpec, ShapeSpec, SolveSpec, SpecError, SpecFile, TrackingSpec};
 use crate::tracking::Tracking;
 use reachtab_runtime::Role;
@@ -12,15 +13,6 @@ use std::path::{Path, PathBuf};
 
 /// Largest grid a spec may ask for (nodes). Keeps a typo from asking for terabytes.
 pub const MAX_GRID_NODES: u64 = 1 << 34;
-
-/// The model of a problem: registry id plus the `f64` parameter vector in registry order.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ModelSpec {
-    /// Registry id.
-    pub id: ModelId,
-    /// Parameters, in the order of `id.param_names()`.
-    pub params: Vec<f64>,
-}
 
 /// Everything a solve needs, validated.
 #[derive(Debug, Clone)]
@@ -43,8 +35,12 @@ pub struct Problem {
     pub target: Shape,
     /// Obstacle set, if any.
     pub obstacle: Option<Shape>,
-    /// Solver settings.
-    pub solve: SolveSpec,
+    /// What to compute and how.
+    pub settings: Settings,
+    /// Wall-clock seconds between checkpoints (`solve.checkpoint_every`).
+    pub checkpoint_every: f64,
+    /// Worker threads; 0 = one per core (`solve.threads`).
+    pub threads: usize,
     /// The tracking problem this is, if it is one (its model, roles, target and mode were
     /// derived from it).
     pub tracking: Option<Tracking>,
@@ -79,7 +75,7 @@ impl Problem {
         let file = spec::parse(text, path)?;
         let cx = Ctx { text, path };
         let grid = grid(&cx, &file)?;
-        let (model, control_role, disturbance_role, target, tracking, mut solve_spec);
+        let (model, control_role, disturbance_role, target, tracking, default_mode);
         if let Some(t) = &file.tracking {
             for (present, key) in [
                 (file.model.is_some(), "model"),
@@ -97,15 +93,13 @@ impl Problem {
             // The tracker minimizes the largest distance; planner and disturbance maximize it.
             (control_role, disturbance_role) = (Role::Minimize, Role::Maximize);
             target = crate::tracking::error_shape(&tr, grid.ndim());
-            solve_spec = file.solve.clone();
-            match mode_key(text) {
-                None => solve_spec.mode = crate::spec::ModeSpec::MaxOverTime,
-                Some(m) if m == "max_over_time" => {}
-                Some(m) => {
-                    return Err(cx.err("solve.mode", format!("a [tracking] problem is solved max_over_time, not {m}")));
-                }
+            default_mode = Mode::MaxOverTime;
+            if let Some(m) = file.solve.mode.filter(|m| *m != Mode::MaxOverTime) {
+                return Err(
+                    cx.err("solve.mode", format!("a [tracking] problem is solved max_over_time, not {}", m.name()))
+                );
             }
-            if solve_spec.converge_tol.is_none() {
+            if file.solve.converge_tol.is_none() {
                 return Err(cx.err(
                     "solve",
                     "a [tracking] problem stops on convergence: give solve.converge_tol (value units, e.g. 0.03 m per \
@@ -120,64 +114,19 @@ impl Problem {
                 return Err(cx.err("target", "missing [target] (the set whose signed distance is l(x))"));
             };
             target = shape(&cx, t, "target", grid.ndim())?;
-            solve_spec = file.solve.clone();
+            default_mode = Mode::Brt;
             tracking = None;
         }
         let obstacle = file.obstacle.as_ref().map(|o| shape(&cx, o, "obstacle", grid.ndim())).transpose()?;
-        let solve = solve(&cx, &solve_spec, model.is_some(), obstacle.is_some())?;
-        if solve.scheme == crate::spec::SchemeSpec::SemiLagrangian {
-            // Each foot reads 4^N nodes (the cubic's taps), and its cell must have a node
-            // either side of it.
-            if grid.ndim() > 4 && solve.split.is_empty() {
-                return Err(cx.err(
-                    "solve.scheme",
-                    format!(
-                        "semi_lagrangian reads 4^N nodes per foot: up to 4 dimensions, not {} (or split the axes into \
-                         groups of at most 4 with solve.split)",
-                        grid.ndim()
-                    ),
-                ));
-            }
-            if let Some(k) = grid.axes().iter().position(|a| a.n < 4) {
-                return Err(cx.err(format!("grid.n[{k}]"), "semi_lagrangian needs at least 4 nodes per axis"));
-            }
-            if let Some(m) = &model {
-                let roles = (control_role, disturbance_role);
-                if !solve.split.is_empty()
-                    && let Some(why) = crate::solver::model_split_refusal(m, &grid, roles, &solve.split)
-                {
-                    return Err(cx.err("solve.split", why));
-                }
-                let feet = crate::solver::model_feet_bytes(m, &grid, roles, &solve.split);
-                if feet > SEMI_LAGRANGIAN_FEET_LIMIT {
-                    return Err(cx.err(
-                        "solve.scheme",
-                        format!(
-                            "semi_lagrangian would hold {:.1} GiB of trajectory feet (nodes x input candidates x \
-                             dimensions), more than the {} GiB allowed: use a coarser grid or finite differences",
-                            feet as f64 / f64::from(1u32 << 30),
-                            SEMI_LAGRANGIAN_FEET_LIMIT >> 30
-                        ),
-                    ));
-                }
-            }
-        }
-        if solve.dissipation == crate::spec::DissipationSpec::Godunov
-            && let Some(why) = model
-                .as_ref()
-                .and_then(|m| crate::solver::model_inseparable(m, &grid, (control_role, disturbance_role)))
-        {
-            return Err(cx.err(
-                "solve.dissipation",
-                format!("godunov needs a Hamiltonian separable by axis, and this one is not: {why}; use local"),
-            ));
-        }
+        let settings = file.solve.settings(default_mode);
+        settings.validate().map_err(|e| settings_error(&cx, &e))?;
+        run_options(&cx, &file.solve, &settings, model.is_some(), obstacle.is_some())?;
         let name = match &file.name {
             Some(n) if n.trim().is_empty() => return Err(cx.err("name", "must not be empty")),
             Some(n) => n.clone(),
             None => path.and_then(|p| p.file_stem()).map_or("table".into(), |s| s.to_string_lossy().into_owned()),
         };
-        Ok(Problem {
+        Problem {
             name,
             spec_text: text.to_string(),
             spec_path: path.map(Path::to_path_buf),
@@ -187,9 +136,30 @@ impl Problem {
             disturbance_role,
             target,
             obstacle,
-            solve,
+            settings,
+            checkpoint_every: file.solve.checkpoint_every,
+            threads: file.solve.threads,
             tracking,
-        })
+        }
+        .checked(&cx)
+    }
+
+    fn checked(self, cx: &Ctx<'_>) -> Result<Self, SpecError> {
+        solver::check(&self.job()).map_err(|e| settings_error(cx, &e))?;
+        Ok(self)
+    }
+
+    /// What the solver reads of this problem.
+    pub fn job(&self) -> Job<'_> {
+        Job {
+            grid: &self.grid,
+            model: self.model.as_ref(),
+            roles: (self.control_role, self.disturbance_role),
+            target: &self.target,
+            obstacle: self.obstacle.as_ref(),
+            settings: &self.settings,
+            region: self.tracking.as_ref().map(|t| t as &dyn ConvergeRegion),
+        }
     }
 
     /// The runtime model (the same code the controller runs).
@@ -200,8 +170,7 @@ impl Problem {
 
     /// l(x): the target's signed distance at every node.
     pub fn initial_value(&self) -> Vec<f32> {
-        let periods = self.grid.periods();
-        self.grid.tabulate(|x| self.target.signed_distance(x, &periods))
+        self.job().initial_value()
     }
 }
 
@@ -296,12 +265,6 @@ fn model(cx: &Ctx<'_>, f: &SpecFile, ndim: usize) -> Result<Option<ModelSpec>, S
         );
     }
     Ok(Some(ModelSpec { id, params }))
-}
-
-/// `solve.mode` as written, if it is.
-fn mode_key(text: &str) -> Option<String> {
-    let doc: toml::Table = text.parse().ok()?;
-    Some(doc.get("solve")?.get("mode")?.as_str()?.to_string())
 }
 
 /// A tracker type with a relative map to a point planner.
@@ -897,78 +860,33 @@ fn shape(cx: &Ctx<'_>, s: &ShapeSpec, key: &str, ndim: usize) -> Result<Shape, S
     })
 }
 
-/// The most memory semi-Lagrangian feet may take (bytes): beyond it a spec is refused rather
-/// than the process aborted by a failed allocation.
-pub const SEMI_LAGRANGIAN_FEET_LIMIT: u128 = 16 << 30;
+/// A settings error as a spec error: the key under `[solve]` (or the grid's) and its line.
+fn settings_error(cx: &Ctx<'_>, e: &SettingsError) -> SpecError {
+    let field = e.field();
+    let key = if field.starts_with("grid.") { field } else { format!("solve.{field}") };
+    cx.err(key, e.to_string())
+}
 
-fn solve(cx: &Ctx<'_>, s: &SolveSpec, has_model: bool, has_obstacle: bool) -> Result<SolveSpec, SpecError> {
-    if !(s.horizon.is_finite() && s.horizon >= 0.0) {
-        return Err(cx.err("solve.horizon", "must be finite and >= 0"));
-    }
-    let semi_lagrangian = s.scheme == crate::spec::SchemeSpec::SemiLagrangian;
-    if semi_lagrangian {
-        if !(s.cfl.is_finite() && s.cfl > 0.0 && s.cfl <= 8.0) {
-            return Err(cx.err("solve.cfl", "must be in (0, 8] with semi_lagrangian (CFL steps per step)"));
-        }
-        if s.mode != crate::spec::ModeSpec::MaxOverTime {
-            return Err(cx.err("solve.scheme", "semi_lagrangian is built for max_over_time solves (tracking) only"));
-        }
-        if s.time_to_reach {
-            return Err(cx.err("solve.time_to_reach", "not recorded by semi_lagrangian steps"));
-        }
-    } else if !s.split.is_empty() {
-        return Err(cx.err("solve.split", "splits semi_lagrangian steps only (set solve.scheme = \"semi_lagrangian\")"));
-    } else if !(s.cfl.is_finite() && s.cfl > 0.0 && s.cfl <= 1.0) {
-        return Err(cx.err("solve.cfl", "must be in (0, 1]"));
-    }
-    for (i, t) in s.save_times.iter().enumerate() {
-        if !(t.is_finite() && *t > 0.0 && *t <= s.horizon) {
-            return Err(cx.err(format!("solve.save_times[{i}]"), format!("{t} is not in (0, horizon = {}]", s.horizon)));
-        }
-    }
-    if let Some(tol) = s.converge_tol
-        && !(tol.is_finite() && tol > 0.0)
-    {
-        return Err(cx.err("solve.converge_tol", "must be positive"));
-    }
-    if s.horizon > 0.0 && !has_model {
+/// The `[solve]` keys that are not the solver's settings, and what the settings need of the
+/// rest of the spec.
+fn run_options(
+    cx: &Ctx<'_>,
+    s: &SolveSpec,
+    settings: &Settings,
+    has_model: bool,
+    has_obstacle: bool,
+) -> Result<(), SpecError> {
+    if settings.horizon > 0.0 && !has_model {
         return Err(cx.err("solve.horizon", "a horizon above 0 needs a [model] to integrate"));
-    }
-    // High-order spatial schemes with a lower-order Runge–Kutta step are unstable for
-    // transport (forward Euler with ENO2/WENO5, RK2 with ENO3): refuse rather than diverge.
-    use crate::spec::{IntegratorSpec as I, SchemeSpec as S};
-    let needed = match s.scheme {
-        S::Upwind1 | S::SemiLagrangian => I::Rk1,
-        S::Eno2 | S::Weno5 => I::Rk2,
-        S::Eno3 => I::Rk3,
-    };
-    let order = |i: I| match i {
-        I::Rk1 => 1,
-        I::Rk2 => 2,
-        I::Rk3 => 3,
-    };
-    if order(s.integrator) < order(needed) {
-        return Err(cx.err(
-            "solve.integrator",
-            format!(
-                "{:?} needs a Runge–Kutta step of order {} or more (it is unstable with lower)",
-                s.scheme,
-                order(needed)
-            )
-            .to_lowercase(),
-        ));
-    }
-    if !(s.converge_window.is_finite() && s.converge_window > 0.0) {
-        return Err(cx.err("solve.converge_window", "must be positive"));
     }
     if !(s.checkpoint_every.is_finite() && s.checkpoint_every > 0.0) {
         return Err(cx.err("solve.checkpoint_every", "must be positive (seconds)"));
     }
-    if s.mode == crate::spec::ModeSpec::ReachAvoid && !has_obstacle {
+    if settings.mode == Mode::ReachAvoid && !has_obstacle {
         return Err(cx.err("solve.mode", "reach_avoid needs an [obstacle]"));
     }
-    if s.mode == crate::spec::ModeSpec::MaxOverTime && has_obstacle {
+    if settings.mode == Mode::MaxOverTime && has_obstacle {
         return Err(cx.err("obstacle", "max_over_time takes no obstacle"));
     }
-    Ok(s.clone())
+    Ok(())
 }

@@ -1,6 +1,7 @@
 //! Specs: the TOML a table author writes. Parsed with serde (unknown keys rejected), then
 //! validated into a [`Problem`](crate::Problem); every error names the key and its line.
 
+use crate::solver::settings::{Dissipation, Integrator, Mode, Scheme, Settings, Tube};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -202,98 +203,22 @@ pub enum ShapeSpec {
     },
 }
 
-/// Spatial scheme for the one-sided derivatives.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum SchemeSpec {
-    /// First-order upwind differences.
-    Upwind1,
-    /// Second-order ENO.
-    Eno2,
-    /// Third-order ENO.
-    Eno3,
-    /// Fifth-order WENO.
-    #[default]
-    Weno5,
-    /// Not a finite-difference scheme: semi-Lagrangian steps (max over time only), V read at
-    /// the foot of each node's trajectory by a clamped cubic interpolation; `cfl` may then be
-    /// up to 8 (steps of several cells), and `integrator` and `dissipation` do not apply.
-    SemiLagrangian,
-}
-
-/// TVD Runge–Kutta order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum IntegratorSpec {
-    /// Forward Euler.
-    Rk1,
-    /// Second-order TVD RK (Heun).
-    Rk2,
-    /// Third-order TVD RK (Shu–Osher).
-    #[default]
-    Rk3,
-}
-
-/// The numerical Hamiltonian's dissipation: Lax–Friedrichs (three ways) or Godunov.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum DissipationSpec {
-    /// Bounds of |dH/dp_i| over the whole grid.
-    #[default]
-    Global,
-    /// Bounds over the neighbourhood of each node.
-    Local,
-    /// Bounds at each node, per axis.
-    LocalLocal,
-    /// Godunov's flux, exact for a Hamiltonian that is a sum of one term per axis (every
-    /// input moves one axis only): the extremum of each term over [p⁻, p⁺]. No dissipation
-    /// at a kink that the dynamics do not move (Lax–Friedrichs raises a valley's bottom).
-    Godunov,
-}
-
-/// What the solve computes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum ModeSpec {
-    /// Backward reachable set: no restriction (states that reach the target exactly at T).
-    Brs,
-    /// Backward reachable tube: states that reach the target at some time within T
-    /// (how: see `tube`).
-    #[default]
-    Brt,
-    /// Reach the target while avoiding the obstacle: V = max(min(V, l), g) after every step.
-    ReachAvoid,
-    /// Max over time: V = max(V, l) after every step (FaSTrack's tracking-error value).
-    MaxOverTime,
-}
-
-/// How a backward reachable tube is kept from shrinking.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum TubeSpec {
-    /// `min(H, 0)`: the Hamiltonian may only lower V (as hj_reachability's tube).
-    #[default]
-    Hamiltonian,
-    /// `V = min(V, l)` after every step (needs one more grid: l).
-    Value,
-}
-
 /// `[solve]`; every key optional.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolveSpec {
-    /// What to compute (default `brt`).
-    pub mode: ModeSpec,
+    /// What to compute (default `brt`; a `[tracking]` problem is `max_over_time`).
+    pub mode: Option<Mode>,
     /// For `brt`: how the tube is formed (default `hamiltonian`).
-    pub tube: TubeSpec,
+    pub tube: Tube,
     /// Time horizon T in seconds; 0 writes l(x) itself (default 0).
     pub horizon: f64,
     /// Spatial scheme (default `weno5`).
-    pub scheme: SchemeSpec,
+    pub scheme: Scheme,
     /// Time integrator (default `rk3`).
-    pub integrator: IntegratorSpec,
+    pub integrator: Integrator,
     /// Dissipation (default `global`).
-    pub dissipation: DissipationSpec,
+    pub dissipation: Dissipation,
     /// CFL number (default 0.75).
     pub cfl: f64,
     /// Extra times (in (0, horizon]) at which to store the value as well.
@@ -318,12 +243,12 @@ pub struct SolveSpec {
 impl Default for SolveSpec {
     fn default() -> Self {
         Self {
-            mode: ModeSpec::Brt,
-            tube: TubeSpec::Hamiltonian,
+            mode: None,
+            tube: Tube::Hamiltonian,
             horizon: 0.0,
-            scheme: SchemeSpec::Weno5,
-            integrator: IntegratorSpec::Rk3,
-            dissipation: DissipationSpec::Global,
+            scheme: Scheme::Weno5,
+            integrator: Integrator::Rk3,
+            dissipation: Dissipation::Global,
             cfl: 0.75,
             save_times: Vec::new(),
             converge_tol: None,
@@ -332,6 +257,26 @@ impl Default for SolveSpec {
             checkpoint_every: 60.0,
             threads: 0,
             split: Vec::new(),
+        }
+    }
+}
+
+impl SolveSpec {
+    /// The solver's settings these keys give, with `mode` when the spec names none.
+    pub fn settings(&self, default_mode: Mode) -> Settings {
+        Settings {
+            mode: self.mode.unwrap_or(default_mode),
+            tube: self.tube,
+            horizon: self.horizon,
+            scheme: self.scheme,
+            integrator: self.integrator,
+            dissipation: self.dissipation,
+            cfl: self.cfl,
+            save_times: self.save_times.clone(),
+            converge_tol: self.converge_tol,
+            converge_window: self.converge_window,
+            time_to_reach: self.time_to_reach,
+            split: self.split.clone(),
         }
     }
 }

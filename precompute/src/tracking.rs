@@ -120,8 +120,8 @@ impl Tracking {
     /// bound has settled (measured on the quadrotor's chains: the edge moved 0.05-0.13 per
     /// second at V ~ 13 while the set V <= 1 moved under 0.01). `None` (measure every node)
     /// when `V(0)` is not finite, so a divergence is still seen.
-    pub fn converge_cap(&self, problem: &Problem, v: &[f32]) -> Option<f32> {
-        let v0 = origin_value(problem, self, v);
+    pub fn converge_cap(&self, grid: &crate::grid::Grid, v: &[f32]) -> Option<f32> {
+        let v0 = origin_value(grid, self, v);
         v0.is_finite().then_some((CONVERGE_REGION_FACTOR * v0) as f32)
     }
     /// One line naming the model pair, for the table's notes.
@@ -142,6 +142,17 @@ impl Tracking {
             self.position_axes,
             self.error
         )
+    }
+}
+
+/// A tracking solve's convergence test measures the region its bound reads:
+/// [`Tracking::converge_cap`] within [`Tracking::in_internal_box`].
+impl crate::solver::ConvergeRegion for Tracking {
+    fn cap(&self, grid: &crate::grid::Grid, v: &[f32]) -> Option<f32> {
+        self.converge_cap(grid, v)
+    }
+    fn counts(&self, grid: &crate::grid::Grid, i: usize) -> bool {
+        self.in_internal_box(grid, i)
     }
 }
 
@@ -267,7 +278,7 @@ pub enum BoundError {
 /// A warning for a semi-Lagrangian bound whose minimum sits at `l` ([`Bound::min_at_l`]), for
 /// the table's notes and the solve's output; `None` otherwise.
 pub fn pinned_warning(problem: &Problem, b: &Bound) -> Option<String> {
-    (b.min_at_l && problem.solve.scheme == crate::spec::SchemeSpec::SemiLagrangian).then(|| {
+    (b.min_at_l && problem.settings.scheme == crate::solver::Scheme::SemiLagrangian).then(|| {
         format!(
             "warning: min V = {:.4} equals l at its node: semi-Lagrangian tables with this signature failed \
              their own closed loop in every case measured (docs/fastrack.md); check this one with \
@@ -292,10 +303,10 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
         .filter(|(i, _)| inside(*i))
         .fold((usize::MAX, f32::INFINITY), |m, (i, &x)| if x < m.1 { (i, x) } else { m });
     let teb = min as f64;
-    let value_at_origin = origin_value(problem, tracking, v);
+    let value_at_origin = origin_value(grid, tracking, v);
     let Some((converged_at, residual)) = solution.converged else {
         return Err(BoundError::NotConverged {
-            horizon: problem.solve.horizon,
+            horizon: problem.settings.horizon,
             status: solution.status.name(),
             min_value: teb,
             value_at_origin,
@@ -399,8 +410,7 @@ pub fn attitude_box(d0: f64, d1: f64, n0: f64, s_max: f64) -> Option<(f64, f64)>
 /// `V` at the relative state zero (or the axis's [`Tracking::origin`] value), multilinear in
 /// the axes interpolated there, maximized over the nodes of periodic axes and axes that do not
 /// contain it.
-pub fn origin_value(problem: &Problem, tracking: &Tracking, v: &[f32]) -> f64 {
-    let grid = &problem.grid;
+pub fn origin_value(grid: &crate::grid::Grid, tracking: &Tracking, v: &[f32]) -> f64 {
     let axes = grid.axes();
     let strides = grid.strides();
     let spacing = grid.spacing();

@@ -115,7 +115,7 @@ mode = "brt"
 "#
     );
     let mut p = Problem::from_str(&text, None).unwrap();
-    p.solve.horizon = 6.5; // the slowest vehicle from -1.2 m is through the area by 5.1 s
+    p.settings.horizon = 6.5; // the slowest vehicle from -1.2 m is through the area by 5.1 s
     // Vehicle 1 keeps the value up (avoids), vehicle 2 drives it down (reaches the bad set).
     p.control_role = Role::Maximize;
     p.disturbance_role = Role::Minimize;
@@ -132,7 +132,7 @@ mode = "brt"
         };
         let mut silent = Silent;
         let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
-        let out = solver::run_with_model(&p, &model, solver::initial_state(&p), 2, &mut control);
+        let out = solver::run_with_model(&p.job(), &model, solver::initial_state(&p.job()), 2, &mut control);
         let axes = p.grid.axes();
         let h: [f64; 4] = std::array::from_fn(|k| axes[k].spacing());
         let mut x = [0.0; 4];

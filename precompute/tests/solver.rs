@@ -20,7 +20,7 @@ fn problem(text: &str) -> Problem {
 fn run(problem: &Problem, state: SolveState) -> SolveState {
     let mut silent = Silent;
     let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
-    solver::run(problem, state, 1, &mut control).state
+    solver::run(&problem.job(), state, 1, &mut control).state
 }
 
 // ---------------------------------------------------------------------------------------
@@ -89,7 +89,7 @@ fn min_time_level(t1: f64) -> Vec<(f64, f64)> {
 fn di_worst_error(n: usize, dissipation: &str) -> f64 {
     let (t0, horizon) = (0.5, 1.0);
     let p = problem(&di_spec(n, horizon, dissipation));
-    let mut state = solver::initial_state(&p);
+    let mut state = solver::initial_state(&p.job());
     let mut x = [0.0; 2];
     for (i, v) in state.value.iter_mut().enumerate() {
         p.grid.coords(i, &mut x);
@@ -206,8 +206,8 @@ fn rotation_error(n: usize, scheme: &str, integrator: &str, rms: bool) -> f64 {
         "[grid]\nlo = [-1.0, -1.0]\nhi = [1.0, 1.0]\nn = [{n}, {n}]\n[target]\ntype = \"ball\"\ncenter = [0.0, 0.0]\nradius = 0.5\n[solve]\nmode = \"brs\"\nscheme = \"{scheme}\"\nintegrator = \"{integrator}\"\ncfl = 0.5\n"
     );
     let mut p = problem(&text);
-    p.solve.horizon = angle; // omega = 1
-    let mut state = solver::initial_state(&p);
+    p.settings.horizon = angle; // omega = 1
+    let mut state = solver::initial_state(&p.job());
     let mut x = [0.0; 2];
     for (i, v) in state.value.iter_mut().enumerate() {
         p.grid.coords(i, &mut x);
@@ -215,7 +215,7 @@ fn rotation_error(n: usize, scheme: &str, integrator: &str, rms: bool) -> f64 {
     }
     let mut silent = Silent;
     let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
-    let out = solver::run_with_model(&p, &Rotation { omega: 1.0 }, state, 1, &mut control).state;
+    let out = solver::run_with_model(&p.job(), &Rotation { omega: 1.0 }, state, 1, &mut control).state;
     let (c, s) = (angle.cos(), angle.sin());
     let (mut worst, mut sq, mut count) = (0.0f64, 0.0f64, 0usize);
     for (i, v) in out.value.iter().enumerate() {
@@ -258,7 +258,7 @@ fn translation_error(n: usize, scheme: &str, integrator: &str, dissipation: &str
         "[grid]\nlo = [-1.0, -1.0, 0.0]\nhi = [1.0, 1.0, 6.283185307179586]\nn = [{n}, {n}, 4]\nperiodic = [false, false, true]\n[model]\ntype = \"dubins_car\"\nspeed = 1.0\nmax_turn_rate = 1e-9\nmax_disturbance = 0.0\n[game]\ncontrol = \"maximize\"\n[target]\ntype = \"ball\"\naxes = [0, 1]\ncenter = [0.0, 0.0]\nradius = 0.5\n[solve]\nmode = \"brs\"\nhorizon = {tau}\nscheme = \"{scheme}\"\nintegrator = \"{integrator}\"\ncfl = 0.5\ndissipation = \"{dissipation}\"\n"
     );
     let p = problem(&text);
-    let mut state = solver::initial_state(&p);
+    let mut state = solver::initial_state(&p.job());
     let mut x = [0.0; 3];
     let g = |x: f64, y: f64| (-((x + 0.1).powi(2) + (y - 0.05).powi(2)) / 0.08).exp();
     for (i, v) in state.value.iter_mut().enumerate() {
@@ -469,7 +469,7 @@ fn godunov_gives_bit_identical_tables_on_any_threads_and_kernel_build() {
     for level in solver::simd_levels() {
         let mut silent = Silent;
         let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: Some(level) };
-        let out = solver::run(&p, solver::initial_state(&p), 2, &mut control);
+        let out = solver::run(&p.job(), solver::initial_state(&p.job()), 2, &mut control);
         assert_eq!(bits(&out.state.value), bits(one.values()), "{level:?}");
     }
 }
@@ -507,7 +507,7 @@ fn every_kernel_build_the_cpu_runs_gives_bit_identical_tables() {
                 let mut silent = Silent;
                 let mut control =
                     Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: Some(level) };
-                let out = solver::run(&p, solver::initial_state(&p), 2, &mut control);
+                let out = solver::run(&p.job(), solver::initial_state(&p.job()), 2, &mut control);
                 assert_eq!(out.info.simd, level);
                 out.state
             })
@@ -585,18 +585,18 @@ fn an_interrupted_and_resumed_solve_equals_an_uninterrupted_one() {
 #[test]
 fn a_non_finite_value_is_reported_as_divergence() {
     let p = problem(&air3d_spec([27, 21, 20], 0.5, ""));
-    let mut state = solver::initial_state(&p);
+    let mut state = solver::initial_state(&p.job());
     state.value[5000] = f32::NAN;
     let out = {
         let mut silent = Silent;
         let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };
-        solver::run(&p, state, 2, &mut control)
+        solver::run(&p.job(), state, 2, &mut control)
     };
     assert_eq!(out.ending, solver::Ending::Diverged);
     assert_eq!(out.state.steps, 1, "stops at the first step that sees it");
 
     // No table is made of it: the error names the first bad node, its coordinates and time.
-    let mut state = solver::initial_state(&p);
+    let mut state = solver::initial_state(&p.job());
     state.value[5000] = f32::NAN;
     let mut silent = Silent;
     let mut control = Control { observer: &mut silent, interrupt: None, checkpoint: None, simd: None };

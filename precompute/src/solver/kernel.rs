@@ -7,8 +7,8 @@
 
 use super::coefficients::Coefficients;
 use super::lanes::{Lanes, MAX_W};
-use super::schemes::{Eno2, Eno3, HALO, Scheme, Upwind1, Weno5};
-use crate::spec::SchemeSpec;
+use super::schemes::{Eno2, Eno3, HALO, Stencil, Upwind1, Weno5};
+use super::settings::Scheme;
 use reachtab_runtime::Role;
 use reachtab_runtime::models::{
     Bounds, ControlAffine, Parts, Real, hamiltonian_from_parts, max_abs_partials_from_parts, partial_bounds_over_box,
@@ -97,7 +97,7 @@ pub(crate) struct Kernel<'a, 'm, S, const N: usize, const M: usize, const K: usi
     pub shape: [usize; N],
     pub periodic: [bool; N],
     pub inv_dx: [f32; N],
-    pub scheme: SchemeSpec,
+    pub scheme: Scheme,
     pub alpha: Alpha<N>,
     pub roles: (Role, Role),
     pub clamp: Clamp,
@@ -250,7 +250,7 @@ fn block_starts<const W: usize>(n: usize) -> impl Iterator<Item = usize> {
 /// Derivatives along a non-row axis: node `i` reads `rows[m][i]`, m = 0..7 (the seven rows
 /// i-3..=i+3 along the axis), in fixed blocks of `W` nodes (one vector pass each).
 #[inline(always)]
-fn sweep<D: Scheme, const W: usize>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
+fn sweep<D: Stencil, const W: usize>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
     let n = pl.len();
     let pr = &mut pr[..n];
     let (r0, r1, r2, r3, r4, r5, r6) =
@@ -278,7 +278,7 @@ fn sweep<D: Scheme, const W: usize>(rows: [&[f32]; 7], pl: &mut [f32], pr: &mut 
 /// Derivatives along the row axis from the row padded with `HALO` ghost nodes each side: the
 /// seven shifted views of the padded row are the seven "rows" of [`sweep`].
 #[inline(always)]
-fn sweep_padded<D: Scheme, const W: usize>(padded: &[f32], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
+fn sweep_padded<D: Stencil, const W: usize>(padded: &[f32], pl: &mut [f32], pr: &mut [f32], inv_dx: f32) {
     let n = pl.len();
     let shifted: [&[f32]; 7] = std::array::from_fn(|m| &padded[m..m + n]);
     sweep::<D, W>(shifted, pl, pr, inv_dx);
@@ -313,7 +313,7 @@ where
     /// One-sided derivatives of `src` along every axis, for the `g` rows from `row` on (one
     /// line of axis N-2: the same leading indices but for that axis, whose index runs on).
     #[inline(always)]
-    fn derivatives<D: Scheme, const W: usize>(&self, src: &[f32], row: usize, g: usize, s: &mut Scratch) {
+    fn derivatives<D: Stencil, const W: usize>(&self, src: &[f32], row: usize, g: usize, s: &mut Scratch) {
         let len = self.row_len();
         let glen = g * len;
         let lp = s.lp;
@@ -408,7 +408,7 @@ where
     /// dV/dτ at every node of the `g` rows from `row` on, into `s.rate`. The runtime's
     /// formulas run on blocks of `W` nodes (`Lanes`), which the compiler vectorizes.
     #[inline(always)]
-    fn rates<D: Scheme, const W: usize>(&self, src: &[f32], row: usize, g: usize, s: &mut Scratch) {
+    fn rates<D: Stencil, const W: usize>(&self, src: &[f32], row: usize, g: usize, s: &mut Scratch) {
         let mut lead = std::mem::take(&mut s.lead);
         self.decompose(row, &mut lead);
         s.lead = lead;
@@ -560,16 +560,16 @@ where
         s: &mut Scratch,
     ) -> f32 {
         match self.scheme {
-            SchemeSpec::Upwind1 => self.stage_rows_with::<Upwind1, W>(stage, out, ttr, s),
-            SchemeSpec::Eno2 => self.stage_rows_with::<Eno2, W>(stage, out, ttr, s),
-            SchemeSpec::Eno3 => self.stage_rows_with::<Eno3, W>(stage, out, ttr, s),
-            SchemeSpec::Weno5 => self.stage_rows_with::<Weno5, W>(stage, out, ttr, s),
-            SchemeSpec::SemiLagrangian => unreachable!("semi-Lagrangian solves do not run the row kernel"),
+            Scheme::Upwind1 => self.stage_rows_with::<Upwind1, W>(stage, out, ttr, s),
+            Scheme::Eno2 => self.stage_rows_with::<Eno2, W>(stage, out, ttr, s),
+            Scheme::Eno3 => self.stage_rows_with::<Eno3, W>(stage, out, ttr, s),
+            Scheme::Weno5 => self.stage_rows_with::<Weno5, W>(stage, out, ttr, s),
+            Scheme::SemiLagrangian => unreachable!("semi-Lagrangian solves do not run the row kernel"),
         }
     }
 
     #[inline(always)]
-    fn stage_rows_with<D: Scheme, const W: usize>(
+    fn stage_rows_with<D: Stencil, const W: usize>(
         &self,
         stage: &Stage<'_>,
         out: &mut [f32],
@@ -693,7 +693,7 @@ mod tests {
             shape: std::array::from_fn(|k| ax[k].n as usize),
             periodic: std::array::from_fn(|k| ax[k].periodic),
             inv_dx: std::array::from_fn(|k| (1.0 / ax[k].spacing()) as f32),
-            scheme: SchemeSpec::Weno5,
+            scheme: Scheme::Weno5,
             alpha,
             roles: (Role::Minimize, Role::Maximize),
             clamp: Clamp::None,

@@ -8,13 +8,15 @@ mod kernel;
 mod lanes;
 pub mod schemes;
 mod semi_lagrangian;
+pub mod settings;
 
-use crate::problem::Problem;
-use crate::spec::{DissipationSpec, IntegratorSpec, ModeSpec, SchemeSpec, TubeSpec};
+use crate::grid::Grid;
+use crate::shapes::Shape;
 use coefficients::Coefficients;
 pub use kernel::Simd;
 use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, Stage, TargetOp};
 use rayon::prelude::*;
+use reachtab_runtime::Role;
 use reachtab_runtime::models::{
     Air3d, ControlAffine, DoubleIntegrator, DubinsCar, DynamicCarRelative, ModelId, Parts, PlanarPointMass,
     PlanarTrackingIntegrator, QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator,
@@ -22,6 +24,92 @@ use reachtab_runtime::models::{
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
+
+pub use settings::{Dissipation, Integrator, Mode, SEMI_LAGRANGIAN_FEET_LIMIT, Scheme, Settings, SettingsError, Tube};
+
+/// A registered model: its id and its `f64` parameter vector in registry order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelSpec {
+    /// Registry id.
+    pub id: ModelId,
+    /// Parameters, in the order of `id.param_names()`.
+    pub params: Vec<f64>,
+}
+
+/// Where the convergence test looks: among the nodes [`ConvergeRegion::counts`] accepts,
+/// those whose value at the window's start is at most the cap of the current value (every
+/// node where there is no cap). A NaN is always counted, so a divergence is seen.
+pub trait ConvergeRegion: Sync {
+    /// The cap for the current value `v` on `grid`, or `None` to count every node.
+    fn cap(&self, grid: &Grid, v: &[f32]) -> Option<f32>;
+    /// Whether node `i` of `grid` may count.
+    fn counts(&self, grid: &Grid, i: usize) -> bool;
+}
+
+/// Everything the solver reads: the grid, the model (for [`run`]), the inputs' roles, the
+/// target (its signed distance is l(x)) and obstacle, the settings, and where the
+/// convergence test looks. [`Problem::job`](crate::Problem::job) makes one from a spec.
+#[derive(Clone, Copy)]
+pub struct Job<'a> {
+    /// The state grid.
+    pub grid: &'a Grid,
+    /// The registered model, if any (a horizon of 0 needs none).
+    pub model: Option<&'a ModelSpec>,
+    /// Roles of the control and of the disturbance.
+    pub roles: (Role, Role),
+    /// The target set.
+    pub target: &'a Shape,
+    /// The obstacle set, if any.
+    pub obstacle: Option<&'a Shape>,
+    /// What to compute and how (validated: [`check`]).
+    pub settings: &'a Settings,
+    /// Where the convergence test looks (`None`: every node).
+    pub region: Option<&'a dyn ConvergeRegion>,
+}
+
+impl Job<'_> {
+    /// l(x): the target's signed distance at every node.
+    pub fn initial_value(&self) -> Vec<f32> {
+        let periods = self.grid.periods();
+        self.grid.tabulate(|x| self.target.signed_distance(x, &periods))
+    }
+}
+
+/// Checks a job before any buffer is allocated: [`Settings::validate`], then what the
+/// settings need of the grid and the model (semi-Lagrangian dimensions, axis lengths, splits
+/// and the memory of the feet; a Hamiltonian separable by axis for Godunov's flux).
+pub fn check(job: &Job<'_>) -> Result<(), SettingsError> {
+    let settings = job.settings;
+    settings.validate()?;
+    let grid = job.grid;
+    if settings.scheme == Scheme::SemiLagrangian {
+        // Each foot reads 4^N nodes (the cubic's taps), and its cell must have a node
+        // either side of it.
+        if grid.ndim() > 4 && settings.split.is_empty() {
+            return Err(SettingsError::SemiLagrangianDims { dims: grid.ndim() });
+        }
+        if let Some(axis) = grid.axes().iter().position(|a| a.n < 4) {
+            return Err(SettingsError::SemiLagrangianAxis { axis });
+        }
+        if let Some(m) = job.model {
+            if !settings.split.is_empty()
+                && let Some(why) = model_split_refusal(m, grid, job.roles, &settings.split)
+            {
+                return Err(SettingsError::Split(why));
+            }
+            let bytes = model_feet_bytes(m, grid, job.roles, &settings.split);
+            if bytes > SEMI_LAGRANGIAN_FEET_LIMIT {
+                return Err(SettingsError::SemiLagrangianFeet { bytes });
+            }
+        }
+    }
+    if settings.dissipation == Dissipation::Godunov
+        && let Some(why) = job.model.and_then(|m| model_inseparable(m, grid, job.roles))
+    {
+        return Err(SettingsError::Inseparable(why));
+    }
+    Ok(())
+}
 
 /// Where a solve stands: everything needed to continue it exactly (a checkpoint holds this).
 #[derive(Debug, Clone, PartialEq)]
@@ -167,14 +255,12 @@ fn nan_max(a: f32, b: f32) -> f32 {
     if a.is_nan() || b.is_nan() { f32::NAN } else { a.max(b) }
 }
 
-/// The starting state of a problem: l(x), and the time-to-reach grid if asked for.
-pub fn initial_state(problem: &Problem) -> SolveState {
-    let value = problem.initial_value();
-    let time_to_reach = problem
-        .solve
-        .time_to_reach
-        .then(|| value.iter().map(|&v| if v <= 0.0 { 0.0 } else { f32::INFINITY }).collect());
-    let window_value = problem.solve.converge_tol.map(|_| value.clone());
+/// The starting state of a job: l(x), and the time-to-reach grid if asked for.
+pub fn initial_state(job: &Job<'_>) -> SolveState {
+    let value = job.initial_value();
+    let time_to_reach =
+        job.settings.time_to_reach.then(|| value.iter().map(|&v| if v <= 0.0 { 0.0 } else { f32::INFINITY }).collect());
+    let window_value = job.settings.converge_tol.map(|_| value.clone());
     SolveState {
         tau: 0.0,
         steps: 0,
@@ -214,13 +300,12 @@ macro_rules! for_each_model {
 /// isolated zeros).
 pub fn inseparable<S, const N: usize, const M: usize, const K: usize>(
     model: &S,
-    grid: &crate::grid::Grid,
-    roles: (reachtab_runtime::Role, reachtab_runtime::Role),
+    grid: &Grid,
+    roles: (Role, Role),
 ) -> Option<String>
 where
     S: ControlAffine<f32, N, M, K>,
 {
-    use reachtab_runtime::Role;
     let all = grid.len() <= 1 << 20;
     let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
     let mut x = vec![0.0f64; N];
@@ -256,12 +341,7 @@ where
 /// Bytes of the semi-Lagrangian feet of a registered model on `grid` (nodes x input
 /// candidates x axes floats, summed over the groups of `split`), to refuse a spec before
 /// allocating them.
-pub fn model_feet_bytes(
-    spec: &crate::problem::ModelSpec,
-    grid: &crate::grid::Grid,
-    roles: (reachtab_runtime::Role, reachtab_runtime::Role),
-    split: &[Vec<usize>],
-) -> u128 {
+fn model_feet_bytes(spec: &ModelSpec, grid: &Grid, roles: (Role, Role), split: &[Vec<usize>]) -> u128 {
     let p = &spec.params;
     macro_rules! go {
         ($t:ty, $n:literal, $m:literal, $k:literal) => {
@@ -279,12 +359,7 @@ pub fn model_feet_bytes(
 
 /// Why `split` cannot split the semi-Lagrangian steps of a registered model on `grid`
 /// (`solve.split`), or `None`.
-pub fn model_split_refusal(
-    spec: &crate::problem::ModelSpec,
-    grid: &crate::grid::Grid,
-    roles: (reachtab_runtime::Role, reachtab_runtime::Role),
-    split: &[Vec<usize>],
-) -> Option<String> {
+fn model_split_refusal(spec: &ModelSpec, grid: &Grid, roles: (Role, Role), split: &[Vec<usize>]) -> Option<String> {
     let p = &spec.params;
     macro_rules! go {
         ($t:ty, $n:literal, $m:literal, $k:literal) => {
@@ -301,11 +376,7 @@ pub fn model_split_refusal(
 }
 
 /// [`inseparable`] for a registered model on `grid`.
-pub fn model_inseparable(
-    spec: &crate::problem::ModelSpec,
-    grid: &crate::grid::Grid,
-    roles: (reachtab_runtime::Role, reachtab_runtime::Role),
-) -> Option<String> {
+fn model_inseparable(spec: &ModelSpec, grid: &Grid, roles: (Role, Role)) -> Option<String> {
     let p = &spec.params;
     macro_rules! go {
         ($t:ty, $n:literal, $m:literal, $k:literal) => {
@@ -318,14 +389,14 @@ pub fn model_inseparable(
     for_each_model!(spec.id, go)
 }
 
-/// Integrates `problem` from `state` to its horizon (or convergence, or interrupt).
-pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut Control<'_>) -> Outcome {
-    let Some(spec) = &problem.model else {
+/// Integrates `job` from `state` to its horizon (or convergence, or interrupt).
+pub fn run(job: &Job<'_>, state: SolveState, threads: usize, control: &mut Control<'_>) -> Outcome {
+    let Some(spec) = job.model else {
         let info = RunInfo {
             horizon: 0.0,
             dt: 0.0,
-            nodes: problem.grid.len(),
-            memory_bytes: 4 * problem.grid.len(),
+            nodes: job.grid.len(),
+            memory_bytes: 4 * job.grid.len(),
             threads,
             tabulated: false,
             simd: Simd::Baseline,
@@ -333,11 +404,11 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
         return Outcome { state, ending: Ending::Horizon, info, converged: None };
     };
     let p = &spec.params;
-    // Parameters were validated with the same constructors when the problem was made.
+    // Parameters were validated with the same constructors when the job's model was made.
     macro_rules! go {
         ($t:ty, $n:literal, $m:literal, $k:literal) => {
             match <$t>::from_params(p) {
-                Ok(model) => run_with_model::<$t, $n, $m, $k>(problem, &model, state, threads, control),
+                Ok(model) => run_with_model::<$t, $n, $m, $k>(job, &model, state, threads, control),
                 Err(_) => unreachable!("model parameters validated with the same constructor"),
             }
         };
@@ -345,10 +416,10 @@ pub fn run(problem: &Problem, state: SolveState, threads: usize, control: &mut C
     for_each_model!(spec.id, go)
 }
 
-/// Integrates `problem` with an explicit model (any `ControlAffine` type, registered or not;
-/// the problem's own `[model]` is ignored). `N` must equal the grid's dimension.
+/// Integrates `job` with an explicit model (any `ControlAffine` type, registered or not;
+/// the job's own model is ignored). `N` must equal the grid's dimension.
 pub fn run_with_model<S, const N: usize, const M: usize, const K: usize>(
-    problem: &Problem,
+    job: &Job<'_>,
     model: &S,
     state: SolveState,
     threads: usize,
@@ -357,9 +428,9 @@ pub fn run_with_model<S, const N: usize, const M: usize, const K: usize>(
 where
     S: ControlAffine<f32, N, M, K> + Sync,
 {
-    assert_eq!(problem.grid.ndim(), N, "model state dimension must match the grid");
-    let settings = &problem.solve;
-    let grid = &problem.grid;
+    assert_eq!(job.grid.ndim(), N, "model state dimension must match the grid");
+    let settings = job.settings;
+    let grid = job.grid;
     let axes = grid.axes();
     let shape: [usize; N] = std::array::from_fn(|k| axes[k].n as usize);
     let inv_dx: [f32; N] = std::array::from_fn(|k| (1.0 / axes[k].spacing()) as f32);
@@ -401,33 +472,33 @@ where
     // global Lax–Friedrichs those are the per-axis maxima over the grid, whose sum of
     // α_i / dx_i can far exceed max_x Σ a_i(x) / dx_i when the maxima sit in different places.
     let rate = match settings.dissipation {
-        DissipationSpec::Global => alpha_max.iter().zip(&inv_dx).map(|(a, d)| f64::from(*a) * f64::from(*d)).sum(),
-        DissipationSpec::Local | DissipationSpec::LocalLocal | DissipationSpec::Godunov => cfl_rate,
+        Dissipation::Global => alpha_max.iter().zip(&inv_dx).map(|(a, d)| f64::from(*a) * f64::from(*d)).sum(),
+        Dissipation::Local | Dissipation::LocalLocal | Dissipation::Godunov => cfl_rate,
     };
     let dt_cfl = if rate > 0.0 { settings.cfl / rate } else { f64::INFINITY };
-    if settings.scheme == SchemeSpec::SemiLagrangian {
+    if settings.scheme == Scheme::SemiLagrangian {
         drop(coef); // the finite differences' tables: not needed by the feet
-        return run_semi_lagrangian(problem, model, state, threads, control, cfl_rate);
+        return run_semi_lagrangian(job, model, state, threads, control, cfl_rate);
     }
 
     let alpha = match settings.dissipation {
-        DissipationSpec::Global => Alpha::Global(alpha_max),
-        DissipationSpec::Local => Alpha::Local,
-        DissipationSpec::LocalLocal => Alpha::LocalLocal,
-        DissipationSpec::Godunov => {
-            // Registered models are checked when the problem is made; this catches an
+        Dissipation::Global => Alpha::Global(alpha_max),
+        Dissipation::Local => Alpha::Local,
+        Dissipation::LocalLocal => Alpha::LocalLocal,
+        Dissipation::Godunov => {
+            // Registered models are checked by `check`; this catches an
             // explicit model passed here.
-            if let Some(why) = inseparable(model, grid, (problem.control_role, problem.disturbance_role)) {
+            if let Some(why) = inseparable(model, grid, job.roles) {
                 panic!("dissipation = \"godunov\" needs a Hamiltonian separable by axis: {why}");
             }
             Alpha::Godunov
         }
     };
     let (clamp, target_op) = match (settings.mode, settings.tube) {
-        (ModeSpec::Brs, _) => (Clamp::None, TargetOp::None),
-        (ModeSpec::Brt, TubeSpec::Hamiltonian) => (Clamp::NonPositive, TargetOp::None),
-        (ModeSpec::Brt, TubeSpec::Value) | (ModeSpec::ReachAvoid, _) => (Clamp::None, TargetOp::Min),
-        (ModeSpec::MaxOverTime, _) => (Clamp::None, TargetOp::Max),
+        (Mode::Brs, _) => (Clamp::None, TargetOp::None),
+        (Mode::Brt, Tube::Hamiltonian) => (Clamp::NonPositive, TargetOp::None),
+        (Mode::Brt, Tube::Value) | (Mode::ReachAvoid, _) => (Clamp::None, TargetOp::Min),
+        (Mode::MaxOverTime, _) => (Clamp::None, TargetOp::Max),
     };
     let kernel = Kernel {
         coef: &coef,
@@ -436,7 +507,7 @@ where
         inv_dx,
         scheme: settings.scheme,
         alpha,
-        roles: (problem.control_role, problem.disturbance_role),
+        roles: job.roles,
         clamp,
         simd: match control.simd {
             None => simd_level(),
@@ -447,12 +518,12 @@ where
 
     // Buffers: the value and RK stages, and only what the mode reads.
     let periods = grid.periods();
-    let target = (target_op != TargetOp::None).then(|| problem.initial_value());
-    let obstacle = problem.obstacle.as_ref().map(|o| grid.tabulate(|x| -o.signed_distance(x, &periods)));
+    let target = (target_op != TargetOp::None).then(|| job.initial_value());
+    let obstacle = job.obstacle.map(|o| grid.tabulate(|x| -o.signed_distance(x, &periods)));
     let stages = match settings.integrator {
-        IntegratorSpec::Rk1 => 2,
-        IntegratorSpec::Rk2 => 2,
-        IntegratorSpec::Rk3 => 3,
+        Integrator::Rk1 => 2,
+        Integrator::Rk2 => 2,
+        Integrator::Rk3 => 3,
     };
     let mut a_buf = vec![0.0f32; grid.len()];
     let mut b_buf = if stages == 3 { vec![0.0f32; grid.len()] } else { Vec::new() };
@@ -514,23 +585,23 @@ where
         let dtf = dt as f32;
         let u = value;
         match settings.integrator {
-            IntegratorSpec::Rk1 => {
+            Integrator::Rk1 => {
                 let c = stage(u, Some(u), &mut a_buf, ttr, (0.0, 1.0, dtf), Some(&finish));
                 std::mem::swap(u, &mut a_buf);
                 c
             }
-            IntegratorSpec::Rk2 => {
+            Integrator::Rk2 => {
                 stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
                 stage(&a_buf, None, u, ttr, (0.5, 0.5, dtf), Some(&finish))
             }
-            IntegratorSpec::Rk3 => {
+            Integrator::Rk3 => {
                 stage(u, Some(u), &mut a_buf, None, (0.0, 1.0, dtf), None);
                 stage(&a_buf, Some(u), &mut b_buf, None, (0.75, 0.25, dtf), None);
                 stage(&b_buf, None, u, ttr, (1.0 / 3.0, 2.0 / 3.0, dtf), Some(&finish))
             }
         }
     };
-    drive(problem, state, control, info, &mut step)
+    drive(job, state, control, info, &mut step)
 }
 
 /// One step of a scheme: the value (updated in place), the time-to-reach record, the step and
@@ -540,14 +611,14 @@ type StepFn<'s> = dyn FnMut(&mut Vec<f32>, Option<&mut [f32]>, f64, f64) -> f32 
 /// The time loop every scheme shares: steps of `dt_cfl` that land on stored times and the
 /// horizon, progress, the convergence test, checkpoints and interrupts.
 fn drive(
-    problem: &Problem,
+    job: &Job<'_>,
     mut state: SolveState,
     control: &mut Control<'_>,
     info: RunInfo,
     step: &mut StepFn<'_>,
 ) -> Outcome {
-    let settings = &problem.solve;
-    let grid = &problem.grid;
+    let settings = job.settings;
+    let grid = job.grid;
     let dt_cfl = info.dt;
     let chunk = 4096;
     control.observer.started(&info);
@@ -602,7 +673,7 @@ fn drive(
             };
             // A tracking solve measures only the region its bound reads (see
             // `Tracking::converge_cap`); NaN is always counted.
-            let region = problem.tracking.as_ref().and_then(|t| t.converge_cap(problem, &state.value).map(|c| (t, c)));
+            let region = job.region.and_then(|r| r.cap(grid, &state.value).map(|c| (r, c)));
             let moved = state
                 .value
                 .par_chunks(chunk)
@@ -611,7 +682,7 @@ fn drive(
                 .map(|(c, (v, w))| {
                     v.iter().zip(w).enumerate().fold(0.0f32, |m, (j, (a, b))| {
                         let counted = region.is_none_or(|(t, cap)| {
-                            a.is_nan() || b.is_nan() || (*b <= cap && t.in_internal_box(grid, c * chunk + j))
+                            a.is_nan() || b.is_nan() || (*b <= cap && t.counts(grid, c * chunk + j))
                         });
                         if counted { nan_max(m, (a - b).abs()) } else { m }
                     })
@@ -644,7 +715,7 @@ fn drive(
 /// times the CFL step (`cfl_rate` = max over nodes of Σ_i max|∂H/∂p_i| / dx_i), feet by RK4 in
 /// sub-steps of at most one CFL step each.
 fn run_semi_lagrangian<S, const N: usize, const M: usize, const K: usize>(
-    problem: &Problem,
+    job: &Job<'_>,
     model: &S,
     state: SolveState,
     threads: usize,
@@ -654,9 +725,9 @@ fn run_semi_lagrangian<S, const N: usize, const M: usize, const K: usize>(
 where
     S: ControlAffine<f32, N, M, K> + Sync,
 {
-    let settings = &problem.solve;
-    let grid = &problem.grid;
-    let roles = (problem.control_role, problem.disturbance_role);
+    let settings = job.settings;
+    let grid = job.grid;
+    let roles = job.roles;
     let dt = if cfl_rate > 0.0 { settings.cfl / cfl_rate } else { settings.horizon.max(1.0) };
     let substeps = settings.cfl.ceil().max(1.0) as usize;
     let split = &settings.split;
@@ -665,13 +736,13 @@ where
     if !split.is_empty()
         && let Some(why) = semi_lagrangian::split_refusal::<N, M, K>(&masks, split)
     {
-        // Registered models are checked when the problem is made; this catches an explicit
+        // Registered models are checked by `check`; this catches an explicit
         // model passed here.
         panic!("solve.split cannot split this model's steps: {why}");
     }
     let sl = semi_lagrangian::Steps::new::<S, N, M, K>(model, grid, roles, &masks, split, dt, substeps);
     // Max over time (the only mode it takes, without obstacles): V = max(V, l) every step.
-    let target = problem.initial_value();
+    let target = job.initial_value();
     let mut next = vec![0.0f32; grid.len()];
     // The scratch grids between sub-steps: one for two groups, two for more.
     let scratch = split.len().saturating_sub(1).min(2);
@@ -704,5 +775,5 @@ where
         std::mem::swap(value, &mut next);
         c
     };
-    drive(problem, state, control, info, &mut step)
+    drive(job, state, control, info, &mut step)
 }

@@ -186,8 +186,8 @@ pub fn weno5<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {
     (left * inv_dx, right * inv_dx)
 }
 
-/// A scheme as a type, so row loops are monomorphized per scheme and fully inlined.
-pub trait Scheme {
+/// A finite-difference scheme as a type, so row loops are monomorphized per scheme and fully inlined.
+pub trait Stencil {
     /// Whether row sweeps should run in whole vector blocks (with an overlapping last block)
     /// rather than one loop with remainder epilogues: worth it where the arithmetic per node is
     /// heavy (measured for WENO5: 1.03x-1.05x; for upwind1 and ENO3 the plain loop was faster).
@@ -200,7 +200,7 @@ macro_rules! scheme_type {
     ($(#[$doc:meta])* $name:ident, $f:ident, $blocked:expr) => {
         $(#[$doc])*
         pub struct $name;
-        impl Scheme for $name {
+        impl Stencil for $name {
             const BLOCKED: bool = $blocked;
             #[inline(always)]
             fn derivatives<T: Num>(w: &[T; 7], inv_dx: T) -> (T, T) {

@@ -47,6 +47,18 @@ impl<T: Float> Air3d<T> {
         let f = |v: T| v.to_f64().unwrap_or(f64::NAN);
         [f(self.evader_speed), f(self.pursuer_speed), f(self.evader_turn_rate), f(self.pursuer_turn_rate)]
     }
+
+    /// The relative state of a pursuer at world pose `pursuer = (x, y, θ)` to an evader at
+    /// `evader`: the pursuer's position in the evader's frame and the heading difference
+    /// wrapped to `[0, 2π)` (the table's periodic axis).
+    pub fn relative_state(evader: [T; 3], pursuer: [T; 3]) -> [T; 3] {
+        let (s, c) = evader[2].sin_cos();
+        let (dx, dy) = (pursuer[0] - evader[0], pursuer[1] - evader[1]);
+        let two_pi = T::from(core::f64::consts::TAU).unwrap_or(T::zero());
+        let r = (pursuer[2] - evader[2]) % two_pi;
+        let th = if r < T::zero() { r + two_pi } else { r };
+        [c * dx + s * dy, -s * dx + c * dy, th]
+    }
 }
 
 impl<T: Float> ControlAffine<T, 3, 1, 1> for Air3d<T> {

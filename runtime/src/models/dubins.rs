@@ -39,6 +39,22 @@ impl<T: Float> DubinsCar<T> {
     }
 }
 
+/// A Dubins car's pose `t` seconds on from `pose = (x, y, θ)` in the world frame, at speed `v`,
+/// constant turn rate `w` and constant position drift `drift`: exactly an arc plus a straight
+/// drift (a straight line where the heading turns by less than 1e-9 rad). The heading is not
+/// wrapped. Every closed-loop study moves Dubins cars and planners with this one formula.
+pub fn dubins_arc<T: Float>(pose: [T; 3], v: T, w: T, drift: [T; 2], t: T) -> [T; 3] {
+    let [x0, y0, th0] = pose;
+    let th = th0 + w * t;
+    let tiny = T::from(1e-9).unwrap_or(T::zero());
+    let (dx, dy) = if (w * t).abs() < tiny {
+        (v * t * th0.cos(), v * t * th0.sin())
+    } else {
+        (v / w * (th.sin() - th0.sin()), -v / w * (th.cos() - th0.cos()))
+    };
+    [x0 + dx + drift[0] * t, y0 + dy + drift[1] * t, th]
+}
+
 impl<T: Float> ControlAffine<T, 3, 1, 2> for DubinsCar<T> {
     #[inline]
     fn drift(&self, x: &[T; 3]) -> [T; 3] {

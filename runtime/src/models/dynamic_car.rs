@@ -108,6 +108,17 @@ impl<T: Float> DynamicCarRelative<T> {
         th = th - two_pi * ((th + pi) / two_pi).floor();
         [c * dx + s * dy, -s * dx + c * dy, th, tracker[3], tracker[4]]
     }
+
+    /// The world-frame rates of a tracker `car = (x, y, θ, v, ω)` and a planner `planner =
+    /// (x̂, ŷ, θ̂)`: tracker inputs `u = [a, α]`, planner turn rate `w`, and disturbances `d`
+    /// (position rate in the planner's frame, then `dv`, `dω`), the world-frame system whose
+    /// [`relative_state`](Self::relative_state) moves by this model's relative dynamics.
+    pub fn world_rates(&self, car: &[T; 5], planner: &[T; 3], u: [T; 2], w: T, d: [T; 4]) -> ([T; 5], [T; 3]) {
+        let (s, co) = planner[2].sin_cos();
+        let (dxw, dyw) = (co * d[0] - s * d[1], s * d[0] + co * d[1]);
+        let tracker = [car[3] * car[2].cos() + dxw, car[3] * car[2].sin() + dyw, car[4], u[0] + d[2], u[1] + d[3]];
+        (tracker, [self.planner_speed * co, self.planner_speed * s, w])
+    }
 }
 
 impl<T: Float> ControlAffine<T, 5, 2, 5> for DynamicCarRelative<T> {

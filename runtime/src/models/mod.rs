@@ -16,7 +16,7 @@ mod tracking_integrator;
 
 pub use air3d::Air3d;
 pub use double_integrator::{DoubleIntegrator, PlanarPointMass, SpatialPointMass};
-pub use dubins::DubinsCar;
+pub use dubins::{DubinsCar, dubins_arc};
 pub use dynamic_car::DynamicCarRelative;
 pub use num_traits::Float;
 pub use quadrotor::{QuadrotorLateral, QuadrotorVertical};

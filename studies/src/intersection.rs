@@ -5,7 +5,7 @@
 //! sampled model moves each vehicle at its step's speed, so within a step each position is
 //! linear in time, and a collision is an instant at which both are in their bad intervals.
 
-use crate::rng::SplitMix64;
+use reachtab_precompute::rng::SplitMix64;
 use reachtab_runtime::capture::ModeEstimator;
 use reachtab_runtime::capture::{Estimate, Intersection, Override, Rule, Timing};
 
@@ -367,29 +367,4 @@ pub fn trace_trial(cfg: &StudyConfig, i: usize) -> Result<Trace, StudyError> {
     };
     trial(cfg, i, &mut report, Some(&mut t))?;
     Ok(t)
-}
-
-/// Area (m²) of the capture set's `(p1, p2)` slice at speeds `(v1, v2)` with `in_flight`
-/// inputs over `[lo, hi]²` (mm), counted on square cells of `cell` mm at their centres.
-#[allow(clippy::too_many_arguments)]
-pub fn slice_area(
-    m: &Intersection,
-    e: Estimate,
-    timing: Timing,
-    speeds: [f64; 2],
-    in_flight: &[f64],
-    lo: f64,
-    hi: f64,
-    cell: f64,
-) -> f64 {
-    let n = ((hi - lo) / cell).round() as usize;
-    let mut inside = 0usize;
-    for i in 0..n {
-        let p1 = lo + (i as f64 + 0.5) * cell;
-        for j in 0..n {
-            let p2 = lo + (j as f64 + 0.5) * cell;
-            inside += usize::from(m.in_capture_after([p1, speeds[0], p2, speeds[1]], in_flight, e, timing));
-        }
-    }
-    inside as f64 * cell * cell * 1e-6
 }

@@ -6,9 +6,10 @@
 //! planner too fast, specs that do not fit).
 
 use reachtab_precompute::tracking::{Bound, BoundError};
-use reachtab_precompute::tracking_study::{Adversary, StudyConfig, StudyReport, run_study};
 use reachtab_precompute::{Problem, SolveOptions, TableError, solve, table_builder, tracking};
 use reachtab_runtime::Table;
+use reachtab_studies::fastrack::dubins::{StudyReport, run_study};
+use reachtab_studies::fastrack::{Adversary, StudyConfig};
 use std::sync::OnceLock;
 
 const SHIPPED: &str = include_str!("../../specs/fastrack_dubins.toml");
@@ -415,7 +416,8 @@ fn tracking_specs_that_do_not_fit_are_refused_at_the_key() {
 
 #[test]
 fn planning_with_the_inflated_bound_never_collides_in_1000_worlds() {
-    use reachtab_precompute::fastrack_world::{Disturbance, WorldConfig, run_worlds};
+    use reachtab_studies::fastrack::dubins_world::run_worlds;
+    use reachtab_studies::world::{Disturbance, WorldConfig};
     // The disturbed spec: the car also fights 0.05 m/s per axis, here the table's worst case.
     let (bytes, _) = disturbed();
     let t = Table::from_bytes(bytes).unwrap();

@@ -5,8 +5,8 @@
 //! driver's true mode. The paper's sample-time sets and its K-step prediction do not have
 //! these guarantees, and the last two tests pin down where they fail.
 
-use reachtab_precompute::intersection_study::{Driver, Report, StudyConfig, run_study};
 use reachtab_runtime::capture::{Rule, Timing};
+use reachtab_studies::intersection::{Driver, Report, StudyConfig, run_study};
 
 fn study(timing: Timing, rule: Rule, delay: usize, driver: Driver) -> Report {
     let cfg = StudyConfig { timing, rule, delay, driver, ..StudyConfig::paper(1000, 1) };

@@ -1,12 +1,13 @@
 //! `reachtab simulate intersection`: the closed-loop study of Verma & Del Vecchio's
 //! intersection (Table I of the paper), with collisions counted in continuous time.
 
-use crate::simulate::Canvas;
+use crate::picture::Canvas;
 use crate::{Format, Outcome};
 use anyhow::Context;
-use reachtab_precompute::intersection_study::{Driver, StudyConfig, Trace, run_study, slice_area, trace_trial};
+use reachtab_precompute::capture_spec::slice_area;
 use reachtab_runtime::TableFile;
 use reachtab_runtime::capture::{CaptureTable, Estimate, Intersection, Rule, Timing};
+use reachtab_studies::intersection::{Driver, StudyConfig, Trace, run_study, trace_trial};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -127,7 +128,7 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
             let file = TableFile::open(path)?;
             let c = CaptureTable::from_table(&file.table()).with_context(|| format!("{}", path.display()))?;
             anyhow::ensure!(
-                c.window() + 2 == reachtab_precompute::intersection_study::WINDOW_POSITIONS,
+                c.window() + 2 == reachtab_studies::intersection::WINDOW_POSITIONS,
                 "{}: the study's estimator has the paper's window of 20 samples, the table {}",
                 path.display(),
                 c.window()

@@ -117,11 +117,11 @@ fn car_specs_that_cannot_give_a_bound_are_refused_at_the_key() {
 /// Dubins planner, obstacles inflated by the level V(start) + 0.05 m, worst-case disturbances:
 /// no collision, every goal reached, the car never farther from the planner than the level.
 fn car_table_holds_its_bound(text: &str) {
-    let over = reachtab_precompute::car_study::MAX_EXCESS_CELLS;
-    use reachtab_precompute::car_study::run_car_study;
-    use reachtab_precompute::car_world::{CarWorldConfig, run_car_worlds};
-    use reachtab_precompute::tracking_study::{Adversary, StudyConfig};
+    let over = reachtab_studies::fastrack::car::MAX_EXCESS_CELLS;
     use reachtab_precompute::{SolveOptions, solve, table_builder, tracking};
+    use reachtab_studies::fastrack::car::run_car_study;
+    use reachtab_studies::fastrack::car_world::{CarWorldConfig, run_car_worlds};
+    use reachtab_studies::fastrack::{Adversary, StudyConfig};
     let p = Problem::from_str(text, None).unwrap();
     let sol = solve(&p, &SolveOptions::default()).unwrap();
     let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();

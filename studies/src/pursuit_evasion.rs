@@ -7,11 +7,11 @@
 //! period (80 ms) and integrated exactly (circular arcs). The distance between the cars is
 //! checked at 8 points per period, not only at the samples.
 
-use crate::rng::SplitMix64;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use rayon::prelude::*;
-use reachtab_runtime::models::{Air3d, Model};
+use reachtab_precompute::rng::SplitMix64;
+use reachtab_runtime::models::{Air3d, Model, dubins_arc};
 use reachtab_runtime::supervisor::{Mode, Supervisor, SupervisorError};
 use reachtab_runtime::{DomainPolicy, QueryError, Role, Table, ValueTable};
 use std::f64::consts::{PI, TAU};
@@ -408,16 +408,14 @@ struct Car {
 impl Car {
     /// Exact unicycle motion for `dt` at speed `v` and yaw rate `u`.
     fn moved(self, v: f64, u: f64, dt: f64) -> Self {
-        let (x, y, heading) = crate::tracking_study::dubins_arc([self.x, self.y, self.heading], v, u, [0.0, 0.0], dt);
+        let [x, y, heading] = dubins_arc([self.x, self.y, self.heading], v, u, [0.0, 0.0], dt);
         Self { x, y, heading }
     }
 }
 
 /// The pursuer's position in the evader's frame and its heading relative to the evader's.
 fn relative(e: Car, p: Car) -> [f64; 3] {
-    let (s, c) = e.heading.sin_cos();
-    let (dx, dy) = (p.x - e.x, p.y - e.y);
-    [c * dx + s * dy, -s * dx + c * dy, (p.heading - e.heading).rem_euclid(TAU)]
+    Air3d::relative_state([e.x, e.y, e.heading], [p.x, p.y, p.heading])
 }
 
 fn wrap_pi(a: f64) -> f64 {

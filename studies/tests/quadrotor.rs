@@ -5,13 +5,14 @@
 //! quadrotor flies 3D rooms on the three chain tables without a collision, and specs that do
 //! not fit are refused at the key.
 
-use reachtab_precompute::quad_world::{QuadConfig, run_quad_worlds};
 use reachtab_precompute::rng::SplitMix64;
 use reachtab_precompute::tracking::{Bound, attitude_box};
 use reachtab_precompute::{Problem, SolveOptions, solve, table_builder, tracking};
 use reachtab_runtime::Table;
 use reachtab_runtime::models::InputVec;
 use reachtab_runtime::tracker::Tracker;
+use reachtab_studies::fastrack::quad_world::run_quad_worlds;
+use reachtab_studies::world::WorldConfig;
 use std::sync::OnceLock;
 
 /// The near-hover quadrotor block (FaSTrack's published parameters unless overridden).
@@ -232,7 +233,7 @@ fn more_tilt_or_a_slower_planner_gives_a_smaller_lateral_bound() {
 fn the_quadrotor_flies_3d_rooms_on_its_chain_tables_without_collisions() {
     let ((xb, _), (zb, _)) = base();
     let (tx, tz) = (Table::from_bytes(xb).unwrap(), Table::from_bytes(zb).unwrap());
-    let cfg = QuadConfig { runs: 40, seed: 3, ..QuadConfig::default() };
+    let cfg = WorldConfig::<3> { runs: 40, seed: 3, ..WorldConfig::<3>::default() };
     let r = run_quad_worlds([&tx, &tx, &tz], &cfg, None).unwrap();
     assert_eq!((r.runs, r.collisions, r.left_table), (40, 0, 0), "{r:?}");
     assert!(r.goals_reached >= 36, "{r:?}");
@@ -329,7 +330,7 @@ fn the_shipped_chain_tables_hold_their_bounds_in_1000_runs_and_1000_rooms() {
     let (wz, rz, _) = chain_loop::<2>(&tz, 1000, 10, None, 60.0, 0.01, None);
     eprintln!("60 s runs: x max |r| {wx} V rise {rx}, z max |r| {wz} V rise {rz}");
     assert!(wx <= f64::from(lx) + tol_x && wz <= f64::from(lz) + tol_z, "60 s: x {wx} / {lx}, z {wz} / {lz}");
-    let cfg = QuadConfig { runs: 1000, seed: 1, ..QuadConfig::default() };
+    let cfg = WorldConfig::<3> { runs: 1000, seed: 1, ..WorldConfig::<3>::default() };
     let r = run_quad_worlds([&tx, &tx, &tz], &cfg, None).unwrap();
     eprintln!("{r:?}");
     assert_eq!((r.runs, r.collisions, r.left_table), (1000, 0, 0), "{r:?}");

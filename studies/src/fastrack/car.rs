@@ -8,9 +8,9 @@
 //! dynamics of both vehicles are integrated by RK4 in [`SUBSTEPS`] substeps per period, and
 //! the distance and the car's envelope (speed and turn-rate limits) are checked at each.
 
-use crate::ode::rk4_step;
-use crate::rng::SplitMix64;
-use crate::tracking_study::{Adversary, START_TRIES, StudyConfig, StudyError, sample_start};
+use super::{Adversary, START_TRIES, StudyConfig, StudyError, sample_start};
+use reachtab_precompute::ode::rk4_step;
+use reachtab_precompute::rng::SplitMix64;
 use reachtab_runtime::models::{DynamicCarRelative, Model};
 use reachtab_runtime::tracker::{DynamicCarTracker, Tracker};
 use reachtab_runtime::{QueryError, Table};
@@ -48,24 +48,6 @@ fn envelope(table: &Table<'_>) -> Option<(f64, f64, f64)> {
         table.scalar("envelope_hi_speed")?,
         table.scalar("envelope_hi_turn_rate")?,
     ))
-}
-
-/// World dynamics of car `c = (x, y, θ, v, ω)` and planner `p = (x̂, ŷ, θ̂)`: car inputs `u`,
-/// planner turn rate `w`, disturbances `d` (position in the planner's frame, then dv, dω).
-fn world_rates(
-    m: &DynamicCarRelative<f64>,
-    c: &[f64; 5],
-    p: &[f64; 3],
-    u: [f64; 2],
-    w: f64,
-    d: [f64; 4],
-) -> ([f64; 5], [f64; 3]) {
-    // d: position disturbance in the planner's frame (2), then dv, dω.
-    let (s, co) = p[2].sin_cos();
-    let (dxw, dyw) = (co * d[0] - s * d[1], s * d[0] + co * d[1]);
-    let car = [c[3] * c[2].cos() + dxw, c[3] * c[2].sin() + dyw, c[4], u[0] + d[2], u[1] + d[3]];
-    let planner = [m.planner_speed * co, m.planner_speed * s, w];
-    (car, planner)
 }
 
 /// The table's worst case at the pair: the planner's turn rate and the disturbances on the
@@ -108,7 +90,7 @@ pub(crate) fn advance_pair(
     for _ in 0..SUBSTEPS {
         let both: [f64; 8] = std::array::from_fn(|i| if i < 5 { c[i] } else { p[i - 5] });
         let next = rk4_step(&both, h, |s| {
-            let (fc, fp) = world_rates(m, &[s[0], s[1], s[2], s[3], s[4]], &[s[5], s[6], s[7]], u, w, d);
+            let (fc, fp) = m.world_rates(&[s[0], s[1], s[2], s[3], s[4]], &[s[5], s[6], s[7]], u, w, d);
             std::array::from_fn(|i| if i < 5 { fc[i] } else { fp[i - 5] })
         });
         *c = [next[0], next[1], next[2], next[3], next[4]];

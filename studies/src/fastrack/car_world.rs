@@ -5,7 +5,7 @@
 //! car keeps; it replans every `replan_every` seconds and whenever a newly sensed obstacle
 //! blocks its path, and circles at its goal (it cannot stop). The car follows it with the
 //! runtime [`DynamicCarTracker`]; the disturbances on the car are the table's worst case or
-//! random. Both are integrated in world coordinates by RK4 (as [`crate::car_study`]), and a
+//! random. Both are integrated in world coordinates by RK4 (as [`super::car`]), and a
 //! collision is the car's position inside an obstacle or beyond a wall at any substep.
 //!
 //! The car starts at the planner's pose at the planner's speed, so its relative state is the
@@ -13,10 +13,10 @@
 //! plus a margin (the bound from a start is `V(r0)`, not the smallest invariant level `teb`;
 //! `value_at_origin` is the largest `V` over relative headings).
 
-use crate::car_study::{SUBSTEPS, advance_pair, random_disturbance, worst_case};
-use crate::fastrack_world::{Disturbance, Rect, RunTrace, World, WorldReport, summary};
-use crate::rng::SplitMix64;
-use reachtab_runtime::models::{DynamicCarRelative, Model};
+use super::car::{SUBSTEPS, advance_pair, random_disturbance, worst_case};
+use crate::world::{Disturbance, Rect, RunTrace, World, WorldError, WorldReport, summary};
+use reachtab_precompute::rng::SplitMix64;
+use reachtab_runtime::models::{DynamicCarRelative, Model, dubins_arc};
 use reachtab_runtime::tracker::{DynamicCarTracker, Tracker};
 use reachtab_runtime::{QueryError, Table};
 use std::cmp::Ordering;
@@ -83,8 +83,7 @@ pub struct Primitive {
 
 /// The planner's pose after `t` seconds at speed `v` and turn rate `w` from `p` (exact).
 pub fn arc(p: [f64; 3], v: f64, w: f64, t: f64) -> [f64; 3] {
-    let (x, y, th) = crate::tracking_study::dubins_arc(p, v, w, [0.0, 0.0], t);
-    [x, y, th]
+    dubins_arc(p, v, w, [0.0, 0.0], t)
 }
 
 /// Whether `q` keeps `m` (Euclidean) from the walls and every box in `known`.
@@ -300,8 +299,7 @@ pub fn run_car_worlds(
     table: &Table<'_>,
     cfg: &CarWorldConfig,
     mut trace: Option<(usize, &mut RunTrace)>,
-) -> Result<WorldReport, crate::fastrack_world::WorldError> {
-    use crate::fastrack_world::WorldError;
+) -> Result<WorldReport, WorldError> {
     let tracker = DynamicCarTracker::new(Tracker::<5>::new(table).map_err(|e| WorldError::Table(e.to_string()))?)
         .map_err(|e| WorldError::Table(e.to_string()))?;
     let Some(Model::DynamicCarRelative(m32)) = tracker.tracker().table().model().copied() else {
@@ -375,7 +373,7 @@ pub fn run_car_worlds(
             let t = step as f64 * cfg.period;
             if record && step % 10 == 0 {
                 tr.planner.push([p[0], p[1]]);
-                tr.car.push([c[0], c[1]]);
+                tr.vehicle.push([c[0], c[1]]);
             }
             let new = planner.sense(p);
             let at_goal = (p[0] - world.goal[0]).hypot(p[1] - world.goal[1]) <= 0.15;

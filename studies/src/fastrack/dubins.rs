@@ -8,45 +8,14 @@
 //! seconds and hold them; within a period the motion is integrated exactly (an arc at constant
 //! turn rate plus a constant drift) and the distance is checked at `SUBSTEPS` points.
 
-use crate::rng::SplitMix64;
-use reachtab_runtime::models::{DubinsCar, Model};
-use reachtab_runtime::tracker::{Tracker, TrackerError};
+use super::{Adversary, START_TRIES, StudyConfig, StudyError, sample_start};
+use reachtab_precompute::rng::SplitMix64;
+use reachtab_runtime::models::{DubinsCar, Model, dubins_arc};
+use reachtab_runtime::tracker::Tracker;
 use reachtab_runtime::{QueryError, Table};
 
 /// Distance checks per control period.
 pub const SUBSTEPS: usize = 8;
-
-/// What the planner plus disturbance does.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Adversary {
-    /// The table's worst case: bang-bang from the gradient of V.
-    Optimal,
-    /// A random velocity in the box, redrawn at random times (mean hold 0.5 s).
-    Random,
-}
-
-/// A study's settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StudyConfig {
-    /// Runs.
-    pub runs: usize,
-    /// Seed of the start states and random adversary.
-    pub seed: u64,
-    /// The adversary.
-    pub adversary: Adversary,
-    /// Simulated seconds per run.
-    pub duration: f64,
-    /// Control period (s).
-    pub period: f64,
-    /// Runs start where `V <= teb + start_margin`.
-    pub start_margin: f64,
-}
-
-impl Default for StudyConfig {
-    fn default() -> Self {
-        Self { runs: 1000, seed: 1, adversary: Adversary::Optimal, duration: 20.0, period: 0.01, start_margin: 0.05 }
-    }
-}
 
 /// What a study measured.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,31 +39,6 @@ pub struct StudyReport {
     pub max_start_value: f64,
     /// Runs whose relative state left the grid (the table then says nothing).
     pub left_grid: usize,
-}
-
-/// Why a study cannot run.
-#[derive(Debug, thiserror::Error)]
-pub enum StudyError {
-    /// The table is not a Dubins tracking table.
-    #[error("not a Dubins tracking-error-bound table: {0}")]
-    Table(String),
-    /// No start state with V <= teb + margin was found.
-    #[error("no start state with V <= teb + {margin} in {tries} samples")]
-    NoStart {
-        /// The margin.
-        margin: f64,
-        /// Samples drawn.
-        tries: usize,
-    },
-    /// A query failed on a state inside the grid.
-    #[error("table query failed: {0}")]
-    Query(#[from] QueryError),
-}
-
-impl From<TrackerError> for StudyError {
-    fn from(e: TrackerError) -> Self {
-        Self::Table(e.to_string())
-    }
 }
 
 /// Runs the study on a Dubins tracking table.
@@ -174,42 +118,6 @@ pub fn run_study(table: &Table<'_>, cfg: &StudyConfig) -> Result<StudyReport, St
     Ok(report)
 }
 
-/// Draws tried by [`sample_start`].
-pub const START_TRIES: usize = 2_000_000;
-
-/// A relative state with `V <= level`, by rejection over the grid's box (`None` after
-/// [`START_TRIES`] draws), and its value.
-pub fn sample_start<const D: usize>(
-    view: &reachtab_runtime::ValueTable<'_, D>,
-    axes: &[reachtab_runtime::Axis],
-    level: f32,
-    rng: &mut SplitMix64,
-) -> Option<([f32; D], f32)> {
-    for _ in 0..START_TRIES {
-        let r: [f32; D] = std::array::from_fn(|k| (axes[k].lo + rng.next_f64() * (axes[k].hi - axes[k].lo)) as f32);
-        if let Ok(v) = view.value(&r)
-            && v <= level
-        {
-            return Some((r, v));
-        }
-    }
-    None
-}
-
-/// A Dubins car's pose `t` seconds on from `x = (x, y, θ)` at speed `v`, constant turn rate
-/// `w` and constant position drift `d`: exactly, an arc plus a straight drift (a straight line
-/// where the heading turns by less than 1e-9 rad). The one formula for every study here.
-pub fn dubins_arc(x: [f64; 3], v: f64, w: f64, d: [f64; 2], t: f64) -> (f64, f64, f64) {
-    let [x0, y0, th0] = x;
-    let th = th0 + w * t;
-    let (dx, dy) = if (w * t).abs() < 1e-9 {
-        (v * t * th0.cos(), v * t * th0.sin())
-    } else {
-        (v / w * (th.sin() - th0.sin()), -v / w * (th.cos() - th0.cos()))
-    };
-    (x0 + dx + d[0] * t, y0 + dy + d[1] * t, th)
-}
-
 /// Moves the relative state for `dt` at turn rate `omega` and drift `d` (exactly: an arc plus
 /// a straight drift); returns the new state and the largest distance at the substeps.
 fn advance(car: &DubinsCar<f32>, r: [f32; 3], omega: f32, d: [f32; 2], dt: f64) -> ([f32; 3], f64) {
@@ -218,9 +126,9 @@ fn advance(car: &DubinsCar<f32>, r: [f32; 3], omega: f32, d: [f32; 2], dt: f64) 
     let at = |t: f64| dubins_arc([x0, y0, th0], v, w, [f64::from(d[0]), f64::from(d[1])], t);
     let mut worst = 0f64;
     for k in 1..=SUBSTEPS {
-        let (x, y, _) = at(dt * k as f64 / SUBSTEPS as f64);
+        let [x, y, _] = at(dt * k as f64 / SUBSTEPS as f64);
         worst = worst.max(x.hypot(y));
     }
-    let (x, y, th) = at(dt);
+    let [x, y, th] = at(dt);
     ([x as f32, y as f32, th.rem_euclid(std::f64::consts::TAU) as f32], worst)
 }

@@ -4,12 +4,12 @@
 //! the hysteresis earning their place, the set capturing from inside, and the MPC's QP
 //! against brute force.
 
-use reachtab_precompute::pursuit_evasion::{
-    Evader, MpcSettings, Oval, PERIOD, Pursuer, StartSet, StudyConfig, StudyError, TrackingMpc, run_study, trace_trial,
-};
 use reachtab_precompute::{Problem, SolveOptions, solve, write_table};
 use reachtab_runtime::TableFile;
 use reachtab_runtime::supervisor::SupervisorError;
+use reachtab_studies::pursuit_evasion::{
+    Evader, MpcSettings, Oval, PERIOD, Pursuer, StartSet, StudyConfig, StudyError, TrackingMpc, run_study, trace_trial,
+};
 use std::sync::OnceLock;
 
 /// The shipped spec at a test size (with another pursuer speed), solved and written.
@@ -43,7 +43,7 @@ fn table_path() -> &'static std::path::Path {
     PATH.get_or_init(|| solve_shipped([81, 81, 48], 0.42, "pe.rtab"))
 }
 
-fn study(cfg: &StudyConfig) -> reachtab_precompute::pursuit_evasion::StudyReport {
+fn study(cfg: &StudyConfig) -> reachtab_studies::pursuit_evasion::StudyReport {
     let file = TableFile::open(table_path()).unwrap();
     run_study(&file.table(), cfg).unwrap()
 }

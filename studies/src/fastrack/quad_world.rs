@@ -8,40 +8,14 @@
 //! worst case or random. Collisions are counted at every substep against the true boxes and
 //! the walls.
 
-use crate::fastrack_world::{Disturbance, PointPlanner, World, WorldError, summary};
-use crate::rng::SplitMix64;
+use crate::world::{Disturbance, PointPlanner, RunTrace, World, WorldConfig, WorldError, summary};
+use reachtab_precompute::ode::rk4_step;
+use reachtab_precompute::rng::SplitMix64;
 use reachtab_runtime::models::{Model, QuadrotorLateral, QuadrotorVertical, dynamics};
 use reachtab_runtime::tracker::{QuadrotorTracker, Tracker};
 use reachtab_runtime::{QueryError, Table};
 
-/// Settings of a 3D planning study.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct QuadConfig {
-    /// Runs (one random world each).
-    pub runs: usize,
-    /// Seed.
-    pub seed: u64,
-    /// The disturbance.
-    pub disturbance: Disturbance,
-    /// Boxes per world.
-    pub obstacles: usize,
-    /// Room size (m).
-    pub size: [f64; 3],
-    /// The planner senses boxes within this distance (m).
-    pub sensing: f64,
-    /// Lattice spacing of A* (m).
-    pub lattice: f64,
-    /// Replanning period (s).
-    pub replan_every: f64,
-    /// Control period (s).
-    pub period: f64,
-    /// Longest run (s).
-    pub max_time: f64,
-    /// Obstacles are inflated by each chain's level plus this (m).
-    pub margin: f64,
-}
-
-impl Default for QuadConfig {
+impl Default for WorldConfig<3> {
     fn default() -> Self {
         Self {
             runs: 100,
@@ -57,19 +31,6 @@ impl Default for QuadConfig {
             margin: 0.05,
         }
     }
-}
-
-/// One run, for drawing.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct QuadTrace {
-    /// The room.
-    pub world: Option<World<3>>,
-    /// Planner positions every 0.1 s.
-    pub planner: Vec<[f64; 3]>,
-    /// Quadrotor positions every 0.1 s.
-    pub quad: Vec<[f64; 3]>,
-    /// Where the quadrotor collided, if it did.
-    pub collision: Option<[f64; 3]>,
 }
 
 /// What a 3D planning study measured.
@@ -117,8 +78,8 @@ fn scalar(t: &Table<'_>, name: &str) -> Result<f64, WorldError> {
 /// `trace_run` if given.
 pub fn run_quad_worlds(
     tables: [&Table<'_>; 3],
-    cfg: &QuadConfig,
-    mut trace: Option<(usize, &mut QuadTrace)>,
+    cfg: &WorldConfig<3>,
+    mut trace: Option<(usize, &mut RunTrace<3>)>,
 ) -> Result<QuadReport, WorldError> {
     let [tx, ty, tz] = tables;
     let tracker = QuadrotorTracker::new(chain::<4>(tx, "x")?, chain::<4>(ty, "y")?, chain::<2>(tz, "z")?)
@@ -182,12 +143,12 @@ pub fn run_quad_worlds(
         let (mut collided, mut reached, mut left) = (None, None, false);
         let steps = (cfg.max_time / cfg.period).round() as usize;
         let record = trace.as_ref().is_some_and(|(k, _)| *k == run);
-        let mut tr = QuadTrace { world: record.then(|| world.clone()), ..QuadTrace::default() };
+        let mut tr = RunTrace::<3> { world: record.then(|| world.clone()), ..RunTrace::default() };
         for step in 0..steps {
             let t = step as f64 * cfg.period;
             if record && step % 10 == 0 {
                 tr.planner.push(p);
-                tr.quad.push([q[0], q[4], q[8]]);
+                tr.vehicle.push([q[0], q[4], q[8]]);
             }
             report.replans += usize::from(planner.tick(p, cfg.period, &mut replan_ms));
             let vp = planner.velocity(p, speed, cfg.period);
@@ -229,7 +190,7 @@ pub fn run_quad_worlds(
             };
             let h = cfg.period / SUB as f64;
             for k in 1..=SUB {
-                q = crate::ode::rk4_step(&q, h, f);
+                q = rk4_step(&q, h, f);
                 let tau = h * k as f64;
                 let pp: [f64; 3] = std::array::from_fn(|a| p[a] + vp[a] * tau);
                 let pos = [q[0], q[4], q[8]];
