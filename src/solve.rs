@@ -124,7 +124,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         }
         eprintln!("{line}");
         if let Some(t) = &problem.tracking
-            && let Ok(b) = reachtab_precompute::tracking::bound(&problem, t, &solution)
+            && let Ok(b) = reachtab_precompute::tracking::bound(&problem.job(), t, &solution)
         {
             let axes: Vec<String> = b.per_axis.iter().map(|(n, v)| format!("{n} {v:.4}")).collect();
             eprintln!(
@@ -134,7 +134,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                 b.value_at_origin,
                 b.clearance_cells
             );
-            if let Some(w) = reachtab_precompute::tracking::pinned_warning(&problem, &b) {
+            if let Some(w) = reachtab_precompute::tracking::pinned_warning(&problem.job(), &b) {
                 eprintln!("{w}");
             }
         }

@@ -9,9 +9,9 @@
 //! checks the sets on that domain (nesting across estimates, swept containing sampled) and
 //! records the areas of the `(p1, p2)` slice at the spec's speeds for each estimate.
 
-use crate::SOLVER;
 use crate::rng::SplitMix64;
 use crate::spec::{SpecError, line_of};
+use crate::table::SOLVER;
 use reachtab_runtime::capture::{
     CaptureTable, Estimate, Intersection, IntersectionError, IntersectionParams, MAX_DELAY, Mode, Timing,
 };

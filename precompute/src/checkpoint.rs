@@ -47,12 +47,12 @@ pub enum CheckpointError {
 pub fn write(problem: &Problem, state: &SolveState, path: &Path) -> Result<(), WriteError> {
     let meta = Metadata {
         version: reachtab_tables::METADATA_VERSION,
-        solver: crate::SOLVER.into(),
+        solver: crate::table::SOLVER.into(),
         created_unix_s: std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
         spec_name: problem.name.clone(),
         spec_path: problem.spec_path.as_ref().map(|p| p.display().to_string()),
         spec_toml: problem.spec_text.clone(),
-        settings: crate::settings(problem),
+        settings: crate::table::settings(problem),
         status: SolveStatus::Interrupted,
         steps: state.steps,
         wall_time_s: 0.0,
@@ -64,7 +64,7 @@ pub fn write(problem: &Problem, state: &SolveState, path: &Path) -> Result<(), W
         .scalar("checkpoint.steps", state.steps as f64)
         .scalar("checkpoint.window_start", state.window_start)
         .scalar("checkpoint.last_change", state.last_change);
-    let mut b = crate::with_state(b, problem, state);
+    let mut b = crate::table::with_state(b, problem, state);
     if let Some(w) = &state.window_value {
         b = b.section_f32(SectionKind::WindowStart, &problem.grid.shape(), w);
     }
@@ -78,11 +78,11 @@ pub fn read(problem: &Problem, path: &Path) -> Result<SolveState, CheckpointErro
     let incomplete = |what| CheckpointError::Incomplete { path: path.to_path_buf(), what };
     let meta =
         Metadata::decode(t.metadata_bytes().ok_or(incomplete("metadata"))?).map_err(|_| incomplete("metadata"))?;
-    if meta.solver != crate::SOLVER {
+    if meta.solver != crate::table::SOLVER {
         return Err(CheckpointError::OtherSolver {
             path: path.to_path_buf(),
             found: meta.solver,
-            expected: crate::SOLVER,
+            expected: crate::table::SOLVER,
         });
     }
     if meta.spec_toml != problem.spec_text || t.axes() != problem.grid.axes() {

@@ -281,6 +281,27 @@ impl SolveSpec {
     }
 }
 
+/// A spec's text and path, to report an error at its key and line.
+pub(crate) struct Ctx<'a> {
+    /// The spec text.
+    pub(crate) text: &'a str,
+    /// Where it was read from.
+    pub(crate) path: Option<&'a Path>,
+}
+
+impl Ctx<'_> {
+    /// An error at `key` (a dotted key, `grid.n[2]`), with the key's line when found.
+    pub(crate) fn err(&self, key: impl Into<String>, message: impl Into<String>) -> SpecError {
+        let key = key.into();
+        SpecError {
+            path: self.path.map(Path::to_path_buf),
+            line: line_of(self.text, &key),
+            key,
+            message: message.into(),
+        }
+    }
+}
+
 /// Finds the line of a dotted key (`grid.n[2]`) in a TOML document, for error messages.
 pub(crate) fn line_of(text: &str, key: &str) -> Option<usize> {
     use toml::de::{DeTable, DeValue};

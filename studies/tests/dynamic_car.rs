@@ -124,7 +124,7 @@ fn car_table_holds_its_bound(text: &str) {
     use reachtab_studies::fastrack::{Adversary, StudyConfig};
     let p = Problem::from_str(text, None).unwrap();
     let sol = solve(&p, &SolveOptions::default()).unwrap();
-    let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();
+    let b = tracking::bound(&p.job(), p.tracking.as_ref().unwrap(), &sol).unwrap();
     let bytes = table_builder(&p, &sol).unwrap().build().unwrap();
     let table = reachtab_runtime::Table::from_bytes(&bytes).unwrap();
     let r = run_car_study(&table, &StudyConfig { runs: 1000, adversary: Adversary::Optimal, ..Default::default() })

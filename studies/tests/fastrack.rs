@@ -44,14 +44,14 @@ converge_window = 0.5
 fn bound_of(text: &str) -> Result<Bound, BoundError> {
     let p = Problem::from_str(text, None).unwrap();
     let sol = solve(&p, &SolveOptions::default()).unwrap();
-    tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol)
+    tracking::bound(&p.job(), p.tracking.as_ref().unwrap(), &sol)
 }
 
 /// A spec's table bytes and bound, from one solve.
 fn table_and_bound(text: &str) -> (reachtab_tables::AlignedBytes, Bound) {
     let p = Problem::from_str(text, None).unwrap();
     let sol = solve(&p, &SolveOptions::default()).unwrap();
-    let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();
+    let b = tracking::bound(&p.job(), p.tracking.as_ref().unwrap(), &sol).unwrap();
     (table_builder(&p, &sol).unwrap().build().unwrap(), b)
 }
 

@@ -98,7 +98,7 @@ converge_window = 0.5
 fn solved(text: &str) -> (reachtab_tables::AlignedBytes, Bound) {
     let p = Problem::from_str(text, None).unwrap();
     let sol = solve(&p, &SolveOptions::default()).unwrap();
-    let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();
+    let b = tracking::bound(&p.job(), p.tracking.as_ref().unwrap(), &sol).unwrap();
     (table_builder(&p, &sol).unwrap().build().unwrap(), b)
 }
 
@@ -413,9 +413,9 @@ fn a_semi_lagrangian_z_table_pinned_at_l_is_flagged_and_the_local_lf_one_is_not(
     for (spec, pinned) in [(text.to_string(), false), (sl, true)] {
         let p = Problem::from_str(&spec, None).unwrap();
         let sol = solve(&p, &SolveOptions::default()).unwrap();
-        let b = tracking::bound(&p, p.tracking.as_ref().unwrap(), &sol).unwrap();
+        let b = tracking::bound(&p.job(), p.tracking.as_ref().unwrap(), &sol).unwrap();
         assert_eq!(b.min_at_l, pinned, "{b:?}");
-        let w = tracking::pinned_warning(&p, &b);
+        let w = tracking::pinned_warning(&p.job(), &b);
         assert_eq!(w.is_some(), pinned, "{w:?}");
         if pinned {
             // l at the minimizing node: a whole number of z cells from the planner.

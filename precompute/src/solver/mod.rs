@@ -22,6 +22,7 @@ use reachtab_runtime::models::{
     PlanarTrackingIntegrator, QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator,
     max_abs_partials_from_parts,
 };
+use reachtab_tables::SolveStatus;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -222,6 +223,28 @@ pub struct Outcome {
     pub info: RunInfo,
     /// When the convergence test passed (τ) and the residual it saw.
     pub converged: Option<(f64, f64)>,
+}
+
+/// What a solve produced: [`Outcome`] with its status and wall time.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    /// Final state (value, time to reach, stored slices).
+    pub state: SolveState,
+    /// How the solve ended.
+    pub status: SolveStatus,
+    /// Wall-clock seconds of this run (not counting earlier runs of a resumed solve).
+    pub wall_time_s: f64,
+    /// Facts of the run (time step, memory, threads).
+    pub info: RunInfo,
+    /// τ at which the convergence test passed, and the residual it saw.
+    pub converged: Option<(f64, f64)>,
+}
+
+impl Solution {
+    /// The value function at the final time.
+    pub fn values(&self) -> &[f32] {
+        &self.state.value
+    }
 }
 
 /// The builds of the row kernel this CPU can run, from the baseline up.

@@ -32,7 +32,9 @@
 //! boundary condition and not the dynamics sets the value) the answer is a [`BoundError`] and
 //! no table is written.
 
-use crate::{Problem, Solution};
+pub(crate) mod pairs;
+
+use crate::solver::{Job, Solution};
 use reachtab_runtime::models::ModelId;
 
 /// Cells of clearance the level set `V <= value_at_origin` must keep from every non-periodic
@@ -277,8 +279,8 @@ pub enum BoundError {
 
 /// A warning for a semi-Lagrangian bound whose minimum sits at `l` ([`Bound::min_at_l`]), for
 /// the table's notes and the solve's output; `None` otherwise.
-pub fn pinned_warning(problem: &Problem, b: &Bound) -> Option<String> {
-    (b.min_at_l && problem.settings.scheme == crate::solver::Scheme::SemiLagrangian).then(|| {
+pub fn pinned_warning(job: &Job<'_>, b: &Bound) -> Option<String> {
+    (b.min_at_l && job.settings.scheme == crate::solver::Scheme::SemiLagrangian).then(|| {
         format!(
             "warning: min V = {:.4} equals l at its node: semi-Lagrangian tables with this signature failed \
              their own closed loop in every case measured (docs/fastrack.md); check this one with \
@@ -288,13 +290,13 @@ pub fn pinned_warning(problem: &Problem, b: &Bound) -> Option<String> {
     })
 }
 
-/// The bound from a tracking problem's solution, or why there is none.
-pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Result<Bound, BoundError> {
+/// The bound from a tracking job's solution, or why there is none.
+pub fn bound(job: &Job<'_>, tracking: &Tracking, solution: &Solution) -> Result<Bound, BoundError> {
     let v = solution.values();
     if solution.status == crate::SolveStatus::Diverged || v.iter().any(|x| !x.is_finite()) {
         return Err(BoundError::NotFinite);
     }
-    let grid = &problem.grid;
+    let grid = job.grid;
     // Nodes inside the internal box (all nodes when there is none).
     let inside = |i: usize| tracking.in_internal_box(grid, i);
     let (argmin, min) = v
@@ -306,7 +308,7 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     let value_at_origin = origin_value(grid, tracking, v);
     let Some((converged_at, residual)) = solution.converged else {
         return Err(BoundError::NotConverged {
-            horizon: problem.settings.horizon,
+            horizon: job.settings.horizon,
             status: solution.status.name(),
             min_value: teb,
             value_at_origin,
@@ -317,7 +319,7 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     if !teb.is_finite() {
         return Err(BoundError::NotFinite);
     }
-    let names = problem.model.as_ref().map(|m| m.id.state_names()).unwrap_or(&[]);
+    let names = job.model.map(|m| m.id.state_names()).unwrap_or(&[]);
     let name = |a: usize| names.get(a).map_or_else(|| format!("x{a}"), |s| s.to_string());
 
     // Clearance of {V <= value_at_origin} from every non-periodic boundary (the internal
@@ -359,7 +361,7 @@ pub fn bound(problem: &Problem, tracking: &Tracking, solution: &Solution) -> Res
     // l at the minimizing node, as the initial value tabulates it.
     let mut x = vec![0.0; grid.ndim()];
     grid.coords(argmin, &mut x);
-    let l_min = problem.target.signed_distance(&x, &grid.periods()) as f32;
+    let l_min = job.target.signed_distance(&x, &grid.periods()) as f32;
     let min_at_l = min <= l_min;
     Ok(Bound { teb, per_axis, value_at_origin, converged_at, residual, clearance_cells: clearance, min_at_l })
 }
