@@ -17,11 +17,7 @@ pub use kernel::Simd;
 use kernel::{Alpha, Clamp, Finish, Kernel, Scratch, Stage, TargetOp};
 use rayon::prelude::*;
 use reachtab_runtime::Role;
-use reachtab_runtime::models::{
-    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, DynamicCarRelative, ModelId, Parts, PlanarPointMass,
-    PlanarTrackingIntegrator, QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator,
-    max_abs_partials_from_parts,
-};
+use reachtab_runtime::models::{ControlAffine, ModelId, Parts, max_abs_partials_from_parts};
 use reachtab_tables::SolveStatus;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -296,24 +292,7 @@ pub fn initial_state(job: &Job<'_>) -> SolveState {
     }
 }
 
-/// `$go!(Type, N, M, K)` for the registered model `$id`: the one list of the registered
-/// models and their dimensions, for the solver's entry points.
-macro_rules! for_each_model {
-    ($id:expr, $go:ident) => {
-        match $id {
-            ModelId::DoubleIntegrator => $go!(DoubleIntegrator<f32>, 2, 1, 1),
-            ModelId::Air3d => $go!(Air3d<f32>, 3, 1, 1),
-            ModelId::PlanarPointMass => $go!(PlanarPointMass<f32>, 4, 2, 2),
-            ModelId::SpatialPointMass => $go!(SpatialPointMass<f32>, 6, 3, 3),
-            ModelId::DubinsCar => $go!(DubinsCar<f32>, 3, 1, 2),
-            ModelId::TrackingIntegrator => $go!(TrackingIntegrator<f32>, 2, 1, 2),
-            ModelId::PlanarTrackingIntegrator => $go!(PlanarTrackingIntegrator<f32>, 4, 2, 4),
-            ModelId::QuadrotorLateral => $go!(QuadrotorLateral<f32>, 4, 1, 1),
-            ModelId::QuadrotorVertical => $go!(QuadrotorVertical<f32>, 2, 1, 1),
-            ModelId::DynamicCarRelative => $go!(DynamicCarRelative<f32>, 5, 2, 5),
-        }
-    };
-}
+use reachtab_runtime::for_each_model;
 
 /// Why `model`'s Hamiltonian is not a sum of one term per axis on `grid`, if it is not: an
 /// input whose column of G or E has non-zero entries in two rows at some node (such an input

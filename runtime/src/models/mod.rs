@@ -6,12 +6,13 @@
 //! attained at a vertex, coordinate by coordinate (bang-bang), which gives closed forms for the
 //! Hamiltonian, the optimal inputs and the dissipation bounds of Lax–Friedrichs schemes.
 
+#[macro_use]
+mod registry;
 mod air3d;
 mod double_integrator;
 mod dubins;
 mod dynamic_car;
 mod quadrotor;
-mod registry;
 mod tracking_integrator;
 
 pub use air3d::Air3d;
@@ -20,11 +21,27 @@ pub use dubins::{DubinsCar, dubins_arc};
 pub use dynamic_car::DynamicCarRelative;
 pub use num_traits::Float;
 pub use quadrotor::{QuadrotorLateral, QuadrotorVertical};
-pub use registry::{InputVec, MAX_INPUTS, Model, ModelError, ModelId};
+pub use registry::{InputVec, MAX_INPUTS, ModelError};
 pub use tracking_integrator::{PlanarTrackingIntegrator, TrackingIntegrator};
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 use reachtab_tables::Role;
+
+// The one list of registered models (see `registry`): a model is its file above and its line
+// here. Ids are stored in tables: never renumber.
+registry! {
+    $;
+    DoubleIntegrator = 1, "double_integrator", (2, 1, 1);
+    Air3d = 2, "air3d", (3, 1, 1);
+    PlanarPointMass = 3, "planar_point_mass", (4, 2, 2);
+    SpatialPointMass = 4, "spatial_point_mass", (6, 3, 3);
+    DubinsCar = 5, "dubins_car", (3, 1, 2);
+    TrackingIntegrator = 6, "tracking_integrator", (2, 1, 2);
+    PlanarTrackingIntegrator = 7, "planar_tracking_integrator", (4, 2, 4);
+    QuadrotorLateral = 8, "quadrotor_lateral", (4, 1, 1);
+    QuadrotorVertical = 9, "quadrotor_vertical", (2, 1, 1);
+    DynamicCarRelative = 10, "dynamic_car_relative", (5, 2, 5);
+}
 
 /// The arithmetic the Hamiltonian formulas need: a field with `min`, `max` and `abs`. `f32`
 /// and `f64` are `Real`; so is the offline solver's lane type (eight nodes at once), which

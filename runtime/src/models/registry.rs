@@ -1,151 +1,18 @@
 //! The model registry: the id stored in a table names a model, its parameter vector rebuilds
 //! it, and `Model` answers for it at run time without knowing its dimensions statically.
+//!
+//! The list of models is written once, as the [`registry!`] invocation in `models/mod.rs`:
+//! one line per model (type, stable id, spec name, dimensions). From it the macro generates
+//! [`ModelId`] (ids, names, parameter and state names, dimensions), [`Model`] (construction
+//! from a table's parameters and the run-time dispatch), and the exported
+//! `for_each_model!`, with which the solver monomorphizes its kernels per model.
 
-use super::{
-    Air3d, ControlAffine, DoubleIntegrator, DubinsCar, DynamicCarRelative, Float, PlanarPointMass,
-    PlanarTrackingIntegrator, QuadrotorLateral, QuadrotorVertical, SpatialPointMass, TrackingIntegrator, dynamics,
-    hamiltonian, optimal_control, optimal_disturbance,
-};
+use super::{ControlAffine, Float, dynamics, hamiltonian, optimal_control, optimal_disturbance};
 use core::fmt;
 use reachtab_tables::Role;
 
 /// Most inputs (controls or disturbances) of any registered model.
 pub const MAX_INPUTS: usize = 5;
-
-/// Stable model ids, as stored in a table header. Never renumber: add new ids at the end.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum ModelId {
-    /// [`DoubleIntegrator`] (2 states, 1 control, 1 disturbance).
-    DoubleIntegrator = 1,
-    /// [`Air3d`] (3 states, 1 control, 1 disturbance).
-    Air3d = 2,
-    /// [`PlanarPointMass`] (4 states, 2 controls, 2 disturbances).
-    PlanarPointMass = 3,
-    /// [`SpatialPointMass`] (6 states, 3 controls, 3 disturbances).
-    SpatialPointMass = 4,
-    /// [`DubinsCar`] (3 states, 1 control, 2 disturbances).
-    DubinsCar = 5,
-    /// [`TrackingIntegrator`] (2 states, 1 control, 2 disturbances).
-    TrackingIntegrator = 6,
-    /// [`PlanarTrackingIntegrator`] (4 states, 2 controls, 4 disturbances).
-    PlanarTrackingIntegrator = 7,
-    /// [`QuadrotorLateral`] (4 states, 1 control, 1 disturbance).
-    QuadrotorLateral = 8,
-    /// [`QuadrotorVertical`] (2 states, 1 control, 1 disturbance).
-    QuadrotorVertical = 9,
-    /// [`DynamicCarRelative`] (5 states, 2 controls, 5 disturbances).
-    DynamicCarRelative = 10,
-}
-
-impl ModelId {
-    /// Every registered model.
-    pub const ALL: [ModelId; 10] = [
-        Self::DoubleIntegrator,
-        Self::Air3d,
-        Self::PlanarPointMass,
-        Self::SpatialPointMass,
-        Self::DubinsCar,
-        Self::TrackingIntegrator,
-        Self::PlanarTrackingIntegrator,
-        Self::QuadrotorLateral,
-        Self::QuadrotorVertical,
-        Self::DynamicCarRelative,
-    ];
-
-    /// Decodes a stored id.
-    pub const fn from_u32(v: u32) -> Option<Self> {
-        Some(match v {
-            1 => Self::DoubleIntegrator,
-            2 => Self::Air3d,
-            3 => Self::PlanarPointMass,
-            4 => Self::SpatialPointMass,
-            5 => Self::DubinsCar,
-            6 => Self::TrackingIntegrator,
-            7 => Self::PlanarTrackingIntegrator,
-            8 => Self::QuadrotorLateral,
-            9 => Self::QuadrotorVertical,
-            10 => Self::DynamicCarRelative,
-            _ => return None,
-        })
-    }
-    /// The name used in specs and by `inspect`.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::DoubleIntegrator => "double_integrator",
-            Self::Air3d => "air3d",
-            Self::PlanarPointMass => "planar_point_mass",
-            Self::SpatialPointMass => "spatial_point_mass",
-            Self::DubinsCar => "dubins_car",
-            Self::TrackingIntegrator => "tracking_integrator",
-            Self::PlanarTrackingIntegrator => "planar_tracking_integrator",
-            Self::QuadrotorLateral => "quadrotor_lateral",
-            Self::QuadrotorVertical => "quadrotor_vertical",
-            Self::DynamicCarRelative => "dynamic_car_relative",
-        }
-    }
-    /// Looks a model up by its spec name.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|m| m.name() == name)
-    }
-    /// Names of the parameter vector's entries.
-    pub const fn param_names(self) -> &'static [&'static str] {
-        match self {
-            Self::DoubleIntegrator => &DoubleIntegrator::<f32>::PARAMS,
-            Self::Air3d => &Air3d::<f32>::PARAMS,
-            Self::PlanarPointMass => &PlanarPointMass::<f32>::PARAMS,
-            Self::SpatialPointMass => &SpatialPointMass::<f32>::PARAMS,
-            Self::DubinsCar => &DubinsCar::<f32>::PARAMS,
-            Self::TrackingIntegrator => &TrackingIntegrator::<f32>::PARAMS,
-            Self::PlanarTrackingIntegrator => &PlanarTrackingIntegrator::<f32>::PARAMS,
-            Self::QuadrotorLateral => &QuadrotorLateral::<f32>::PARAMS,
-            Self::QuadrotorVertical => &QuadrotorVertical::<f32>::PARAMS,
-            Self::DynamicCarRelative => &DynamicCarRelative::<f32>::PARAMS,
-        }
-    }
-    /// Names of the state coordinates.
-    pub const fn state_names(self) -> &'static [&'static str] {
-        match self {
-            Self::DoubleIntegrator => &DoubleIntegrator::<f32>::STATES,
-            Self::Air3d => &Air3d::<f32>::STATES,
-            Self::PlanarPointMass => &PlanarPointMass::<f32>::STATES,
-            Self::SpatialPointMass => &SpatialPointMass::<f32>::STATES,
-            Self::DubinsCar => &DubinsCar::<f32>::STATES,
-            Self::TrackingIntegrator => &TrackingIntegrator::<f32>::STATES,
-            Self::PlanarTrackingIntegrator => &PlanarTrackingIntegrator::<f32>::STATES,
-            Self::QuadrotorLateral => &QuadrotorLateral::<f32>::STATES,
-            Self::QuadrotorVertical => &QuadrotorVertical::<f32>::STATES,
-            Self::DynamicCarRelative => &DynamicCarRelative::<f32>::STATES,
-        }
-    }
-    /// Number of states.
-    pub const fn state_dim(self) -> usize {
-        self.state_names().len()
-    }
-    /// Number of controls.
-    pub const fn control_dim(self) -> usize {
-        match self {
-            Self::DoubleIntegrator
-            | Self::Air3d
-            | Self::DubinsCar
-            | Self::TrackingIntegrator
-            | Self::QuadrotorLateral
-            | Self::QuadrotorVertical => 1,
-            Self::PlanarPointMass | Self::PlanarTrackingIntegrator | Self::DynamicCarRelative => 2,
-            Self::SpatialPointMass => 3,
-        }
-    }
-    /// Number of disturbances.
-    pub const fn disturbance_dim(self) -> usize {
-        match self {
-            Self::DoubleIntegrator | Self::Air3d | Self::QuadrotorLateral | Self::QuadrotorVertical => 1,
-            Self::PlanarPointMass | Self::DubinsCar | Self::TrackingIntegrator => 2,
-            Self::SpatialPointMass => 3,
-            Self::PlanarTrackingIntegrator => 4,
-            Self::DynamicCarRelative => 5,
-        }
-    }
-}
 
 /// Why a model could not be built or queried.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -260,36 +127,11 @@ impl InputVec {
     }
 }
 
-/// A registered model with `f32` parameters, dispatched at run time.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Model {
-    /// See [`DoubleIntegrator`].
-    DoubleIntegrator(DoubleIntegrator<f32>),
-    /// See [`Air3d`].
-    Air3d(Air3d<f32>),
-    /// See [`PlanarPointMass`].
-    PlanarPointMass(PlanarPointMass<f32>),
-    /// See [`SpatialPointMass`].
-    SpatialPointMass(SpatialPointMass<f32>),
-    /// See [`DubinsCar`].
-    DubinsCar(DubinsCar<f32>),
-    /// See [`TrackingIntegrator`].
-    TrackingIntegrator(TrackingIntegrator<f32>),
-    /// See [`PlanarTrackingIntegrator`].
-    PlanarTrackingIntegrator(PlanarTrackingIntegrator<f32>),
-    /// See [`QuadrotorLateral`].
-    QuadrotorLateral(QuadrotorLateral<f32>),
-    /// See [`QuadrotorVertical`].
-    QuadrotorVertical(QuadrotorVertical<f32>),
-    /// See [`DynamicCarRelative`].
-    DynamicCarRelative(DynamicCarRelative<f32>),
-}
-
 fn arr<const N: usize>(v: &[f32]) -> Result<&[f32; N], ModelError> {
     v.try_into().map_err(|_| ModelError::StateDim { expected: N, found: v.len() })
 }
 
-fn control_of<S, const N: usize, const M: usize, const K: usize>(
+pub(super) fn control_of<S, const N: usize, const M: usize, const K: usize>(
     m: &S,
     x: &[f32],
     p: &[f32],
@@ -306,7 +148,7 @@ where
     Ok(InputVec::new(&u))
 }
 
-fn disturbance_of<S, const N: usize, const M: usize, const K: usize>(
+pub(super) fn disturbance_of<S, const N: usize, const M: usize, const K: usize>(
     m: &S,
     x: &[f32],
     p: &[f32],
@@ -323,7 +165,7 @@ where
     Ok(InputVec::new(&d))
 }
 
-fn hamiltonian_of<S, const N: usize, const M: usize, const K: usize>(
+pub(super) fn hamiltonian_of<S, const N: usize, const M: usize, const K: usize>(
     m: &S,
     x: &[f32],
     p: &[f32],
@@ -340,7 +182,7 @@ where
     Ok(h)
 }
 
-fn dynamics_of<S, const N: usize, const M: usize, const K: usize>(
+pub(super) fn dynamics_of<S, const N: usize, const M: usize, const K: usize>(
     m: &S,
     x: &[f32],
     u: &[f32],
@@ -364,95 +206,161 @@ where
     Ok(())
 }
 
-macro_rules! each_model {
-    ($self:expr, $m:ident => $body:expr) => {
-        match $self {
-            Model::DoubleIntegrator($m) => $body,
-            Model::Air3d($m) => $body,
-            Model::PlanarPointMass($m) => $body,
-            Model::SpatialPointMass($m) => $body,
-            Model::DubinsCar($m) => $body,
-            Model::TrackingIntegrator($m) => $body,
-            Model::PlanarTrackingIntegrator($m) => $body,
-            Model::QuadrotorLateral($m) => $body,
-            Model::QuadrotorVertical($m) => $body,
-            Model::DynamicCarRelative($m) => $body,
+/// Generates the registry from one line per model: `Type = id, "name", (states, controls,
+/// disturbances);`. The first token is `$` (passed in so the generated `for_each_model!` can
+/// name its own arguments).
+macro_rules! registry {
+    ($d:tt; $( $ty:ident = $id:literal, $name:literal, ($n:literal, $m:literal, $k:literal); )*) => {
+        /// Stable model ids, as stored in a table header. Never renumber: add new ids at the end.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        #[repr(u32)]
+        pub enum ModelId {
+            $(
+                #[doc = concat!("[`", stringify!($ty), "`]: ", $n, " states, ", $m, " control(s), ", $k, " disturbance(s).")]
+                $ty = $id,
+            )*
+        }
+
+        impl ModelId {
+            /// Every registered model, by id.
+            pub const ALL: [ModelId; [$($id),*].len()] = [$(Self::$ty),*];
+
+            /// Decodes a stored id.
+            pub const fn from_u32(v: u32) -> Option<Self> {
+                match v {
+                    $($id => Some(Self::$ty),)*
+                    _ => None,
+                }
+            }
+            /// The name used in specs and by `inspect`.
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $(Self::$ty => $name,)*
+                }
+            }
+            /// Looks a model up by its spec name.
+            pub fn from_name(name: &str) -> Option<Self> {
+                Self::ALL.into_iter().find(|m| m.name() == name)
+            }
+            /// Names of the parameter vector's entries.
+            pub const fn param_names(self) -> &'static [&'static str] {
+                match self {
+                    $(Self::$ty => &$ty::<f32>::PARAMS,)*
+                }
+            }
+            /// Names of the state coordinates.
+            pub const fn state_names(self) -> &'static [&'static str] {
+                match self {
+                    $(Self::$ty => &$ty::<f32>::STATES,)*
+                }
+            }
+            /// Number of states.
+            pub const fn state_dim(self) -> usize {
+                match self {
+                    $(Self::$ty => $n,)*
+                }
+            }
+            /// Number of controls.
+            pub const fn control_dim(self) -> usize {
+                match self {
+                    $(Self::$ty => $m,)*
+                }
+            }
+            /// Number of disturbances.
+            pub const fn disturbance_dim(self) -> usize {
+                match self {
+                    $(Self::$ty => $k,)*
+                }
+            }
+        }
+
+        /// A registered model with `f32` parameters, dispatched at run time.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub enum Model {
+            $(
+                #[doc = concat!("See [`", stringify!($ty), "`].")]
+                $ty($ty<f32>),
+            )*
+        }
+
+        impl Model {
+            /// Rebuilds a model from the id and parameter vector stored in a table.
+            pub fn from_params(id: u32, params: &[f64]) -> Result<Self, ModelError> {
+                let model_id = ModelId::from_u32(id).ok_or(ModelError::UnknownModel { id })?;
+                let named = |e: ModelError| match e {
+                    ModelError::ParamCount { expected, found, .. } => {
+                        ModelError::ParamCount { model: model_id.name(), expected, found }
+                    }
+                    other => other,
+                };
+                Ok(match model_id {
+                    $(ModelId::$ty => Model::$ty($ty::from_params(params).map_err(named)?),)*
+                })
+            }
+
+            /// The registry id.
+            pub fn id(&self) -> ModelId {
+                match self {
+                    $(Model::$ty(_) => ModelId::$ty,)*
+                }
+            }
+
+            /// Number of states.
+            pub fn state_dim(&self) -> usize {
+                self.id().state_dim()
+            }
+
+            /// Optimal control for gradient `p` at state `x` (see [`optimal_control`]). Every
+            /// method of `Model` refuses a NaN or infinite argument and an answer that would not
+            /// be finite ([`ModelError::NonFinite`]).
+            pub fn optimal_control(&self, x: &[f32], p: &[f32], role: Role) -> Result<InputVec, ModelError> {
+                match self {
+                    $(Model::$ty(m) => registry::control_of(m, x, p, role),)*
+                }
+            }
+
+            /// Optimal disturbance for gradient `p` at state `x` (see [`optimal_disturbance`]).
+            pub fn optimal_disturbance(&self, x: &[f32], p: &[f32], role: Role) -> Result<InputVec, ModelError> {
+                match self {
+                    $(Model::$ty(m) => registry::disturbance_of(m, x, p, role),)*
+                }
+            }
+
+            /// The Hamiltonian `H(x, p)` for the given roles of control and disturbance.
+            pub fn hamiltonian(&self, x: &[f32], p: &[f32], control: Role, disturbance: Role) -> Result<f32, ModelError> {
+                match self {
+                    $(Model::$ty(m) => registry::hamiltonian_of(m, x, p, (control, disturbance)),)*
+                }
+            }
+
+            /// Writes `f(x, u, d)` into `out` (all lengths must fit the model).
+            pub fn dynamics(&self, x: &[f32], u: &[f32], d: &[f32], out: &mut [f32]) -> Result<(), ModelError> {
+                match self {
+                    $(Model::$ty(m) => registry::dynamics_of(m, x, u, d, out),)*
+                }
+            }
+        }
+
+        // Each line's dimensions are the ones its `ControlAffine` impl has, and its state names
+        // as many: checked at compile time.
+        const _: () = {
+            const fn dims<S: ControlAffine<f32, N, M, K>, const N: usize, const M: usize, const K: usize>() {}
+            $(
+                dims::<$ty<f32>, $n, $m, $k>();
+                assert!($ty::<f32>::STATES.len() == $n);
+            )*
+        };
+
+        /// `for_each_model!(id, go)` expands to a `match` on the [`ModelId`] `id` that calls
+        /// `go!(Type<f32>, N, M, K)` for the registered model: how code outside the runtime
+        /// (the solver) instantiates a generic function per model from the one list.
+        #[macro_export]
+        macro_rules! for_each_model {
+            ($d id:expr, $d go:ident) => {
+                match $d id {
+                    $($crate::models::ModelId::$ty => $d go!($crate::models::$ty<f32>, $n, $m, $k),)*
+                }
+            };
         }
     };
-}
-
-impl Model {
-    /// Rebuilds a model from the id and parameter vector stored in a table.
-    pub fn from_params(id: u32, params: &[f64]) -> Result<Self, ModelError> {
-        let model_id = ModelId::from_u32(id).ok_or(ModelError::UnknownModel { id })?;
-        let named = |e: ModelError| match e {
-            ModelError::ParamCount { expected, found, .. } => {
-                ModelError::ParamCount { model: model_id.name(), expected, found }
-            }
-            other => other,
-        };
-        Ok(match model_id {
-            ModelId::DoubleIntegrator => Model::DoubleIntegrator(DoubleIntegrator::from_params(params).map_err(named)?),
-            ModelId::Air3d => Model::Air3d(Air3d::from_params(params).map_err(named)?),
-            ModelId::PlanarPointMass => Model::PlanarPointMass(PlanarPointMass::from_params(params).map_err(named)?),
-            ModelId::SpatialPointMass => Model::SpatialPointMass(SpatialPointMass::from_params(params).map_err(named)?),
-            ModelId::DubinsCar => Model::DubinsCar(DubinsCar::from_params(params).map_err(named)?),
-            ModelId::TrackingIntegrator => {
-                Model::TrackingIntegrator(TrackingIntegrator::from_params(params).map_err(named)?)
-            }
-            ModelId::PlanarTrackingIntegrator => {
-                Model::PlanarTrackingIntegrator(PlanarTrackingIntegrator::from_params(params).map_err(named)?)
-            }
-            ModelId::QuadrotorLateral => Model::QuadrotorLateral(QuadrotorLateral::from_params(params).map_err(named)?),
-            ModelId::QuadrotorVertical => {
-                Model::QuadrotorVertical(QuadrotorVertical::from_params(params).map_err(named)?)
-            }
-            ModelId::DynamicCarRelative => {
-                Model::DynamicCarRelative(DynamicCarRelative::from_params(params).map_err(named)?)
-            }
-        })
-    }
-
-    /// The registry id.
-    pub fn id(&self) -> ModelId {
-        match self {
-            Model::DoubleIntegrator(_) => ModelId::DoubleIntegrator,
-            Model::Air3d(_) => ModelId::Air3d,
-            Model::PlanarPointMass(_) => ModelId::PlanarPointMass,
-            Model::SpatialPointMass(_) => ModelId::SpatialPointMass,
-            Model::DubinsCar(_) => ModelId::DubinsCar,
-            Model::TrackingIntegrator(_) => ModelId::TrackingIntegrator,
-            Model::PlanarTrackingIntegrator(_) => ModelId::PlanarTrackingIntegrator,
-            Model::QuadrotorLateral(_) => ModelId::QuadrotorLateral,
-            Model::QuadrotorVertical(_) => ModelId::QuadrotorVertical,
-            Model::DynamicCarRelative(_) => ModelId::DynamicCarRelative,
-        }
-    }
-
-    /// Number of states.
-    pub fn state_dim(&self) -> usize {
-        self.id().state_dim()
-    }
-
-    /// Optimal control for gradient `p` at state `x` (see [`optimal_control`]). Every method
-    /// of `Model` refuses a NaN or infinite argument and an answer that would not be finite
-    /// ([`ModelError::NonFinite`]).
-    pub fn optimal_control(&self, x: &[f32], p: &[f32], role: Role) -> Result<InputVec, ModelError> {
-        each_model!(self, m => control_of(m, x, p, role))
-    }
-
-    /// Optimal disturbance for gradient `p` at state `x` (see [`optimal_disturbance`]).
-    pub fn optimal_disturbance(&self, x: &[f32], p: &[f32], role: Role) -> Result<InputVec, ModelError> {
-        each_model!(self, m => disturbance_of(m, x, p, role))
-    }
-
-    /// The Hamiltonian `H(x, p)` for the given roles of control and disturbance.
-    pub fn hamiltonian(&self, x: &[f32], p: &[f32], control: Role, disturbance: Role) -> Result<f32, ModelError> {
-        each_model!(self, m => hamiltonian_of(m, x, p, (control, disturbance)))
-    }
-
-    /// Writes `f(x, u, d)` into `out` (all lengths must fit the model).
-    pub fn dynamics(&self, x: &[f32], u: &[f32], d: &[f32], out: &mut [f32]) -> Result<(), ModelError> {
-        each_model!(self, m => dynamics_of(m, x, u, d, out))
-    }
 }

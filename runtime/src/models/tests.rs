@@ -410,3 +410,28 @@ fn input_vectors_hold_up_to_max_inputs_entries() {
     assert!(InputVec::from_slice(&long).is_none());
     assert_eq!(InputVec::new(&[1.0, 2.0]).as_slice(), &[1.0, 2.0]);
 }
+
+#[test]
+fn model_ids_are_stable() {
+    // Ids are stored in tables: a renumbering would make old tables read as another model.
+    let want = [
+        (1, "double_integrator", (2, 1, 1)),
+        (2, "air3d", (3, 1, 1)),
+        (3, "planar_point_mass", (4, 2, 2)),
+        (4, "spatial_point_mass", (6, 3, 3)),
+        (5, "dubins_car", (3, 1, 2)),
+        (6, "tracking_integrator", (2, 1, 2)),
+        (7, "planar_tracking_integrator", (4, 2, 4)),
+        (8, "quadrotor_lateral", (4, 1, 1)),
+        (9, "quadrotor_vertical", (2, 1, 1)),
+        (10, "dynamic_car_relative", (5, 2, 5)),
+    ];
+    assert_eq!(ModelId::ALL.len(), want.len());
+    for (id, (n, name, dims)) in ModelId::ALL.into_iter().zip(want) {
+        assert_eq!((id as u32, id.name()), (n, name));
+        assert_eq!((id.state_dim(), id.control_dim(), id.disturbance_dim()), dims, "{name}");
+        assert_eq!(id.state_names().len(), id.state_dim(), "{name}");
+    }
+    assert_eq!(ModelId::from_u32(0), None);
+    assert_eq!(ModelId::from_u32(11), None);
+}
