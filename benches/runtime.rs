@@ -108,7 +108,7 @@ fn runtime(c: &mut Criterion) {
 /// spec's size (121 x 121 x 72), with and without the 80 ms look-ahead: states spread over
 /// the grid (mostly far: one read) and states near the set (the look-ahead's extra reads).
 fn supervisor(c: &mut Criterion) {
-    use reachtab_runtime::supervisor::Supervisor;
+    use reachtab_runtime::supervisor::Air3dSupervisor;
     let tau = std::f64::consts::TAU;
     let axes = [Axis::bounded(-0.6, 0.6, 121), Axis::bounded(-0.6, 0.6, 121), Axis::periodic(0.0, tau, 72)];
     let h = 1.2 / 120.0;
@@ -131,7 +131,7 @@ fn supervisor(c: &mut Criterion) {
     let mut g = c.benchmark_group("supervisor");
     for (name, lookahead) in [("paper rule", 0.0f32), ("80 ms look-ahead", 0.08)] {
         for (where_, xs) in [("spread", &spread), ("near the set", &near)] {
-            let mut sup = Supervisor::new(&table, 0.01, 0.08).expect("supervisor").with_lookahead(lookahead);
+            let mut sup = Air3dSupervisor::new(&table, 0.01, 0.08).expect("supervisor").with_lookahead(lookahead);
             let mut i = 0usize;
             g.bench_function(BenchmarkId::new(format!("filter, {name}"), where_), |b| {
                 b.iter(|| {

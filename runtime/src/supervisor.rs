@@ -13,10 +13,10 @@
 //! distance in the mixed-unit state space).
 //!
 //! ```no_run
-//! use reachtab_runtime::{Table, supervisor::{Mode, Supervisor}};
+//! use reachtab_runtime::{Table, supervisor::{Mode, Air3dSupervisor}};
 //! # fn bytes() -> &'static [u8] { &[] }
 //! let table = Table::from_bytes(bytes())?;
-//! let mut sup = Supervisor::new(&table, 0.01, 0.08)?; // enter at 1 cm, leave at 8 cm
+//! let mut sup = Air3dSupervisor::new(&table, 0.01, 0.08)?; // enter at 1 cm, leave at 8 cm
 //! # let (relative_state, mpc_yaw_rate) = ([0.3f32, 0.1, 1.0], 0.2f32);
 //! let d = sup.filter(&relative_state, mpc_yaw_rate)?; // one value-and-gradient read
 //! let yaw_rate = d.control; // the nominal command, or the evasive one when d.mode == Mode::Avoid
@@ -67,7 +67,7 @@ pub enum SupervisorError {
         control: Role,
     },
     /// The thresholds must be finite with `0 < enter < leave` (or `0 < enter = leave` for a
-    /// supervisor built [without hysteresis](Supervisor::single_threshold)).
+    /// supervisor built [without hysteresis](Air3dSupervisor::single_threshold)).
     Thresholds {
         /// Threshold to enter avoidance (m).
         enter: f32,
@@ -120,7 +120,7 @@ impl From<ViewError> for SupervisorError {
 /// The hysteresis switch between tracking and evasion (no allocation, one table read per
 /// tick). Enter avoidance when `V(x) <= enter`; stay until `V(x) > leave`.
 #[derive(Clone, Copy, Debug)]
-pub struct Supervisor<'a> {
+pub struct Air3dSupervisor<'a> {
     table: ValueTable<'a, 3>,
     game: Air3d<f32>,
     enter: f32,
@@ -130,7 +130,7 @@ pub struct Supervisor<'a> {
     period: f32,
 }
 
-impl<'a> Supervisor<'a> {
+impl<'a> Air3dSupervisor<'a> {
     /// A supervisor on an air3D capture tube with thresholds `0 < enter < leave` (m): the
     /// paper's `α1` and `α2`.
     pub fn new(table: &Table<'a>, enter: f32, leave: f32) -> Result<Self, SupervisorError> {
@@ -187,7 +187,7 @@ impl<'a> Supervisor<'a> {
         self.mode = Mode::Track;
     }
 
-    /// Look one sampling period ahead (see [`Supervisor::filter`]): for a controller that
+    /// Look one sampling period ahead (see [`Air3dSupervisor::filter`]): for a controller that
     /// holds its command for `period` seconds. The paper's rule only checks the state at the
     /// samples; at 80 ms and a closing speed of up to 0.84 m/s, V can drop by several
     /// centimetres between two samples, straight past `S(α1)` into the capture tube. A
@@ -239,7 +239,7 @@ impl<'a> Supervisor<'a> {
     }
 
     /// The smallest V one period ahead if the evader holds `u` and the pursuer is at one of
-    /// `arcs` ([`Supervisor::pursuer_arcs`]). `f32::MAX` where every predicted state is beyond
+    /// `arcs` ([`Air3dSupervisor::pursuer_arcs`]). `f32::MAX` where every predicted state is beyond
     /// the grid.
     fn predicted_min(&self, arcs: &[(f32, f32, f32); 3], u: f32) -> Result<f32, QueryError> {
         let (dt, ve) = (self.period, self.game.evader_speed);
@@ -263,7 +263,7 @@ impl<'a> Supervisor<'a> {
     /// One tick without a nominal command: updates the mode from the relative state and says
     /// what to do (see [`Verdict`]). For controllers that compute the nominal command only
     /// when it will be used; the look-ahead then assumes the evader's held command is its
-    /// largest turn either way (the worse of the two). Errors as [`Supervisor::filter`].
+    /// largest turn either way (the worse of the two). Errors as [`Air3dSupervisor::filter`].
     pub fn update(&mut self, x: &[f32; 3]) -> Result<Verdict, QueryError> {
         self.step(x, None)
     }
@@ -273,7 +273,7 @@ impl<'a> Supervisor<'a> {
     /// controller's yaw rate, the yaw rate to apply and the mode.
     ///
     /// Tracking turns to avoidance where `V(x) <= enter`, or, with a
-    /// [look-ahead](Supervisor::with_lookahead), where V one period ahead under the held
+    /// [look-ahead](Air3dSupervisor::with_lookahead), where V one period ahead under the held
     /// nominal command could be `<= enter` (three pursuer turns are tried). Avoidance turns
     /// back to tracking where `V(x) > leave`. A pursuer beyond the grid's position range is
     /// far (the set lies inside the grid: checked when the supervisor was built). A
@@ -327,7 +327,7 @@ impl<'a> Supervisor<'a> {
     }
 }
 
-/// What [`Supervisor::update`] decided.
+/// What [`Air3dSupervisor::update`] decided.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Verdict {
     /// The mode after this tick.

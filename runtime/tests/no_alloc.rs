@@ -138,7 +138,7 @@ fn the_supervisor_allocates_nothing() {
         .unwrap();
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let table = Table::from_bytes(&bytes).unwrap();
-    let plain = reachtab_runtime::supervisor::Supervisor::new(&table, 0.01, 0.08).unwrap();
+    let plain = reachtab_runtime::supervisor::Air3dSupervisor::new(&table, 0.01, 0.08).unwrap();
     let (mut avoid, mut checksum) = (0usize, 0.0f32);
     // The paper's rule and the look-ahead (which predicts and, in avoidance, compares turns).
     let mut sups = [plain, plain.with_lookahead(0.08)];

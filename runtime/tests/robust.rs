@@ -9,7 +9,7 @@
 use proptest::prelude::*;
 use proptest::test_runner::TestRunner;
 use reachtab_runtime::models::{InputVec, ModelId};
-use reachtab_runtime::supervisor::Supervisor;
+use reachtab_runtime::supervisor::Air3dSupervisor;
 use reachtab_runtime::tracker::{DynamicCarTracker, Tracker};
 use reachtab_runtime::*;
 use reachtab_tables::{AlignedBytes, OFF_CHECKSUM, TableBuilder, checksum};
@@ -321,7 +321,9 @@ fn query_kinds(t: &Table, x: &[f32; 6]) -> Result<(), TestCaseError> {
         3 => {
             let s = [x[0], x[1], x[2]];
             query_all::<3>(t, &s)?;
-            for sup in [Supervisor::new(t, 0.05, 0.2), Supervisor::single_threshold(t, 0.1)].into_iter().flatten() {
+            for sup in
+                [Air3dSupervisor::new(t, 0.05, 0.2), Air3dSupervisor::single_threshold(t, 0.1)].into_iter().flatten()
+            {
                 for mut sup in [sup, sup.with_lookahead(x[3].abs())] {
                     if let Ok(d) = sup.filter(&s, x[4]) {
                         prop_assert!(d.value.is_finite() && d.control.is_finite(), "{:?}", d);
@@ -423,7 +425,7 @@ fn the_unmutated_bases_answer_inside_their_grids() {
         assert!(ok, "base {i} does not answer at {centre:?}");
     }
     let air3d = Table::from_bytes(&BASES[2].bytes).unwrap();
-    assert!(Supervisor::new(&air3d, 0.05, 0.2).is_ok(), "the supervisor builds on the air3D base");
+    assert!(Air3dSupervisor::new(&air3d, 0.05, 0.2).is_ok(), "the supervisor builds on the air3D base");
     for i in [6, 7, 8, 9] {
         let t = Table::from_bytes(&BASES[i].bytes).unwrap();
         let built = match t.axes().len() {

@@ -3,7 +3,7 @@
 //! treats states beyond the grid, and the clear errors for tables and thresholds it cannot use.
 
 use reachtab_runtime::models::Air3d;
-use reachtab_runtime::supervisor::{Mode, Supervisor, SupervisorError};
+use reachtab_runtime::supervisor::{Air3dSupervisor, Mode, SupervisorError};
 use reachtab_runtime::*;
 use reachtab_tables::{AlignedBytes, TableBuilder};
 use std::f64::consts::TAU;
@@ -47,7 +47,7 @@ fn cone() -> AlignedBytes {
 fn hysteresis_enters_at_alpha1_and_leaves_past_alpha2() {
     let bytes = cone();
     let t = Table::from_bytes(&bytes).unwrap();
-    let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap();
+    let mut sup = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap();
     assert_eq!(sup.thresholds(), (0.01, 0.08));
     // The pursuer straight ahead; V = r - 0.05 up to interpolation error (< 1e-4 m on this
     // 5 mm grid away from r = 0). Radii step by 2.5 mm; the thresholds fall at r = 0.06 and
@@ -80,7 +80,7 @@ fn hysteresis_enters_at_alpha1_and_leaves_past_alpha2() {
 fn without_hysteresis_the_mode_follows_the_single_level() {
     let bytes = cone();
     let t = Table::from_bytes(&bytes).unwrap();
-    let mut sup = Supervisor::single_threshold(&t, 0.01).unwrap();
+    let mut sup = Air3dSupervisor::single_threshold(&t, 0.01).unwrap();
     assert_eq!(sup.thresholds(), (0.01, 0.01));
     let mut switches = 0;
     // Hovering around r = 0.06: +-2 mm.
@@ -92,7 +92,7 @@ fn without_hysteresis_the_mode_follows_the_single_level() {
     }
     assert_eq!(switches, 39, "every tick after the first switches");
     // With hysteresis the same hovering switches once.
-    let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap();
+    let mut sup = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap();
     let n = (0..40)
         .filter(|i| sup.filter(&[0.0, 0.06 + if i % 2 == 0 { 0.002 } else { -0.002 }, 0.5], 0.0).unwrap().switched)
         .count();
@@ -107,7 +107,7 @@ fn the_evasive_turn_is_bang_bang_from_the_gradient() {
     let bytes = table(0.6, 121, 0.02, 2, Role::Maximize, TableKind::ValueFunction);
     let t = Table::from_bytes(&bytes).unwrap();
     for (x3, want) in [(1.2f32, 2.6f32), (2.0, 2.6), (4.0, -2.6), (5.5, -2.6)] {
-        let mut sup = Supervisor::new(&t, 0.04, 0.08).unwrap();
+        let mut sup = Air3dSupervisor::new(&t, 0.04, 0.08).unwrap();
         let d = sup.filter(&[0.03, 0.04, x3], 0.1).unwrap(); // r = 0.05: V ~ 0.02 cos x3 <= 0.04
         assert_eq!(d.mode, Mode::Avoid, "x3 = {x3}");
         assert_eq!(d.control, want, "x3 = {x3}");
@@ -120,7 +120,7 @@ fn the_evasive_turn_is_bang_bang_from_the_gradient() {
 fn beyond_the_grid_is_far_and_a_nan_state_is_an_error() {
     let bytes = cone();
     let t = Table::from_bytes(&bytes).unwrap();
-    let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap();
+    let mut sup = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap();
     let d = sup.filter(&[2.0, -3.0, 0.0], 0.3).unwrap();
     assert_eq!((d.mode, d.control, d.value), (Mode::Track, 0.3, f32::MAX));
     // Enter avoidance, then a pursuer beyond the grid ends it (V = f32::MAX > alpha2).
@@ -147,41 +147,41 @@ fn tables_and_thresholds_it_cannot_use_are_refused_clearly() {
     let good = cone();
     let t = Table::from_bytes(&good).unwrap();
     for (a1, a2) in [(0.08, 0.01), (0.05, 0.05), (0.0, 0.08), (-0.01, 0.08), (f32::NAN, 0.08), (0.01, f32::INFINITY)] {
-        let e = Supervisor::new(&t, a1, a2).unwrap_err();
+        let e = Air3dSupervisor::new(&t, a1, a2).unwrap_err();
         assert!(matches!(e, SupervisorError::Thresholds { .. }), "{a1} {a2}: {e:?}");
         assert!(e.to_string().contains("0 < alpha1 < alpha2"), "{e}");
     }
-    assert!(matches!(Supervisor::single_threshold(&t, 0.0), Err(SupervisorError::Thresholds { .. })));
+    assert!(matches!(Air3dSupervisor::single_threshold(&t, 0.0), Err(SupervisorError::Thresholds { .. })));
 
     let capture = table(0.6, 31, 0.0, 2, Role::Maximize, TableKind::CaptureSet);
-    let e = Supervisor::new(&Table::from_bytes(&capture).unwrap(), 0.01, 0.08).unwrap_err();
+    let e = Air3dSupervisor::new(&Table::from_bytes(&capture).unwrap(), 0.01, 0.08).unwrap_err();
     assert!(matches!(e, SupervisorError::View(ViewError::WrongKind { .. })), "{e:?}");
 
     let dubins = table(0.6, 31, 0.0, 5, Role::Maximize, TableKind::ValueFunction);
-    let e = Supervisor::new(&Table::from_bytes(&dubins).unwrap(), 0.01, 0.08).unwrap_err();
+    let e = Air3dSupervisor::new(&Table::from_bytes(&dubins).unwrap(), 0.01, 0.08).unwrap_err();
     assert_eq!(e, SupervisorError::NotAir3d { model: 5 });
     assert!(e.to_string().contains("not air3d"), "{e}");
 
     let reach = table(0.6, 31, 0.0, 2, Role::Minimize, TableKind::ValueFunction);
-    let e = Supervisor::new(&Table::from_bytes(&reach).unwrap(), 0.01, 0.08).unwrap_err();
+    let e = Air3dSupervisor::new(&Table::from_bytes(&reach).unwrap(), 0.01, 0.08).unwrap_err();
     assert!(matches!(e, SupervisorError::Roles { control: Role::Minimize }), "{e:?}");
 
     // On [-0.1, 0.1]^2 the edge has V >= 0.05 only: the set S(0.08) reaches the edge.
     let small = table(0.1, 21, 0.0, 2, Role::Maximize, TableKind::ValueFunction);
-    let e = Supervisor::new(&Table::from_bytes(&small).unwrap(), 0.01, 0.08).unwrap_err();
+    let e = Air3dSupervisor::new(&Table::from_bytes(&small).unwrap(), 0.01, 0.08).unwrap_err();
     match e {
         SupervisorError::DomainTooSmall { boundary_min, leave } => {
             assert!((boundary_min - 0.05).abs() < 1e-6 && leave == 0.08, "{e:?}")
         }
         other => panic!("{other:?}"),
     }
-    assert!(Supervisor::new(&Table::from_bytes(&small).unwrap(), 0.01, 0.04).is_ok());
+    assert!(Air3dSupervisor::new(&Table::from_bytes(&small).unwrap(), 0.01, 0.04).is_ok());
 
     let two_d = TableBuilder::new(TableKind::ValueFunction, &[Axis::bounded(0.0, 1.0, 3), Axis::bounded(0.0, 1.0, 3)])
         .section_f32(SectionKind::Value, &[3, 3], &[1.0; 9])
         .build()
         .unwrap();
-    let e = Supervisor::new(&Table::from_bytes(&two_d).unwrap(), 0.01, 0.08).unwrap_err();
+    let e = Air3dSupervisor::new(&Table::from_bytes(&two_d).unwrap(), 0.01, 0.08).unwrap_err();
     assert!(matches!(e, SupervisorError::View(ViewError::Dimension { table: 2, view: 3 })), "{e:?}");
 }
 
@@ -192,31 +192,31 @@ fn the_lookahead_enters_before_a_head_on_pursuer_crosses_alpha1_and_goes_straigh
     // Head-on at r = 0.07 (V = 0.02 > α1): closing at 0.84 m/s, one 80 ms period brings the
     // pursuer to r ≈ 0.003, V < 0. The sample-only rule keeps tracking; the look-ahead enters.
     let head_on = [0.07f32, 0.0, std::f32::consts::PI];
-    let mut paper = Supervisor::new(&t, 0.01, 0.08).unwrap();
+    let mut paper = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap();
     assert_eq!(paper.filter(&head_on, 0.0).unwrap().mode, Mode::Track);
-    let mut ahead = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    let mut ahead = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
     assert_eq!(ahead.lookahead(), 0.08);
     assert_eq!(ahead.filter(&head_on, 0.0).unwrap().mode, Mode::Avoid);
     // Far away no prediction can reach α1: tracking, the nominal command passes through.
-    let mut far = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    let mut far = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
     let d = far.filter(&[0.4, 0.1, std::f32::consts::PI], 0.25).unwrap();
     assert_eq!((d.mode, d.control), (Mode::Track, 0.25));
 
     // Tail chase: the pursuer 6 cm right behind, same heading and speed (V = 0.01 <= α1). The
     // radial table gives no bang-bang preference (coefficient 0); of straight and the two
     // hard turns, holding straight keeps the distance and is chosen.
-    let mut chase = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    let mut chase = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
     let v = chase.update(&[-0.06, 0.0, 0.0]).unwrap();
     assert_eq!((v.mode, v.evasive), (Mode::Avoid, Some(0.0)));
     // The paper's bang-bang rule turns hard here: the interpolant's one-sided gradient on the
     // symmetry line is not exactly radial (∂V/∂x2 = 0.04), so the switching coefficient is
     // not zero; held for 80 ms, such turns zig-zag.
-    let mut plain = Supervisor::new(&t, 0.01, 0.08).unwrap();
+    let mut plain = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap();
     let u = plain.update(&[-0.06, 0.0, 0.0]).unwrap().evasive.unwrap();
     assert_eq!(u.abs(), 2.6, "{u}");
     // A period that is not positive and finite turns the look-ahead off.
-    assert_eq!(Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(f32::NAN).lookahead(), 0.0);
-    assert_eq!(Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(-1.0).lookahead(), 0.0);
+    assert_eq!(Air3dSupervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(f32::NAN).lookahead(), 0.0);
+    assert_eq!(Air3dSupervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(-1.0).lookahead(), 0.0);
 }
 
 /// The relative state one period on with both turn rates held, by RK4 on the air3D dynamics
@@ -259,7 +259,7 @@ fn lookahead_against_rk4(bytes: &AlignedBytes, states: usize) {
     let t = Table::from_bytes(bytes).unwrap();
     let view = ValueTable::<3>::new(&t).unwrap().with_policy(DomainPolicy::Reject);
     let (enter, leave, period) = (0.01f32, 0.08f32, 0.08f32);
-    let game = *Supervisor::new(&t, enter, leave).unwrap().game();
+    let game = *Air3dSupervisor::new(&t, enter, leave).unwrap().game();
     let (we, wp) = (game.evader_turn_rate, game.pursuer_turn_rate);
     let worst = |x: [f32; 3], ue: f32| {
         [-wp, 0.0, wp]
@@ -275,9 +275,9 @@ fn lookahead_against_rk4(bytes: &AlignedBytes, states: usize) {
         lo + (hi - lo) * ((seed >> 40) as f32 / (1u32 << 24) as f32)
     };
     let (mut predicted, mut entered, mut turns) = (0, 0, 0);
-    let mut sup = Supervisor::new(&t, enter, leave).unwrap().with_lookahead(period);
-    let mut plain = Supervisor::new(&t, enter, leave).unwrap();
-    let mut blind = Supervisor::new(&t, enter, leave).unwrap().with_lookahead(period);
+    let mut sup = Air3dSupervisor::new(&t, enter, leave).unwrap().with_lookahead(period);
+    let mut plain = Air3dSupervisor::new(&t, enter, leave).unwrap();
+    let mut blind = Air3dSupervisor::new(&t, enter, leave).unwrap().with_lookahead(period);
     for _ in 0..states {
         let (r, bearing) = (uniform(0.02, 0.3), uniform(-std::f32::consts::PI, std::f32::consts::PI));
         let x = [r * bearing.cos(), r * bearing.sin(), uniform(0.0, std::f32::consts::TAU)];
@@ -348,7 +348,7 @@ fn equal_predictions_keep_the_documented_order() {
     let plateau = |a: i64, b: i64| if a.abs().max(b.abs()) < 16 { 0.0 } else { 1.0 };
     let bytes = node_table(plateau);
     let t = Table::from_bytes(&bytes).unwrap();
-    let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    let mut sup = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
     let v = sup.update(&[0.1, 0.05, 1.0]).unwrap();
     assert_eq!((v.mode, v.evasive), (Mode::Avoid, Some(0.0)));
     // Leaving needs V > α2: at V = α2 exactly (a node whose neighbours are all α2), the
@@ -358,7 +358,7 @@ fn equal_predictions_keep_the_documented_order() {
     };
     let at = |x: &[f32; 3], bytes: &AlignedBytes| {
         let t = Table::from_bytes(bytes).unwrap();
-        let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap();
+        let mut sup = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap();
         assert_eq!(sup.update(&[0.0, 0.0, 0.0]).unwrap().mode, Mode::Avoid);
         sup.update(x).unwrap()
     };
@@ -380,7 +380,7 @@ fn with_no_bang_bang_preference_a_strictly_better_hard_turn_is_taken() {
     let t = Table::from_bytes(&bytes).unwrap();
     let view = ValueTable::<3>::new(&t).unwrap().with_policy(DomainPolicy::Reject);
     let x = [0.5f32, 0.09, 0.0];
-    let mut sup = Supervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
+    let mut sup = Air3dSupervisor::new(&t, 0.01, 0.08).unwrap().with_lookahead(0.08);
     let game = *sup.game();
     let v = sup.update(&x).unwrap();
     assert_eq!(v.mode, Mode::Avoid);

@@ -1,6 +1,6 @@
 //! The closed-loop study of Kogiso et al. (2010): a normal car (the evader) tracks an oval
 //! with a linearized MPC, an abnormal car (the pursuer) comes at it, and the runtime
-//! [`Supervisor`] switches the evader to its optimal evasive turn when the relative state
+//! [`Air3dSupervisor`] switches the evader to its optimal evasive turn when the relative state
 //! enters `S(α1) = {V <= α1}` and back when it leaves `S(α2)`.
 //!
 //! Both cars are unicycles at constant speed with bounded yaw rates, held for one sampling
@@ -12,7 +12,7 @@ use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverSt
 use rayon::prelude::*;
 use reachtab_precompute::rng::SplitMix64;
 use reachtab_runtime::models::{Air3d, Model, dubins_arc};
-use reachtab_runtime::supervisor::{Mode, Supervisor, SupervisorError};
+use reachtab_runtime::supervisor::{Air3dSupervisor, Mode, SupervisorError};
 use reachtab_runtime::{DomainPolicy, QueryError, Role, Table, ValueTable};
 use std::f64::consts::{PI, TAU};
 
@@ -31,7 +31,7 @@ const LOOK_AHEAD: f64 = 0.05;
 pub enum StudyError {
     /// The table cannot drive a supervisor.
     #[error(transparent)]
-    Supervisor(#[from] SupervisorError),
+    Air3dSupervisor(#[from] SupervisorError),
     /// A query failed (a non-finite state: the simulation diverged).
     #[error("table query failed: {0}")]
     Query(#[from] QueryError),
@@ -429,7 +429,7 @@ fn to_f32(x: [f64; 3]) -> [f32; 3] {
 /// Everything a trial reads, shared by all trials.
 struct Setup<'t> {
     table: ValueTable<'t, 3>,
-    supervisor: Supervisor<'t>,
+    supervisor: Air3dSupervisor<'t>,
     game: Air3d<f32>,
     mpc: TrackingMpc,
     cfg: StudyConfig,
@@ -460,9 +460,9 @@ impl<'t> Setup<'t> {
             return Err(StudyError::Settings(format!("start distance range {d0}..{d1} is not valid")));
         }
         let supervisor = if cfg.hysteresis {
-            Supervisor::new(table, cfg.alpha1 as f32, cfg.alpha2 as f32)?
+            Air3dSupervisor::new(table, cfg.alpha1 as f32, cfg.alpha2 as f32)?
         } else {
-            Supervisor::single_threshold(table, cfg.alpha1 as f32)?
+            Air3dSupervisor::single_threshold(table, cfg.alpha1 as f32)?
         };
         let supervisor = if cfg.lookahead { supervisor.with_lookahead(PERIOD as f32) } else { supervisor };
         let view = ValueTable::<3>::new(table).map_err(SupervisorError::View)?.with_policy(DomainPolicy::Reject);

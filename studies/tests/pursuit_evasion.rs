@@ -121,7 +121,7 @@ fn bad_input_is_refused_clearly() {
     let file = TableFile::open(table_path()).unwrap();
     let table = file.table();
     let e = run_study(&table, &StudyConfig { alpha1: 0.08, alpha2: 0.01, ..StudyConfig::default() }).unwrap_err();
-    assert!(matches!(e, StudyError::Supervisor(SupervisorError::Thresholds { .. })), "{e}");
+    assert!(matches!(e, StudyError::Air3dSupervisor(SupervisorError::Thresholds { .. })), "{e}");
     assert!(e.to_string().contains("alpha1"), "{e}");
     let e = run_study(&table, &StudyConfig { trials: 0, ..StudyConfig::default() }).unwrap_err();
     assert!(e.to_string().contains("trial"), "{e}");
@@ -142,7 +142,7 @@ fn bad_input_is_refused_clearly() {
     write_table(&p, &sol, &path).unwrap();
     let f = TableFile::open(&path).unwrap();
     let e = run_study(&f.table(), &StudyConfig::default()).unwrap_err();
-    assert!(matches!(e, StudyError::Supervisor(SupervisorError::View(_))), "{e}");
+    assert!(matches!(e, StudyError::Air3dSupervisor(SupervisorError::View(_))), "{e}");
 }
 
 #[test]

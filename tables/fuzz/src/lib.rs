@@ -18,7 +18,7 @@
 
 use reachtab_runtime::capture::{CaptureTable, Estimate, MAX_DELAY, ModeEstimator, Timing};
 use reachtab_runtime::models::{ControlAffine, InputVec, MAX_INPUTS, Model, ModelError};
-use reachtab_runtime::supervisor::{Mode, Supervisor, SupervisorError};
+use reachtab_runtime::supervisor::{Mode, Air3dSupervisor, SupervisorError};
 use reachtab_runtime::tracker::{DynamicCarTracker, QuadrotorTracker, Tracker, TrackerError};
 use reachtab_runtime::{DomainPolicy, QueryError, ValueTable, ViewError};
 use reachtab_tables::{
@@ -807,23 +807,23 @@ fn check_supervisor(t: &Table<'_>, view: &ValueTable<'_, 3>, states: &[[f32; 3]]
     let pairs = [(0.05, 0.2), (bmin / 4.0, bmin / 2.0), (probe.f(0), probe.f(1)), (0.2, 0.05), (f32::NAN, 1.0)];
     let mut built = Vec::new();
     for (enter, leave) in pairs {
-        let r = Supervisor::new(t, enter, leave);
+        let r = Air3dSupervisor::new(t, enter, leave);
         let valid = enter.is_finite() && leave.is_finite() && enter > 0.0 && enter < leave;
         match r {
             Err(SupervisorError::Thresholds { .. }) => assert!(!valid),
             Err(e) => {
                 let _ = e.to_string();
-                assert!(valid && !builds(leave), "Supervisor::new({enter}, {leave}) refused: {e:?}");
+                assert!(valid && !builds(leave), "Air3dSupervisor::new({enter}, {leave}) refused: {e:?}");
             }
             Ok(s) => {
-                assert!(valid && builds(leave), "Supervisor::new({enter}, {leave}) built");
+                assert!(valid && builds(leave), "Air3dSupervisor::new({enter}, {leave}) built");
                 assert_eq!((s.thresholds(), s.mode(), s.lookahead()), ((enter, leave), Mode::Track, 0.0));
                 built.push(s);
             }
         }
     }
     for alpha in [0.1, bmin / 2.0, probe.f(2), -1.0] {
-        match Supervisor::single_threshold(t, alpha) {
+        match Air3dSupervisor::single_threshold(t, alpha) {
             Ok(s) => {
                 assert!(alpha.is_finite() && alpha > 0.0 && builds(alpha));
                 built.push(s);
