@@ -244,7 +244,7 @@ fn tracker(c: &mut Criterion) {
     let quad = QuadrotorTracker::new(lat, lat, Tracker::<2>::new(&tz).expect("tracker")).expect("quadrotor");
     let xs_x = states::<4>(&axes_x);
     let xs_z = states::<2>(&axes_z);
-    // One shipped-shape 4D chain alone (issue #5's 4D goal).
+    // One shipped-shape 4D chain alone (the 4D read's target: under 200 ns).
     g.bench_function("control, quadrotor x chain 61^2x28^2", |b| {
         b.iter(|| {
             i = (i + 1) % STATES;

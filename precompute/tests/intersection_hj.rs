@@ -1,4 +1,4 @@
-//! Cross-check of the exact capture sets against the grid HJ solver of #3: the same
+//! Cross-check of the exact capture sets against the project's grid HJ solver: the same
 //! intersection in continuous time, vehicle 1 (control) avoiding, vehicle 2 (disturbance)
 //! reaching the bad set with its acceleration in the band of a fixed estimate, speeds held in
 //! [vmin, vmax] by saturation, solved as a 4D backward reachable tube. The exact sets are

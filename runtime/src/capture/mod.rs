@@ -269,7 +269,7 @@ impl IntersectionParams {
 }
 
 impl Intersection {
-    /// The paper's experiment (and issue #6's numbers): βA = 350.5, βB = -282.7, γA = 139.6,
+    /// The paper's experiment: βA = 350.5, βB = -282.7, γA = 139.6,
     /// γB = 106.6, d̄ = 3, speeds in [350, 1100] mm/s, dT = 0.1 s, u in [-400, 400] mm/s²,
     /// bad set [0, 500]² mm. It passes the checks of [`Intersection::new`] (tested).
     pub const fn paper() -> Self {
