@@ -18,7 +18,7 @@
 
 use reachtab_runtime::capture::{CaptureTable, Estimate, MAX_DELAY, ModeEstimator, Timing};
 use reachtab_runtime::models::{ControlAffine, InputVec, MAX_INPUTS, Model, ModelError};
-use reachtab_runtime::supervisor::{Mode, Air3dSupervisor, SupervisorError};
+use reachtab_runtime::supervisor::{Air3dSupervisor, Mode, SupervisorError};
 use reachtab_runtime::tracker::{DynamicCarTracker, QuadrotorTracker, Tracker, TrackerError};
 use reachtab_runtime::{DomainPolicy, QueryError, ValueTable, ViewError};
 use reachtab_tables::{
