@@ -75,18 +75,7 @@ fn raw_params() -> impl Strategy<Value = [f64; 14]> {
 }
 
 fn params_of(p: [f64; 14]) -> IntersectionParams {
-    let [dt, vmin, vmax, u_low, u_high, ba, ga, bb, gb, d_bar, l1, h1, l2, h2] = p;
-    IntersectionParams {
-        dt,
-        vmin,
-        vmax,
-        u_low,
-        u_high,
-        mode_a: Mode { beta: ba, gamma: ga },
-        mode_b: Mode { beta: bb, gamma: gb },
-        d_bar,
-        bad: [[l1, h1], [l2, h2]],
-    }
+    IntersectionParams::from_array(p)
 }
 
 /// A number in the model's terms (`lo + (hi - lo) t`), or a wild value.

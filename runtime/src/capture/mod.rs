@@ -186,6 +186,24 @@ impl core::error::Error for IntersectionError {}
 const REACH_STEPS: f64 = (MAX_STEPS + 2) as f64;
 
 impl IntersectionParams {
+    /// From the order a capture-set table stores them: `[dt, vmin, vmax, u_low, u_high,
+    /// beta_a, gamma_a, beta_b, gamma_b, d_bar, bad1_lo, bad1_hi, bad2_lo, bad2_hi]`
+    /// (unchecked, as every `IntersectionParams`).
+    pub const fn from_array(p: [f64; 14]) -> Self {
+        let [dt, vmin, vmax, u_low, u_high, ba, ga, bb, gb, d_bar, l1, h1, l2, h2] = p;
+        Self {
+            dt,
+            vmin,
+            vmax,
+            u_low,
+            u_high,
+            mode_a: Mode { beta: ba, gamma: ga },
+            mode_b: Mode { beta: bb, gamma: gb },
+            d_bar,
+            bad: [[l1, h1], [l2, h2]],
+        }
+    }
+
     /// The checks of [`Intersection::new`].
     fn check(&self) -> Result<(), IntersectionError> {
         let fail = |name: &'static str, why: &'static str| Err(IntersectionError::Param { name, why });

@@ -2,8 +2,7 @@
 //! estimator they give.
 
 use super::{
-    Estimate, Intersection, IntersectionError, IntersectionParams, MAX_DELAY, Mode, ModeEstimator, Override, Rule,
-    Timing,
+    Estimate, Intersection, IntersectionError, IntersectionParams, MAX_DELAY, ModeEstimator, Override, Rule, Timing,
 };
 
 /// Number of parameters a capture-set table stores (see [`CaptureTable::to_params`]).
@@ -125,17 +124,9 @@ impl CaptureTable {
     /// [`CaptureTable::new`], and whole numbers of samples for the delay and the window.
     pub fn from_params(p: &[f64; CAPTURE_PARAMS]) -> Result<Self, CaptureTableError> {
         let [dt, vmin, vmax, u_low, u_high, ba, ga, bb, gb, d_bar, l1, h1, l2, h2, timing, delay, window, tol] = *p;
-        let model = Intersection::new(IntersectionParams {
-            dt,
-            vmin,
-            vmax,
-            u_low,
-            u_high,
-            mode_a: Mode { beta: ba, gamma: ga },
-            mode_b: Mode { beta: bb, gamma: gb },
-            d_bar,
-            bad: [[l1, h1], [l2, h2]],
-        })
+        let model = Intersection::new(IntersectionParams::from_array([
+            dt, vmin, vmax, u_low, u_high, ba, ga, bb, gb, d_bar, l1, h1, l2, h2,
+        ]))
         .map_err(CaptureTableError::Model)?;
         let timing = match timing {
             0.0 => Timing::Sampled,
