@@ -5,6 +5,7 @@ use crate::Outcome;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use reachtab_precompute::capture_spec::{self, CaptureProblem};
+use reachtab_precompute::problem::AnyProblem;
 use reachtab_precompute::{Control, Observer, Problem, Progress, RunInfo, SolveOptions, SolveState, checkpoint};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -51,10 +52,10 @@ impl Observer for Bar {
 }
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
-    if std::fs::read_to_string(&args.spec).is_ok_and(|t| capture_spec::is_capture_spec(&t)) {
-        return solve_capture(&args);
-    }
-    let problem = Problem::from_file(&args.spec)?;
+    let problem = match AnyProblem::from_file(&args.spec)? {
+        AnyProblem::Grid(p) => *p,
+        AnyProblem::Capture(p) => return solve_capture(&args, &p),
+    };
     let out = args.output.unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
     let ckpt = checkpoint::path_for(&out);
     let resume: Option<SolveState> = if args.resume {
@@ -85,7 +86,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             .progress_chars("=> "),
     );
     let mut observer = Bar { bar: bar.clone() };
-    let every = problem.checkpoint_every;
+    let every = problem.settings.checkpoint_every;
     let mut save = |s: &SolveState| save_checkpoint(&problem, s, &ckpt);
     let mut control = Control {
         observer: &mut observer,
@@ -178,13 +179,12 @@ fn save_checkpoint(problem: &Problem, state: &SolveState, path: &Path) {
 
 /// A capture-set spec: check the sets on the spec's domain, record the slice areas, write the
 /// table (membership itself is computed from the state at query time).
-fn solve_capture(args: &Args) -> anyhow::Result<Outcome> {
-    let problem = CaptureProblem::from_file(&args.spec)?;
+fn solve_capture(args: &Args, problem: &CaptureProblem) -> anyhow::Result<Outcome> {
     if args.resume {
         anyhow::bail!("--resume: a capture-set spec has no checkpoints (it takes well under a second)");
     }
     let out = args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
-    let solution = capture_spec::solve(&problem);
+    let solution = capture_spec::solve(problem);
     let t = &problem.table;
     if !args.quiet {
         let [ra, rb] = solution.reductions();
@@ -214,7 +214,7 @@ fn solve_capture(args: &Args) -> anyhow::Result<Outcome> {
         eprintln!("error: {} not written: {} states violate nesting", out.display(), solution.violations);
         return Ok(Outcome::Shortfall);
     }
-    capture_spec::table_builder(&problem, &solution)
+    capture_spec::table_builder(problem, &solution)
         .and_then(|b| b.write(&out))
         .map_err(|e| anyhow::Error::new(e).context(format!("writing {}", out.display())))?;
     if !args.quiet {

@@ -749,6 +749,8 @@ fn intersection_specs_solve_inspect_query_and_simulate() {
         ("speed = [350.0, 1100.0]", "speed = [1100.0, 350.0]", "intersection.speed"),
         ("[intersection.modes.B]", "[intersection.modes.C]", "unknown field `C`"),
         ("timing = \"sampled\"", "timing = \"later\"", "intersection.timing"),
+        // One grammar for every spec: a grid solve's table in a capture-set spec is refused.
+        ("[intersection]", "[solve]\nhorizon = 1.0\n\n[intersection]", "takes no [solve]"),
     ] {
         let spec = shipped.replace(from, to);
         assert_ne!(spec, shipped, "{from}");

@@ -10,116 +10,14 @@
 //! records the areas of the `(p1, p2)` slice at the spec's speeds for each estimate.
 
 use crate::rng::SplitMix64;
-use crate::spec::{SpecError, line_of};
+use crate::spec::{Ctx, SpecError, SpecFile};
 use crate::table::SOLVER;
 use reachtab_runtime::capture::{
     CaptureTable, Estimate, Intersection, IntersectionError, IntersectionParams, MAX_DELAY, Mode, Timing,
 };
 use reachtab_tables::{Axis, METADATA_VERSION, Metadata, SolveStatus, TableBuilder, TableKind, WriteError};
-use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct File {
-    name: Option<String>,
-    description: Option<String>,
-    intersection: IntersectionSpec,
-    #[serde(default)]
-    estimator: EstimatorSpec,
-    #[serde(default)]
-    check: CheckSpec,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct IntersectionSpec {
-    dt: f64,
-    speed: [f64; 2],
-    input: [f64; 2],
-    d_bar: f64,
-    bad: [[f64; 2]; 2],
-    modes: Modes,
-    #[serde(default = "sampled")]
-    timing: String,
-    #[serde(default)]
-    delay_steps: usize,
-}
-
-fn sampled() -> String {
-    "sampled".into()
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Modes {
-    #[serde(rename = "A")]
-    a: ModeSpec,
-    #[serde(rename = "B")]
-    b: ModeSpec,
-}
-
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ModeSpec {
-    beta: f64,
-    gamma: f64,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct EstimatorSpec {
-    #[serde(default = "window")]
-    window: usize,
-    #[serde(default = "tolerance")]
-    tolerance: f64,
-}
-
-fn window() -> usize {
-    20
-}
-fn tolerance() -> f64 {
-    1e-6
-}
-
-impl Default for EstimatorSpec {
-    fn default() -> Self {
-        Self { window: window(), tolerance: tolerance() }
-    }
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CheckSpec {
-    #[serde(default = "domain")]
-    position: [f64; 2],
-    #[serde(default = "slice_speeds")]
-    slice_speeds: [f64; 2],
-    #[serde(default = "cell")]
-    cell: f64,
-    #[serde(default = "samples")]
-    samples: usize,
-}
-
-fn domain() -> [f64; 2] {
-    [-3000.0, 500.0]
-}
-fn slice_speeds() -> [f64; 2] {
-    [600.0, 600.0]
-}
-fn cell() -> f64 {
-    10.0
-}
-fn samples() -> usize {
-    100_000
-}
-
-impl Default for CheckSpec {
-    fn default() -> Self {
-        Self { position: domain(), slice_speeds: slice_speeds(), cell: cell(), samples: samples() }
-    }
-}
 
 /// A validated capture-set spec.
 #[derive(Debug, Clone, PartialEq)]
@@ -144,11 +42,6 @@ pub struct CaptureProblem {
     pub spec_path: Option<PathBuf>,
 }
 
-/// Whether spec text is a capture-set spec (it has an `[intersection]` table).
-pub fn is_capture_spec(text: &str) -> bool {
-    toml::from_str::<toml::Table>(text).is_ok_and(|t| t.contains_key("intersection"))
-}
-
 impl CaptureProblem {
     /// Reads and validates a spec file.
     pub fn from_file(path: &Path) -> Result<Self, SpecError> {
@@ -158,14 +51,21 @@ impl CaptureProblem {
 
     /// Validates spec text.
     pub fn from_str(text: &str, path: Option<&Path>) -> Result<Self, SpecError> {
-        let f: File = crate::spec::parse_as(text, path)?;
-        let err = |key: &str, message: String| SpecError {
-            path: path.map(Path::to_path_buf),
-            line: line_of(text, key),
-            key: key.into(),
-            message,
+        Self::from_spec(&crate::spec::parse(text, path)?, &Ctx { text, path })
+    }
+
+    /// Validates a parsed spec: it must have `[intersection]` and none of a grid solve's tables.
+    pub(crate) fn from_spec(f: &SpecFile, cx: &Ctx<'_>) -> Result<Self, SpecError> {
+        let (text, path) = (cx.text, cx.path);
+        let err = |key: &str, message: String| cx.err(key, message);
+        for key in ["grid", "model", "game", "target", "obstacle", "tracking", "solve"] {
+            if cx.has(key) {
+                return Err(err(key, format!("a capture-set spec ([intersection]) takes no [{key}]")));
+            }
+        }
+        let Some(s) = &f.intersection else {
+            return Err(err("intersection", "missing [intersection]".into()));
         };
-        let s = &f.intersection;
         let params = IntersectionParams {
             dt: s.dt,
             vmin: s.speed[0],
@@ -209,14 +109,14 @@ impl CaptureProblem {
                 "a delay-aware set is meant to be safe: use timing = \"swept\" with it".into(),
             ));
         }
-        let e = &f.estimator;
+        let e = &f.estimator.clone().unwrap_or_default();
         if !(1..=1000).contains(&e.window) {
             return Err(err("estimator.window", format!("{}: 1 to 1000 samples", e.window)));
         }
         if !(e.tolerance.is_finite() && e.tolerance >= 0.0) {
             return Err(err("estimator.tolerance", "must be finite and >= 0 (mm/s²)".into()));
         }
-        let c = &f.check;
+        let c = &f.check.clone().unwrap_or_default();
         if !(c.position[0].is_finite() && c.position[1].is_finite() && c.position[0] < c.position[1]) {
             return Err(err("check.position", "need lo < hi (mm)".into()));
         }

@@ -1,10 +1,11 @@
 //! A validated problem: what a spec means, with every inconsistency reported against the key
 //! that causes it.
 
+use crate::capture_spec::CaptureProblem;
 use crate::grid::Grid;
 use crate::shapes::Shape;
 use crate::solver::{self, ConvergeRegion, Job, Mode, ModelSpec, Settings, SettingsError};
-use crate::spec::{self, Ctx, GameSpec, RoleSpec, ShapeSpec, SolveSpec, SpecError, SpecFile};
+use crate::spec::{self, Ctx, GameSpec, RoleSpec, ShapeSpec, SpecError, SpecFile};
 use crate::tracking::Tracking;
 use reachtab_runtime::Role;
 use reachtab_runtime::models::{Model, ModelId};
@@ -13,6 +14,42 @@ use std::path::{Path, PathBuf};
 
 /// Largest grid a spec may ask for (nodes). Keeps a typo from asking for terabytes.
 pub const MAX_GRID_NODES: u64 = 1 << 34;
+
+/// What a spec describes, told apart by its tables after one parse.
+#[derive(Debug, Clone)]
+pub enum AnyProblem {
+    /// A grid solve: a value function on a state grid.
+    Grid(Box<Problem>),
+    /// A capture-set spec (`[intersection]`): sets checked and recorded, no grid.
+    Capture(Box<CaptureProblem>),
+}
+
+impl AnyProblem {
+    /// Reads and validates a spec file of either kind.
+    pub fn from_file(path: &Path) -> Result<Self, SpecError> {
+        let text = spec::read(path)?;
+        Self::from_str(&text, Some(path))
+    }
+
+    /// Validates spec text of either kind.
+    pub fn from_str(text: &str, path: Option<&Path>) -> Result<Self, SpecError> {
+        let file = spec::parse(text, path)?;
+        let cx = Ctx { text, path };
+        Ok(if file.intersection.is_some() {
+            Self::Capture(Box::new(CaptureProblem::from_spec(&file, &cx)?))
+        } else {
+            Self::Grid(Box::new(Problem::from_spec(&file, &cx)?))
+        })
+    }
+
+    /// The problem's name (the default output is `<name>.rtab`).
+    pub fn name(&self) -> &str {
+        match self {
+            Self::Grid(p) => &p.name,
+            Self::Capture(p) => &p.name,
+        }
+    }
+}
 
 /// Everything a solve needs, validated.
 #[derive(Debug, Clone)]
@@ -37,10 +74,6 @@ pub struct Problem {
     pub obstacle: Option<Shape>,
     /// What to compute and how.
     pub settings: Settings,
-    /// Wall-clock seconds between checkpoints (`solve.checkpoint_every`).
-    pub checkpoint_every: f64,
-    /// Worker threads; 0 = one per core (`solve.threads`).
-    pub threads: usize,
     /// The tracking problem this is, if it is one (its model, roles, target and mode were
     /// derived from it).
     pub tracking: Option<Tracking>,
@@ -55,10 +88,23 @@ impl Problem {
 
     /// Validates spec text (`path` is for messages and the default name).
     pub fn from_str(text: &str, path: Option<&Path>) -> Result<Self, SpecError> {
-        let file = spec::parse(text, path)?;
-        let cx = Ctx { text, path };
-        let grid = grid(&cx, &file)?;
-        let (model, control_role, disturbance_role, target, tracking, default_mode);
+        Self::from_spec(&spec::parse(text, path)?, &Ctx { text, path })
+    }
+
+    /// Validates a parsed grid-solve spec.
+    pub(crate) fn from_spec(file: &SpecFile, cx: &Ctx<'_>) -> Result<Self, SpecError> {
+        let (text, path) = (cx.text, cx.path);
+        if file.intersection.is_some() {
+            return Err(cx.err("intersection", "a capture-set spec, not a grid solve (read it as a capture problem)"));
+        }
+        for key in ["estimator", "check"] {
+            if cx.has(key) {
+                return Err(cx.err(key, format!("[{key}] belongs to a capture-set spec (with [intersection])")));
+            }
+        }
+        let grid = grid(cx, file)?;
+        let mut settings = file.solve.clone();
+        let (model, control_role, disturbance_role, target, tracking);
         if let Some(t) = &file.tracking {
             for (present, key) in [
                 (file.model.is_some(), "model"),
@@ -70,18 +116,19 @@ impl Problem {
                     return Err(cx.err(key, format!("a [tracking] problem derives its own [{key}]; remove this table")));
                 }
             }
-            let (tr, relative) = crate::tracking::pairs::from_spec(&cx, t, &grid)?;
+            let (tr, relative) = crate::tracking::pairs::from_spec(cx, t, &grid)?;
             model = Some(relative);
             // The tracker minimizes the largest distance; planner and disturbance maximize it.
             (control_role, disturbance_role) = (Role::Minimize, Role::Maximize);
             target = crate::tracking::error_shape(&tr, grid.ndim());
-            default_mode = Mode::MaxOverTime;
-            if let Some(m) = file.solve.mode.filter(|m| *m != Mode::MaxOverTime) {
-                return Err(
-                    cx.err("solve.mode", format!("a [tracking] problem is solved max_over_time, not {}", m.name()))
-                );
+            if cx.has("solve.mode") && settings.mode != Mode::MaxOverTime {
+                return Err(cx.err(
+                    "solve.mode",
+                    format!("a [tracking] problem is solved max_over_time, not {}", settings.mode.name()),
+                ));
             }
-            if file.solve.converge_tol.is_none() {
+            settings.mode = Mode::MaxOverTime;
+            if settings.converge_tol.is_none() {
                 return Err(cx.err(
                     "solve",
                     "a [tracking] problem stops on convergence: give solve.converge_tol (value units, e.g. 0.03 m per \
@@ -90,19 +137,17 @@ impl Problem {
             }
             tracking = Some(tr);
         } else {
-            model = self::model(&cx, &file, grid.ndim())?;
-            (control_role, disturbance_role) = roles(&cx, file.game.as_ref(), model.is_some())?;
+            model = self::model(cx, file, grid.ndim())?;
+            (control_role, disturbance_role) = roles(cx, file.game.as_ref(), model.is_some())?;
             let Some(t) = &file.target else {
                 return Err(cx.err("target", "missing [target] (the set whose signed distance is l(x))"));
             };
-            target = shape(&cx, t, "target", grid.ndim())?;
-            default_mode = Mode::Brt;
+            target = shape(cx, t, "target", grid.ndim())?;
             tracking = None;
         }
-        let obstacle = file.obstacle.as_ref().map(|o| shape(&cx, o, "obstacle", grid.ndim())).transpose()?;
-        let settings = file.solve.settings(default_mode);
-        settings.validate().map_err(|e| settings_error(&cx, &e))?;
-        run_options(&cx, &file.solve, &settings, model.is_some(), obstacle.is_some())?;
+        let obstacle = file.obstacle.as_ref().map(|o| shape(cx, o, "obstacle", grid.ndim())).transpose()?;
+        settings.validate().map_err(|e| settings_error(cx, &e))?;
+        needs_of(cx, &settings, model.is_some(), obstacle.is_some())?;
         let name = match &file.name {
             Some(n) if n.trim().is_empty() => return Err(cx.err("name", "must not be empty")),
             Some(n) => n.clone(),
@@ -119,11 +164,9 @@ impl Problem {
             target,
             obstacle,
             settings,
-            checkpoint_every: file.solve.checkpoint_every,
-            threads: file.solve.threads,
             tracking,
         }
-        .checked(&cx)
+        .checked(cx)
     }
 
     fn checked(self, cx: &Ctx<'_>) -> Result<Self, SpecError> {
@@ -157,7 +200,9 @@ impl Problem {
 }
 
 fn grid(cx: &Ctx<'_>, f: &SpecFile) -> Result<Grid, SpecError> {
-    let g = &f.grid;
+    let Some(g) = &f.grid else {
+        return Err(cx.err("grid", "missing [grid] (lo, hi, n, and periodic per axis)"));
+    };
     let d = g.lo.len();
     if d == 0 {
         return Err(cx.err("grid.lo", "empty grid: give at least one axis"));
@@ -353,20 +398,10 @@ fn settings_error(cx: &Ctx<'_>, e: &SettingsError) -> SpecError {
     cx.err(key, e.to_string())
 }
 
-/// The `[solve]` keys that are not the solver's settings, and what the settings need of the
-/// rest of the spec.
-fn run_options(
-    cx: &Ctx<'_>,
-    s: &SolveSpec,
-    settings: &Settings,
-    has_model: bool,
-    has_obstacle: bool,
-) -> Result<(), SpecError> {
+/// What the settings need of the rest of the spec.
+fn needs_of(cx: &Ctx<'_>, settings: &Settings, has_model: bool, has_obstacle: bool) -> Result<(), SpecError> {
     if settings.horizon > 0.0 && !has_model {
         return Err(cx.err("solve.horizon", "a horizon above 0 needs a [model] to integrate"));
-    }
-    if !(s.checkpoint_every.is_finite() && s.checkpoint_every > 0.0) {
-        return Err(cx.err("solve.checkpoint_every", "must be positive (seconds)"));
     }
     if settings.mode == Mode::ReachAvoid && !has_obstacle {
         return Err(cx.err("solve.mode", "reach_avoid needs an [obstacle]"));

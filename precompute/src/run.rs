@@ -28,7 +28,7 @@ pub enum SolveError {
 
 /// Threads a solve of `problem` will use.
 pub fn thread_count(problem: &Problem, options: &SolveOptions) -> usize {
-    match options.threads.filter(|&t| t > 0).unwrap_or(problem.threads) {
+    match options.threads.filter(|&t| t > 0).unwrap_or(problem.settings.threads) {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         t => t,
     }

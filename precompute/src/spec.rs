@@ -1,7 +1,7 @@
 //! Specs: the TOML a table author writes. Parsed with serde (unknown keys rejected), then
 //! validated into a [`Problem`](crate::Problem); every error names the key and its line.
 
-use crate::solver::settings::{Dissipation, Integrator, Mode, Scheme, Settings, Tube};
+use crate::solver::settings::Settings;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -40,7 +40,11 @@ impl fmt::Display for SpecError {
 
 impl std::error::Error for SpecError {}
 
-/// The top level of a spec file.
+/// The top level of a spec file: one grammar for every kind of spec. A spec with
+/// `[intersection]` is a capture-set spec (read by
+/// [`CaptureProblem`](crate::capture_spec::CaptureProblem)); any other is a grid solve
+/// (read by [`Problem`](crate::Problem)); [`AnyProblem`](crate::problem::AnyProblem) tells
+/// them apart from this one parse.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpecFile {
@@ -48,8 +52,8 @@ pub struct SpecFile {
     pub name: Option<String>,
     /// One line for people.
     pub description: Option<String>,
-    /// The state grid.
-    pub grid: GridSpec,
+    /// The state grid (required for a grid solve).
+    pub grid: Option<GridSpec>,
     /// The dynamics: `type` names a registered model, the other keys are its parameters.
     pub model: Option<BTreeMap<String, toml::Value>>,
     /// Who optimizes which way.
@@ -62,9 +66,128 @@ pub struct SpecFile {
     /// A FaSTrack tracking problem: tracker, planner and disturbance; the model, game, target
     /// and mode follow from it (see [`crate::tracking`]).
     pub tracking: Option<TrackingSpec>,
-    /// Solver settings.
+    /// `[solve]`: the solver's settings, key for key (every key optional).
     #[serde(default)]
-    pub solve: SolveSpec,
+    pub solve: Settings,
+    /// A capture-set problem at an intersection (Verma & Del Vecchio).
+    pub intersection: Option<IntersectionSpec>,
+    /// With `[intersection]`: the mode estimator's window and tolerance.
+    pub estimator: Option<EstimatorSpec>,
+    /// With `[intersection]`: the domain and sampling of `solve`'s checks.
+    pub check: Option<CheckSpec>,
+}
+
+/// `[intersection]`: two vehicles on crossing paths, the second in one of two driving modes.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntersectionSpec {
+    /// Sample time (s).
+    pub dt: f64,
+    /// Speed range `[min, max]` of both vehicles (mm/s).
+    pub speed: [f64; 2],
+    /// Input range `[low, high]` of vehicle 1 (mm/s²).
+    pub input: [f64; 2],
+    /// Bound d̄ on the deviation d of vehicle 2's acceleration, `|d| <= d̄`.
+    pub d_bar: f64,
+    /// The bad set: `[lo, hi]` positions of each vehicle that together are a collision (mm).
+    pub bad: [[f64; 2]; 2],
+    /// The two modes of vehicle 2.
+    pub modes: Modes,
+    /// `"sampled"` (the paper's sample-time sets, default) or `"swept"` (over each step).
+    #[serde(default = "sampled")]
+    pub timing: String,
+    /// Inputs in flight the states account for (0 to the runtime's limit; default 0).
+    #[serde(default)]
+    pub delay_steps: usize,
+}
+
+fn sampled() -> String {
+    "sampled".into()
+}
+
+/// `[intersection.modes]`: modes `A` and `B`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Modes {
+    /// Mode A.
+    #[serde(rename = "A")]
+    pub a: ModeSpec,
+    /// Mode B.
+    #[serde(rename = "B")]
+    pub b: ModeSpec,
+}
+
+/// One driving mode: vehicle 2's acceleration `beta + gamma * d`, `|d| <= d_bar`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeSpec {
+    /// Mean acceleration (mm/s²).
+    pub beta: f64,
+    /// Gain on the bounded deviation.
+    pub gamma: f64,
+}
+
+/// `[estimator]`: the mode estimator's window (samples, default 20) and tolerance (mm/s²,
+/// default 1e-6).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorSpec {
+    /// Samples in the window.
+    #[serde(default = "window")]
+    pub window: usize,
+    /// Tolerance of the consistency test (mm/s²).
+    #[serde(default = "tolerance")]
+    pub tolerance: f64,
+}
+
+fn window() -> usize {
+    20
+}
+fn tolerance() -> f64 {
+    1e-6
+}
+
+impl Default for EstimatorSpec {
+    fn default() -> Self {
+        Self { window: window(), tolerance: tolerance() }
+    }
+}
+
+/// `[check]`: where `solve` checks the capture sets and measures their slice areas.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckSpec {
+    /// Position range `[lo, hi]` of both vehicles (mm, default [-3000, 500]).
+    #[serde(default = "domain")]
+    pub position: [f64; 2],
+    /// Speeds `(v1, v2)` of the measured slice (mm/s, default 600 each).
+    #[serde(default = "slice_speeds")]
+    pub slice_speeds: [f64; 2],
+    /// Cell of the area count (mm, default 10).
+    #[serde(default = "cell")]
+    pub cell: f64,
+    /// Random states of the nesting check (default 100 000).
+    #[serde(default = "samples")]
+    pub samples: usize,
+}
+
+fn domain() -> [f64; 2] {
+    [-3000.0, 500.0]
+}
+fn slice_speeds() -> [f64; 2] {
+    [600.0, 600.0]
+}
+fn cell() -> f64 {
+    10.0
+}
+fn samples() -> usize {
+    100_000
+}
+
+impl Default for CheckSpec {
+    fn default() -> Self {
+        Self { position: domain(), slice_speeds: slice_speeds(), cell: cell(), samples: samples() }
+    }
 }
 
 /// `[tracking]`: the tracker (a registered model's type and parameters, without its own
@@ -203,85 +326,8 @@ pub enum ShapeSpec {
     },
 }
 
-/// `[solve]`; every key optional.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SolveSpec {
-    /// What to compute (default `brt`; a `[tracking]` problem is `max_over_time`).
-    pub mode: Option<Mode>,
-    /// For `brt`: how the tube is formed (default `hamiltonian`).
-    pub tube: Tube,
-    /// Time horizon T in seconds; 0 writes l(x) itself (default 0).
-    pub horizon: f64,
-    /// Spatial scheme (default `weno5`).
-    pub scheme: Scheme,
-    /// Time integrator (default `rk3`).
-    pub integrator: Integrator,
-    /// Dissipation (default `global`).
-    pub dissipation: Dissipation,
-    /// CFL number (default 0.75).
-    pub cfl: f64,
-    /// Extra times (in (0, horizon]) at which to store the value as well.
-    pub save_times: Vec<f64>,
-    /// Stop once V changes by less than this (value units) over a whole `converge_window`
-    /// (default: never stop early). The change is bounded by the sum of per-step max |ΔV|.
-    pub converge_tol: Option<f64>,
-    /// Length of the convergence window in seconds (default 0.5).
-    pub converge_window: f64,
-    /// Also store the time to reach (earliest τ with V <= 0) per node (default false).
-    pub time_to_reach: bool,
-    /// Wall-clock seconds between checkpoints (default 60).
-    pub checkpoint_every: f64,
-    /// Worker threads; 0 = one per core (default 0).
-    pub threads: usize,
-    /// With `semi_lagrangian`: groups of axes (each 1 to 4) whose sub-steps compose each step
-    /// (Lie splitting), every input moving the axes of one group only (default: none, one
-    /// group of all axes).
-    pub split: Vec<Vec<usize>>,
-}
-
-impl Default for SolveSpec {
-    fn default() -> Self {
-        Self {
-            mode: None,
-            tube: Tube::Hamiltonian,
-            horizon: 0.0,
-            scheme: Scheme::Weno5,
-            integrator: Integrator::Rk3,
-            dissipation: Dissipation::Global,
-            cfl: 0.75,
-            save_times: Vec::new(),
-            converge_tol: None,
-            converge_window: 0.5,
-            time_to_reach: false,
-            checkpoint_every: 60.0,
-            threads: 0,
-            split: Vec::new(),
-        }
-    }
-}
-
-impl SolveSpec {
-    /// The solver's settings these keys give, with `mode` when the spec names none.
-    pub fn settings(&self, default_mode: Mode) -> Settings {
-        Settings {
-            mode: self.mode.unwrap_or(default_mode),
-            tube: self.tube,
-            horizon: self.horizon,
-            scheme: self.scheme,
-            integrator: self.integrator,
-            dissipation: self.dissipation,
-            cfl: self.cfl,
-            save_times: self.save_times.clone(),
-            converge_tol: self.converge_tol,
-            converge_window: self.converge_window,
-            time_to_reach: self.time_to_reach,
-            split: self.split.clone(),
-        }
-    }
-}
-
 /// A spec's text and path, to report an error at its key and line.
+#[derive(Clone, Copy)]
 pub(crate) struct Ctx<'a> {
     /// The spec text.
     pub(crate) text: &'a str,
@@ -290,6 +336,23 @@ pub(crate) struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// Whether the spec writes a dotted key (`solve.mode`) at all.
+    pub(crate) fn has(&self, key: &str) -> bool {
+        use toml::de::{DeTable, DeValue};
+        let Ok(doc) = DeTable::parse(self.text) else { return false };
+        let mut cur = DeValue::Table(doc.into_inner());
+        for part in split_key(key) {
+            let next = match (&cur, part) {
+                (DeValue::Table(t), KeyPart::Name(name)) => t.get(name).map(|v| v.get_ref().clone()),
+                (DeValue::Array(a), KeyPart::Index(i)) => a.get(i).map(|v| v.get_ref().clone()),
+                _ => None,
+            };
+            let Some(next) = next else { return false };
+            cur = next;
+        }
+        true
+    }
+
     /// An error at `key` (a dotted key, `grid.n[2]`), with the key's line when found.
     pub(crate) fn err(&self, key: impl Into<String>, message: impl Into<String>) -> SpecError {
         let key = key.into();
@@ -361,11 +424,6 @@ pub(crate) fn read(path: &Path) -> Result<String, SpecError> {
 
 /// Parses spec text. `path` is only used in messages.
 pub fn parse(text: &str, path: Option<&Path>) -> Result<SpecFile, SpecError> {
-    parse_as(text, path)
-}
-
-/// Parses spec text into any spec structure, with the same error positions as [`parse`].
-pub(crate) fn parse_as<T: serde::de::DeserializeOwned>(text: &str, path: Option<&Path>) -> Result<T, SpecError> {
     toml::from_str(text).map_err(|e: toml::de::Error| {
         let mut line = e.span().and_then(|s| text.get(..s.start)).map(|pre| pre.matches('\n').count() + 1);
         // Inside tagged tables (shapes) serde reports the table's span, not the key's: find the

@@ -153,8 +153,16 @@ fn solve_settings_are_checked() {
     assert!(
         Problem::from_str(&format!("{AIR3D}\n[solve]\nscheme = \"upwind1\"\nintegrator = \"rk1\"\n"), None).is_ok()
     );
-    let e = err(&format!("{AIR3D}\n[solve]\nschem = \"weno5\"\n"));
+    let text = format!("{AIR3D}\n[solve]\nhorizon = 0.5\nschem = \"weno5\"\n");
+    let e = err(&text);
     assert!(e.message.contains("unknown field `schem`"), "{e}");
+    assert_eq!(e.line, Some(line(&text, "schem =")), "{e}");
+    let e = err(&format!("{AIR3D}\n[solve]\ncheckpoint_every = 0.0\n"));
+    assert_eq!(e.key, "solve.checkpoint_every");
+    let e = err(&format!("{AIR3D}\n[solve]\ncfl = \"fast\"\n"));
+    assert!(e.message.contains("invalid type"), "{e}");
+    let p = Problem::from_str(&format!("{AIR3D}\n[solve]\nthreads = 3\ncheckpoint_every = 5.0\n"), None).unwrap();
+    assert_eq!((p.settings.threads, p.settings.checkpoint_every), (3, 5.0));
 }
 
 #[test]
@@ -237,4 +245,25 @@ fn a_radius_zero_cylinder_is_the_distance_to_its_axis_line() {
     let e = err(&AIR3D.replace("radius = 5.0", "radius = -0.1"));
     assert_eq!(e.key, "target.radius");
     assert!(e.message.contains("non-negative"), "{}", e.message);
+}
+
+#[test]
+fn one_parse_tells_a_grid_solve_from_a_capture_set_spec() {
+    use reachtab_precompute::problem::AnyProblem;
+    let capture = include_str!("../../specs/intersection.toml");
+    assert!(matches!(AnyProblem::from_str(AIR3D, None), Ok(AnyProblem::Grid(_))));
+    let p = AnyProblem::from_str(capture, None).unwrap();
+    assert!(matches!(p, AnyProblem::Capture(_)));
+    assert_eq!(p.name(), "intersection");
+    // Tables of the other kind are refused at their key, either way round.
+    let e = AnyProblem::from_str(&format!("{AIR3D}\n[check]\ncell = 5.0\n"), None).unwrap_err();
+    assert_eq!(e.key, "check", "{e}");
+    let mixed = format!("{capture}\n{}", AIR3D.replace("name = \"t\"", ""));
+    let e = AnyProblem::from_str(&mixed, None).unwrap_err();
+    assert_eq!(e.key, "grid", "{e}");
+    assert_eq!(e.line, Some(line(&mixed, "[grid]")), "{e}");
+    let e = Problem::from_str(capture, None).unwrap_err();
+    assert_eq!(e.key, "intersection", "{e}");
+    let e = err(&AIR3D.replace("[grid]", "[grud]"));
+    assert!(e.message.contains("unknown field `grud`"), "{e}");
 }

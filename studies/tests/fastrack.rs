@@ -5,6 +5,7 @@
 //! shipped bound moving by less than a cell on a finer grid, and the refusals (box too small,
 //! planner too fast, specs that do not fit).
 
+use reachtab_precompute::solver::settings::Mode;
 use reachtab_precompute::tracking::{Bound, BoundError};
 use reachtab_precompute::{Problem, SolveOptions, TableError, solve, table_builder, tracking};
 use reachtab_runtime::Table;
@@ -371,7 +372,9 @@ fn a_planner_faster_than_the_car_can_follow_gives_no_bound() {
 #[test]
 fn tracking_specs_that_do_not_fit_are_refused_at_the_key() {
     let good = spec(1.5, [21, 21, 11], 1.5, 0.1, 0.03, 1.0);
-    assert!(Problem::from_str(&good, None).is_ok());
+    assert_eq!(Problem::from_str(&good, None).unwrap().settings.mode, Mode::MaxOverTime);
+    let named = good.replace("[solve]", "[solve]\nmode = \"max_over_time\"");
+    assert_eq!(Problem::from_str(&named, None).unwrap().settings.mode, Mode::MaxOverTime);
     let cases = [
         (
             good.replace("max_speed = [0.1, 0.1]", "max_speed = [0.1, 0.1, 0.1]"),

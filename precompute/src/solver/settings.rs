@@ -1,6 +1,7 @@
 //! The solver's own inputs: what to compute and how ([`Settings`]), each field checked by
-//! [`Settings::validate`] with a typed error naming the field ([`SettingsError`]). The spec's
-//! `[solve]` table is read into these types; the solver never sees the spec.
+//! [`Settings::validate`] with a typed error naming the field ([`SettingsError`]). A spec's
+//! `[solve]` table deserializes straight into [`Settings`] (one list of keys, unknown keys
+//! refused); the solver never sees the spec.
 
 use serde::Deserialize;
 
@@ -103,10 +104,12 @@ pub enum Tube {
     Value,
 }
 
-/// What to compute and how; the defaults are the spec's.
-#[derive(Debug, Clone, PartialEq)]
+/// What to compute and how: a spec's `[solve]` table, key for key, with its defaults. The last
+/// two fields say how the run is carried out and never change the result.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Settings {
-    /// What to compute.
+    /// What to compute (a `[tracking]` problem is always [`Mode::MaxOverTime`]).
     pub mode: Mode,
     /// For [`Mode::Brt`]: how the tube is formed.
     pub tube: Tube,
@@ -131,6 +134,10 @@ pub struct Settings {
     /// With [`Scheme::SemiLagrangian`]: groups of axes whose sub-steps compose each step
     /// (Lie splitting); empty: one group of all axes.
     pub split: Vec<Vec<usize>>,
+    /// Wall-clock seconds between checkpoints.
+    pub checkpoint_every: f64,
+    /// Worker threads; 0 = one per core.
+    pub threads: usize,
 }
 
 impl Default for Settings {
@@ -148,6 +155,8 @@ impl Default for Settings {
             converge_window: 0.5,
             time_to_reach: false,
             split: Vec::new(),
+            checkpoint_every: 60.0,
+            threads: 0,
         }
     }
 }
@@ -190,6 +199,9 @@ pub enum SettingsError {
     /// `converge_window` is not positive.
     #[error("must be positive")]
     ConvergeWindow,
+    /// `checkpoint_every` is not positive.
+    #[error("must be positive (seconds)")]
+    CheckpointEvery,
     /// The integrator's order is too low for the scheme (unstable for transport).
     #[error("{} needs a runge–kutta step of order {order} or more (it is unstable with lower)", format!("{scheme:?}").to_lowercase())]
     Integrator {
@@ -247,6 +259,7 @@ impl SettingsError {
             Self::SaveTime { index, .. } => format!("save_times[{index}]"),
             Self::ConvergeTol => "converge_tol".into(),
             Self::ConvergeWindow => "converge_window".into(),
+            Self::CheckpointEvery => "checkpoint_every".into(),
             Self::Integrator { .. } => "integrator".into(),
             Self::SemiLagrangianAxis { axis } => format!("grid.n[{axis}]"),
             Self::Inseparable(_) => "dissipation".into(),
@@ -303,6 +316,9 @@ impl Settings {
         if !(self.converge_window.is_finite() && self.converge_window > 0.0) {
             return Err(SettingsError::ConvergeWindow);
         }
+        if !(self.checkpoint_every.is_finite() && self.checkpoint_every > 0.0) {
+            return Err(SettingsError::CheckpointEvery);
+        }
         Ok(())
     }
 }
@@ -350,6 +366,7 @@ mod tests {
         );
         assert_eq!(with(|s| s.converge_tol = Some(0.0)), Err(SettingsError::ConvergeTol));
         assert_eq!(with(|s| s.converge_window = 0.0), Err(SettingsError::ConvergeWindow));
+        assert_eq!(with(|s| s.checkpoint_every = f64::NAN), Err(SettingsError::CheckpointEvery));
         assert_eq!(with(|s| s.split = vec![vec![0]]), Err(SettingsError::SplitNeedsSemiLagrangian));
         assert_eq!(with(|s| s.scheme = Scheme::SemiLagrangian), Err(SettingsError::SemiLagrangianMode));
         assert_eq!(
