@@ -17,20 +17,24 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t)]
     format: Format,
-    /// Also draw a 2D slice of the value as a PNG (blue where V <= the level, red above, the
-    /// level's contour black). For a capture-set table: the (p1, p2) slices of C{A,B}, C{A},
-    /// C{B} side by side (capture set light red, bad set dark grey).
+    /// Also draw a 2D slice of the value as a PNG: axes with units, a title naming the table
+    /// and the slice, V on a diverging colour scale about the level (blue below, red above)
+    /// with its colour bar, and the level's contour in black. For a capture-set table: the
+    /// (p1, p2) slices of C{A,B}, C{A}, C{B} side by side, each panel titled, with a legend.
     #[arg(long, value_name = "FILE")]
     png: Option<PathBuf>,
+    /// The same picture as SVG (text as text).
+    #[arg(long, value_name = "FILE")]
+    svg: Option<PathBuf>,
     /// The slice's horizontal and vertical axes [default: 0,1].
-    #[arg(long, value_name = "I,J", requires = "png")]
+    #[arg(long, value_name = "I,J")]
     axes: Option<String>,
     /// Where the other axes sit, e.g. `--at 2=1.57` [default: each axis's middle].
-    #[arg(long, value_name = "AXIS=VALUE", requires = "png")]
+    #[arg(long, value_name = "AXIS=VALUE")]
     at: Vec<String>,
     /// The level drawn [default: 0; for a tracking-error-bound table its `value_at_origin`,
     /// the set a tracker started at the planner stays in].
-    #[arg(long, requires = "png", allow_negative_numbers = true)]
+    #[arg(long, allow_negative_numbers = true)]
     level: Option<f64>,
 }
 
@@ -83,22 +87,6 @@ struct CaptureMode {
     band: [f64; 2],
 }
 
-/// Axis names of a capture-set table: the state, then the inputs in flight.
-const CAPTURE_AXES: [&str; 12] = [
-    "p1",
-    "v1",
-    "p2",
-    "v2",
-    "in_flight_1",
-    "in_flight_2",
-    "in_flight_3",
-    "in_flight_4",
-    "in_flight_5",
-    "in_flight_6",
-    "in_flight_7",
-    "in_flight_8",
-];
-
 #[derive(Serialize)]
 struct Version {
     major: u16,
@@ -107,7 +95,8 @@ struct Version {
 
 #[derive(Serialize)]
 struct AxisReport {
-    name: Option<&'static str>,
+    name: String,
+    unit: String,
     lo: f64,
     hi: f64,
     n: u64,
@@ -183,9 +172,19 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         eprintln!("error: {}: {e}", report.path);
         return Ok(Outcome::BadInput);
     }
-    if let Some(png) = &args.png
-        && let Ok(c) = reachtab_runtime::capture::CaptureTable::from_table(&table)
-    {
+    let out = crate::picture::Outputs::new(args.png.as_deref(), args.svg.as_deref());
+    if out.is_empty() {
+        anyhow::ensure!(
+            args.axes.is_none() && args.at.is_empty() && args.level.is_none(),
+            "--axes, --at and --level shape a picture: give --png FILE or --svg FILE as well"
+        );
+        return Ok(Outcome::Success);
+    }
+    let name = report.metadata.as_ref().map_or_else(
+        || args.table.file_stem().map_or("table".into(), |s| s.to_string_lossy().into_owned()),
+        |m| m.spec_name.clone(),
+    );
+    if let Ok(c) = reachtab_runtime::capture::CaptureTable::from_table(&table) {
         // Capture sets: the (p1, p2) slices of C{A,B}, C{A}, C{B} at the speeds of `--at 1=V1
         // --at 3=V2` (default: the table's slice_v1, slice_v2) and inputs in flight `--at 4=U`
         // ... (default 0).
@@ -210,20 +209,20 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             p.u_low,
             p.u_high
         );
-        crate::simulate::intersection::draw_slices(m, c.timing(), speeds, &flight, None, png)?;
-        eprintln!("drew {} (C{{A,B}}, C{{A}}, C{{B}} at v1 = {}, v2 = {} mm/s)", png.display(), speeds[0], speeds[1]);
+        anyhow::ensure!(args.level.is_none(), "--level: a capture-set picture draws sets, not a level");
+        crate::simulate::intersection::draw_slices(&name, m, c.timing(), speeds, &flight, None, &out)?;
+        eprintln!("drew {} (C{{A,B}}, C{{A}}, C{{B}} at v1 = {}, v2 = {} mm/s)", out.describe(), speeds[0], speeds[1]);
         return Ok(Outcome::Success);
     }
-    if let Some(png) = &args.png {
-        let slice = crate::picture::Slice::parse(args.axes.as_deref(), &args.at, table.axes().len())?;
-        let level = args.level.unwrap_or_else(|| match table.kind() {
-            reachtab_runtime::TableKind::TrackingErrorBound => table.scalar("value_at_origin").unwrap_or(0.0),
-            _ => 0.0,
-        });
-        anyhow::ensure!(level.is_finite(), "--level must be finite");
-        crate::picture::render(&table, &slice, level as f32, png)?;
-        eprintln!("drew {}", png.display());
-    }
+    let slice = crate::picture::Slice::parse(args.axes.as_deref(), &args.at, table.axes().len())?;
+    let level = args.level.unwrap_or_else(|| match table.kind() {
+        reachtab_runtime::TableKind::TrackingErrorBound => table.scalar("value_at_origin").unwrap_or(0.0),
+        _ => 0.0,
+    });
+    anyhow::ensure!(level.is_finite(), "--level must be finite");
+    let fig = crate::picture::value::ValueSlice::new(&table, &name, &slice, level as f32)?;
+    crate::picture::save(&fig, &out)?;
+    eprintln!("drew {}", out.describe());
     Ok(Outcome::Success)
 }
 
@@ -236,16 +235,14 @@ fn print_out(s: &str) -> std::io::Result<()> {
 fn report(table: &Table<'_>, path: String) -> Report {
     let model_id = ModelId::from_u32(table.model_id());
     let capture = reachtab_runtime::capture::CaptureTable::from_table(table).ok();
-    let names = match capture {
-        Some(_) => Some(&CAPTURE_AXES[..]),
-        None => model_id.map(|m| m.state_names()),
-    };
+    let labels = crate::labels::axis_labels(table);
     let axes = table
         .axes()
         .iter()
-        .enumerate()
-        .map(|(i, a)| AxisReport {
-            name: names.and_then(|n| n.get(i).copied()),
+        .zip(labels)
+        .map(|(a, l)| AxisReport {
+            name: l.name,
+            unit: l.unit,
             lo: a.lo,
             hi: a.hi,
             n: a.n,
@@ -436,8 +433,8 @@ fn text(r: &Report) -> String {
         let close = if a.periodic { ")" } else { "]" };
         let _ = writeln!(
             s,
-            "  {i} {:<14} [{}, {}{close}  {} nodes  spacing {}{}",
-            a.name.unwrap_or("-"),
+            "  {i} {:<20} [{}, {}{close}  {} nodes  spacing {}{}",
+            if a.unit.is_empty() { a.name.clone() } else { format!("{} [{}]", a.name, a.unit) },
             num(a.lo),
             num(a.hi),
             a.n,

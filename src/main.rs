@@ -4,6 +4,7 @@
 //! 2 bad input or I/O. A closed stdout (`| head`) is not an error.
 
 mod inspect;
+mod labels;
 mod picture;
 mod query;
 mod simulate;

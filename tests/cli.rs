@@ -434,47 +434,98 @@ fn a_solve_short_of_its_convergence_tolerance_exits_1_with_its_table() {
     assert!(v["scalars"]["steps"].as_f64().unwrap() > 0.0);
 }
 
-#[test]
-fn inspect_draws_a_slice_with_the_zero_level() {
-    let dir = Dir::new("png");
-    let table = solved(&dir);
-    let png_path = dir.path("slice.png");
-    let o = run(&["inspect", table.to_str().unwrap(), "--png", png_path.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png_path).unwrap()));
+/// Decodes a PNG: (width, height, RGB bytes).
+fn decode_png(path: &Path) -> (u32, u32, Vec<u8>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     let info = reader.next_frame(&mut buf).unwrap();
-    // Domain 4 x 2: a 640 x 320 picture.
-    assert_eq!((info.width, info.height), (640, 320));
-    let px = |x: u32, y: u32| {
-        let i = ((y * info.width + x) * 3) as usize;
-        (buf[i], buf[i + 1], buf[i + 2])
-    };
-    // The centre (0, 0) is inside the target box: blue. A corner is outside: red.
-    let (r, _, b) = px(320, 160);
-    assert!(b > r, "centre should be blue, got {:?}", px(320, 160));
-    let (r, _, b) = px(5, 5);
-    assert!(r > b, "corner should be red, got {:?}", px(5, 5));
-    // The zero level is drawn: the box edge x = 0.5 sits at column 320 + 0.5 * 160 = 400.
-    let black: Vec<u32> = (380..420).filter(|&x| px(x, 160) == (0, 0, 0)).collect();
-    assert!(black.iter().any(|&x| (398..=402).contains(&x)), "zero level near column 400: {black:?}");
-    // `--level` moves the drawn set: far above every value the corner is inside (blue), far
-    // below the centre is outside (red).
-    for (level, x, y, blue) in [("100", 5, 5, true), ("-100", 320, 160, false)] {
-        let o = run(&["inspect", table.to_str().unwrap(), "--png", png_path.to_str().unwrap(), "--level", level]);
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+/// The text of every `<text>` element of an SVG, trimmed.
+fn svg_texts(path: &Path) -> Vec<String> {
+    let svg = std::fs::read_to_string(path).unwrap();
+    assert!(svg.starts_with("<svg") || svg.starts_with("<?xml"), "not an SVG: {}", &svg[..svg.len().min(80)]);
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim().to_string()))
+        .collect()
+}
+
+#[test]
+fn inspect_draws_a_slice_with_axes_units_title_colour_bar_and_level() {
+    let dir = Dir::new("png");
+    let table = solved(&dir);
+    let (png_path, svg_path) = (dir.path("slice.png"), dir.path("slice.svg"));
+    let draw = |extra: &[&str]| {
+        let args = [&["inspect", table.to_str().unwrap(), "--png", png_path.to_str().unwrap()][..], extra].concat();
+        let o = run(&[&args[..], &["--svg", svg_path.to_str().unwrap()]].concat());
         assert!(o.status.success(), "{}", stderr(&o));
-        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png_path).unwrap()));
-        let mut reader = decoder.read_info().unwrap();
-        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-        let info = reader.next_frame(&mut buf).unwrap();
-        let i = ((y * info.width + x) * 3) as usize;
-        assert_eq!(buf[i + 2] > buf[i], blue, "level {level}: pixel ({x}, {y}) = {:?}", &buf[i..i + 3]);
+    };
+    draw(&[]);
+    let (w, h, rgb) = decode_png(&png_path);
+    assert_eq!((w, h, rgb.len()), (900, 680, 900 * 680 * 3));
+    // Colour counts: strong blue (V well below the level) and strong red (well above).
+    let count = |rgb: &[u8]| {
+        let px = || rgb.chunks_exact(3);
+        (
+            px().filter(|p| p[2] as i32 > p[0] as i32 + 80).count(),
+            px().filter(|p| p[0] as i32 > p[2] as i32 + 80).count(),
+        )
+    };
+    let (blue, red) = count(&rgb);
+    assert!(blue > 1000 && red > 1000, "both sides of the level drawn: {blue} blue, {red} red");
+    let texts = svg_texts(&svg_path);
+    let has = |want: &str| texts.iter().any(|t| t.contains(want));
+    for want in ["di_box: value function", "position [m]", "velocity [m/s]", "value V", "V = 0 (the level)", "level 0"]
+    {
+        assert!(has(want), "{want:?} in {texts:?}");
     }
-    // Bad slice options are clear errors.
+    // Tick numbers on both axes (the grid is [-2, 2] x [-1, 1]).
+    for tick in ["-2", "-1", "0", "1", "2"] {
+        assert!(texts.iter().any(|t| t == tick), "tick {tick} in {texts:?}");
+    }
+    // The contour is vector lines in black, and the value map one embedded image.
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    assert!(svg.matches("stroke=\"#000000\"").count() > 20, "contour segments");
+    assert_eq!(svg.matches("<image").count(), 1);
+    // `--level` moves the drawn set: far above every value all of it is below (no red); far
+    // below, none of it is (no blue).
+    for (level, want_blue) in [("100", true), ("-100", false)] {
+        draw(&["--level", level]);
+        let (blue, red) = count(&decode_png(&png_path).2);
+        assert_eq!((blue > 0, red > 0), (want_blue, !want_blue), "level {level}: {blue} blue, {red} red");
+        assert!(svg_texts(&svg_path).iter().any(|t| t.contains(&format!("level {level}"))));
+    }
+    // Bad slice options are clear errors, and shaping options need a picture.
     let o = run(&["inspect", table.to_str().unwrap(), "--png", png_path.to_str().unwrap(), "--axes", "0,0"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("two different axis indices"), "{}", stderr(&o));
+    let o = run(&["inspect", table.to_str().unwrap(), "--level", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--png FILE or --svg FILE"), "{}", stderr(&o));
+}
+
+#[test]
+fn an_air3d_slice_names_its_fixed_heading_in_the_title() {
+    let dir = Dir::new("svg-air3d");
+    let spec = dir.path("a.toml");
+    std::fs::write(&spec, air3d_spec([31, 25, 24], 0.3, "")).unwrap();
+    let table = dir.path("air3d.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", table.to_str().unwrap(), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let svg = dir.path("s.svg");
+    let o = run(&["inspect", table.to_str().unwrap(), "--svg", svg.to_str().unwrap(), "--at", "2=3.14"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let texts = svg_texts(&svg);
+    let has = |want: &str| texts.iter().any(|t| t.contains(want));
+    for want in ["air3d: value function", "heading_rel = 3.14", "x_rel [m]", "y_rel [m]", "value V"] {
+        assert!(has(want), "{want:?} in {texts:?}");
+    }
+    assert!(texts.iter().filter(|t| t.parse::<f64>().is_ok()).count() >= 10, "tick numbers: {texts:?}");
 }
 
 #[test]
@@ -622,6 +673,15 @@ fn simulate_fastrack_plans_around_inflated_obstacles_without_collisions() {
     let dim = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
     assert_eq!(&bytes[12..16], b"IHDR");
     assert!(dim(16) >= 200 && dim(20) >= 100, "{} x {}", dim(16), dim(20));
+    // The bound table's slice: its kind and level in the title and legend.
+    let svg = dir.path("bound.svg");
+    let o = run(&["inspect", table.to_str().unwrap(), "--svg", svg.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let texts = svg_texts(&svg);
+    let level = v["level"].as_f64().unwrap();
+    for want in ["track: tracking-error bound, slice", "[m]", "value V", "(the level)"] {
+        assert!(texts.iter().any(|t| t.contains(want)), "{want:?} in {texts:?} (level {level})");
+    }
     // The random disturbance and planner: the same worlds, no collision, within the level.
     let o = run(&[&args[..], &["--adversary", "random", "--format", "json"]].concat());
     assert!(o.status.success(), "{}", stderr(&o));
@@ -730,11 +790,44 @@ fn intersection_specs_solve_inspect_query_and_simulate() {
     assert_eq!(j["sets"], "swept");
     assert!(j["overrides"].as_u64().unwrap() > 0, "{j}");
     assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    let trial_svg = dir.path("ix.svg");
+    let o = run(&["simulate", "intersection", "--table", ts, "--trials", "20", "--svg", trial_svg.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let texts = svg_texts(&trial_svg);
+    for want in ["capture sets and one trial", "p1 [mm]", "trial, nominal input", "trial, override", "start"] {
+        assert!(texts.iter().any(|t| t.contains(want)), "{want:?} in {texts:?}");
+    }
     // inspect draws the three slices (speeds and inputs in flight from --at).
-    let slices = dir.path("slices.png");
-    let o = run(&["inspect", ts, "--png", slices.to_str().unwrap(), "--at", "1=800", "--at", "4=-400"]);
+    let (slices, slices_svg) = (dir.path("slices.png"), dir.path("slices.svg"));
+    let o = run(&[
+        "inspect",
+        ts,
+        "--png",
+        slices.to_str().unwrap(),
+        "--svg",
+        slices_svg.to_str().unwrap(),
+        "--at",
+        "1=800",
+        "--at",
+        "4=-400",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(&std::fs::read(&slices).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    let texts = svg_texts(&slices_svg);
+    for want in [
+        "capture sets, swept timing",
+        "v1 = 800 mm/s",
+        "in flight -400",
+        "C{A,B}: mode not yet known",
+        "C{A}: driver accelerating",
+        "C{B}: driver braking",
+        "p1 [mm]",
+        "p2 [mm]",
+        "capture set",
+        "bad set (both in the area)",
+    ] {
+        assert!(texts.iter().any(|t| t.contains(want)), "{want:?} in {texts:?}");
+    }
     let o = run(&["inspect", ts, "--png", slices.to_str().unwrap(), "--at", "1=2000"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     // The paper's rule with 1-step prediction under the same delay collides: exit 1.

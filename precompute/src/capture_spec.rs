@@ -253,7 +253,12 @@ pub fn table_builder(p: &CaptureProblem, s: &CaptureSolution) -> Result<TableBui
             s.violations
         )],
     };
+    // The state, then the inputs in flight.
+    let flight: Vec<String> = (1..=t.delay()).map(|i| format!("in_flight_{i}")).collect();
+    let mut labels = vec![("p1", "mm"), ("v1", "mm/s"), ("p2", "mm"), ("v2", "mm/s")];
+    labels.extend(flight.iter().map(|n| (n.as_str(), "mm/s²")));
     TableBuilder::new(TableKind::CaptureSet, &axes)
+        .axis_labels(&labels)
         .model(0, &t.to_params())
         .scalar("area_ab", s.areas[0])
         .scalar("area_a", s.areas[1])

@@ -62,6 +62,9 @@ pub struct Problem {
     pub spec_path: Option<PathBuf>,
     /// The state grid.
     pub grid: Grid,
+    /// Each axis's name and unit for the table (the model's, or the spec's `grid.names` and
+    /// `grid.units`; empty strings where neither gives one).
+    pub axis_labels: Vec<(String, String)>,
     /// The dynamics, if any.
     pub model: Option<ModelSpec>,
     /// Role of the control.
@@ -146,6 +149,7 @@ impl Problem {
             tracking = None;
         }
         let obstacle = file.obstacle.as_ref().map(|o| shape(cx, o, "obstacle", grid.ndim())).transpose()?;
+        let axis_labels = axis_labels(cx, file, model.as_ref().map(|m| m.id), grid.ndim())?;
         settings.validate().map_err(|e| settings_error(cx, &e))?;
         needs_of(cx, &settings, model.is_some(), obstacle.is_some())?;
         let name = match &file.name {
@@ -158,6 +162,7 @@ impl Problem {
             spec_text: text.to_string(),
             spec_path: path.map(Path::to_path_buf),
             grid,
+            axis_labels,
             model,
             control_role,
             disturbance_role,
@@ -197,6 +202,43 @@ impl Problem {
     pub fn initial_value(&self) -> Vec<f32> {
         self.job().initial_value()
     }
+}
+
+/// The axes' names and units: the spec's where given, else the model's state names and units.
+fn axis_labels(
+    cx: &Ctx<'_>,
+    f: &SpecFile,
+    model: Option<ModelId>,
+    ndim: usize,
+) -> Result<Vec<(String, String)>, SpecError> {
+    let g = f.grid.as_ref();
+    let mut labels: Vec<(String, String)> = (0..ndim)
+        .map(|i| {
+            let of = |list: Option<&'static [&'static str]>| list.and_then(|l| l.get(i)).map_or("", |s| s).to_string();
+            (of(model.map(ModelId::state_names)), of(model.map(ModelId::state_units)))
+        })
+        .collect();
+    for (key, given, unit) in
+        [("names", g.and_then(|g| g.names.as_ref()), false), ("units", g.and_then(|g| g.units.as_ref()), true)]
+    {
+        let Some(given) = given else { continue };
+        if given.len() != ndim {
+            return Err(cx.err(format!("grid.{key}"), format!("{} entries for {ndim} axes", given.len())));
+        }
+        for (i, text) in given.iter().enumerate() {
+            let slot = &mut labels[i];
+            if unit { slot.1.clone_from(text) } else { slot.0.clone_from(text) }
+        }
+    }
+    for (i, (name, unit)) in labels.iter().enumerate() {
+        if reachtab_tables::AxisLabel::new(name, "").is_none() {
+            return Err(cx.err(format!("grid.names[{i}]"), "at most 24 bytes, no control characters"));
+        }
+        if reachtab_tables::AxisLabel::new("", unit).is_none() {
+            return Err(cx.err(format!("grid.units[{i}]"), "at most 24 bytes, no control characters"));
+        }
+    }
+    Ok(labels)
 }
 
 fn grid(cx: &Ctx<'_>, f: &SpecFile) -> Result<Grid, SpecError> {

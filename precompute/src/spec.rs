@@ -249,6 +249,10 @@ pub struct GridSpec {
     pub n: Vec<u64>,
     /// Which axes wrap around; default none.
     pub periodic: Option<Vec<bool>>,
+    /// Axis names for the table's labels (default: the model's state names).
+    pub names: Option<Vec<String>>,
+    /// Axis units for the table's labels (default: the model's state units).
+    pub units: Option<Vec<String>>,
 }
 
 /// `[game]`.

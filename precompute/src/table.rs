@@ -151,7 +151,9 @@ pub fn table_builder(problem: &Problem, solution: &Solution) -> Result<TableBuil
         None => None,
     };
     let kind = if bound.is_some() { TableKind::TrackingErrorBound } else { TableKind::ValueFunction };
+    let labels: Vec<(&str, &str)> = problem.axis_labels.iter().map(|(n, u)| (n.as_str(), u.as_str())).collect();
     let mut b = TableBuilder::new(kind, problem.grid.axes())
+        .axis_labels(&labels)
         .roles(problem.control_role, problem.disturbance_role)
         .scalar("horizon", problem.settings.horizon)
         .scalar("time_reached", solution.state.tau)

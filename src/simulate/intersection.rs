@@ -1,7 +1,7 @@
 //! `reachtab simulate intersection`: the closed-loop study of Verma & Del Vecchio's
 //! intersection (Table I of the paper), with collisions counted in continuous time.
 
-use crate::picture::Canvas;
+use crate::picture::Outputs;
 use crate::{Format, Outcome};
 use anyhow::Context;
 use reachtab_precompute::capture_spec::slice_area;
@@ -9,7 +9,7 @@ use reachtab_runtime::TableFile;
 use reachtab_runtime::capture::{CaptureTable, Estimate, Intersection, Rule, Timing};
 use reachtab_studies::intersection::{Driver, StudyConfig, Trace, run_study, trace_trial};
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -64,13 +64,14 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t)]
     format: Format,
-    /// Draw one trial over the (p1, p2) slices of C{A,B}, C{A} and C{B} (left to right) at the
-    /// speeds and inputs in flight of its first override (or its start): capture set light
-    /// red, bad set dark grey, the trajectory black (orange where overridden), its start a
-    /// ring, the sample where the estimate narrowed a blue dot, the first instant of overlap
-    /// a red dot.
+    /// Draw one trial over the (p1, p2) slices of C{A,B}, C{A} and C{B} (left to right, each
+    /// panel titled, a legend for every colour and marker) at the speeds and inputs in flight
+    /// of its first override (or its start).
     #[arg(long)]
     png: Option<PathBuf>,
+    /// The same picture as SVG.
+    #[arg(long)]
+    svg: Option<PathBuf>,
     /// Which trial to draw [default: the first with an override].
     #[arg(long)]
     png_trial: Option<usize>,
@@ -270,7 +271,8 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
             println!("  {wall:.2} s");
         }
     }
-    if let Some(png) = &a.png {
+    let out = Outputs::new(a.png.as_deref(), a.svg.as_deref());
+    if !out.is_empty() {
         let pick = match a.png_trial {
             Some(i) => i,
             None => (0..a.trials.min(200))
@@ -278,75 +280,30 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
                 .unwrap_or(0),
         };
         let t = trace_trial(&cfg, pick).map_err(anyhow::Error::msg)?;
-        draw(&model, timing, delay, &t, png)?;
-        eprintln!("drew trial {pick} ({} driver, true mode {}) to {}", driver.name(), t.mode.name(), png.display());
+        draw("simulate intersection", &model, timing, delay, &t, &out)?;
+        eprintln!("drew trial {pick} ({} driver, true mode {}) to {}", driver.name(), t.mode.name(), out.describe());
     }
     Ok(if r.collisions > 0 { Outcome::Shortfall } else { Outcome::Success })
 }
 
-fn draw(m: &Intersection, timing: Timing, delay: usize, t: &Trace, path: &Path) -> anyhow::Result<()> {
+fn draw(name: &str, m: &Intersection, timing: Timing, delay: usize, t: &Trace, out: &Outputs) -> anyhow::Result<()> {
     let at = t.overridden.iter().position(|&o| o).unwrap_or(0);
     let x_at = t.states.get(at).copied().unwrap_or([0.0, 500.0, 0.0, 500.0]);
     let flight: Vec<f64> = t.in_flight.get(at).map(|f| f[..delay].to_vec()).unwrap_or_default();
-    draw_slices(m, timing, [x_at[1], x_at[3]], &flight, Some(t), path)
+    draw_slices(name, m, timing, [x_at[1], x_at[3]], &flight, Some(t), out)
 }
 
 /// The `(p1, p2)` slices of C{A,B}, C{A} and C{B} (left to right) at `speeds` and `in_flight`
-/// over [-3, 1] m on each path, with a trial's trajectory when given (`inspect --png` draws
-/// them alone).
+/// over [-3, 1] m on each path, with a trial's trajectory when given (`inspect` draws them
+/// alone).
 pub fn draw_slices(
+    name: &str,
     m: &Intersection,
     timing: Timing,
     speeds: [f64; 2],
     flight: &[f64],
     trace: Option<&Trace>,
-    path: &Path,
+    out: &Outputs,
 ) -> anyhow::Result<()> {
-    let (lo, hi) = (-3000.0f64, 1000.0f64);
-    let span = hi - lo;
-    let gap = 100.0;
-    let scale = 0.1; // px per mm: 400 px per panel
-    let w = ((3.0 * span + 2.0 * gap) * scale).round() as usize;
-    let h = (span * scale).round() as usize;
-    let mut c = Canvas { w, h, rgb: vec![255; w * h * 3], lo: [lo, lo], scale };
-    let x_at = [0.0, speeds[0], 0.0, speeds[1]];
-    let cell = 1.0 / scale;
-    for (k, e) in Estimate::ALL.into_iter().enumerate() {
-        let dx = k as f64 * (span + gap);
-        let n = (span / cell) as usize;
-        for i in 0..n {
-            let p1 = lo + (i as f64 + 0.5) * cell;
-            for j in 0..n {
-                let p2 = lo + (j as f64 + 0.5) * cell;
-                if m.in_capture_after([p1, x_at[1], p2, x_at[3]], flight, e, timing) {
-                    c.rect(
-                        [p1 - 0.5 * cell + dx, p2 - 0.5 * cell],
-                        [p1 + 0.5 * cell + dx, p2 + 0.5 * cell],
-                        [244, 180, 170],
-                    );
-                }
-            }
-        }
-        c.rect([m.bad()[0][0] + dx, m.bad()[1][0]], [m.bad()[0][1] + dx, m.bad()[1][1]], [90, 90, 90]);
-        // Axes through the area's start on each path.
-        c.line([lo + dx, 0.0], [hi + dx, 0.0], 1.0, [200, 200, 200]);
-        c.line([dx, lo], [dx, hi], 1.0, [200, 200, 200]);
-        let Some(t) = trace else { continue };
-        for (s, pair) in t.states.windows(2).enumerate() {
-            let col = if t.overridden.get(s).copied().unwrap_or(false) { [230, 120, 0] } else { [0, 0, 0] };
-            c.line([pair[0][0] + dx, pair[0][2]], [pair[1][0] + dx, pair[1][2]], 2.0, col);
-        }
-        if let Some(first) = t.states.first() {
-            c.ring([first[0] + dx, first[2]], 6.0, [0, 0, 0]);
-        }
-        if let Some(s) = t.estimates.iter().position(|&e| e != Estimate::AB) {
-            let (x, y) = c.px([t.states[s][0] + dx, t.states[s][2]]);
-            c.dot(x, y, 5.0, [33, 102, 172]);
-        }
-        if let Some(q) = t.collision {
-            let (x, y) = c.px([q[0] + dx, q[1]]);
-            c.dot(x, y, 7.0, [215, 48, 39]);
-        }
-    }
-    c.save(path)
+    crate::picture::save(&crate::picture::capture::CaptureSlices::new(name, m, timing, speeds, flight, trace), out)
 }

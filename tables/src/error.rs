@@ -157,6 +157,12 @@ pub enum FormatError {
         /// Scalar index.
         index: usize,
     },
+    /// An axis label's name or unit is not UTF-8 text without control characters, NUL padded
+    /// (format 1.1), or a label is given for an axis the table does not have.
+    AxisLabelText {
+        /// Axis index.
+        axis: usize,
+    },
     /// More sections than [`MAX_SECTIONS`](crate::MAX_SECTIONS).
     TooManySections {
         /// Sections declared.
@@ -315,6 +321,7 @@ impl fmt::Display for FormatError {
                 write!(f, "{nscalars} scalars exceeds the maximum of {}", crate::MAX_SCALARS)
             }
             ScalarName { index } => write!(f, "scalar {index}: invalid name"),
+            AxisLabelText { axis } => write!(f, "axis {axis}: invalid label (UTF-8 name and unit, NUL padded)"),
             DuplicateScalar { index } => write!(f, "scalar {index}: name used twice"),
             ScalarNonFinite { index } => {
                 write!(f, "scalar {index}: value is not finite, or beyond f32's range (|v| <= 3.4e38)")

@@ -7,8 +7,9 @@ pub const MAGIC: [u8; 8] = [0x89, b'R', b'T', b'A', b'B', b'\r', b'\n', 0x1a];
 /// Major version written and the newest one read. A reader refuses any other major version.
 pub const VERSION_MAJOR: u16 = 1;
 /// Minor version written. Newer minors only add meaning to bytes that are reserved (zero)
-/// here, so a 1.0 reader accepts a 1.n file and ignores what it does not know.
-pub const VERSION_MINOR: u16 = 0;
+/// here, so a 1.0 reader accepts a 1.n file and ignores what it does not know. 1.1 gives the
+/// axes names and units.
+pub const VERSION_MINOR: u16 = 1;
 
 /// Length of the fixed header in bytes; the first section starts right after it.
 pub const HEADER_LEN: usize = 4096;
@@ -31,6 +32,8 @@ pub const MAX_PARAMS: usize = 32;
 pub const MAX_SCALARS: usize = 32;
 /// Bytes of a scalar's name, NUL padded.
 pub const SCALAR_NAME_LEN: usize = 24;
+/// Bytes of an axis label's name, and of its unit: UTF-8, NUL padded (format 1.1).
+pub const AXIS_LABEL_LEN: usize = 24;
 /// Most nodes along one axis. Keeps every node index exact in `f32` arithmetic.
 pub const MAX_AXIS_NODES: u64 = 1 << 24;
 /// Largest file the reader accepts (1 TiB): a declared length beyond it is refused before any
@@ -69,7 +72,12 @@ pub(crate) const SCALAR_RECORD_LEN: usize = SCALAR_NAME_LEN + 8;
 // shape [u64; MAX_RANK].
 pub(crate) const OFF_SECTIONS: usize = OFF_SCALARS + MAX_SCALARS * SCALAR_RECORD_LEN;
 pub(crate) const SECTION_RECORD_LEN: usize = 32 + 8 * MAX_RANK;
-pub(crate) const HEADER_USED: usize = OFF_SECTIONS + MAX_SECTIONS * SECTION_RECORD_LEN;
+// Axis labels (1.1): name [u8; 24], unit [u8; 24], UTF-8, NUL padded.
+pub(crate) const OFF_LABELS: usize = OFF_SECTIONS + MAX_SECTIONS * SECTION_RECORD_LEN;
+pub(crate) const LABEL_RECORD_LEN: usize = 2 * AXIS_LABEL_LEN;
+pub(crate) const HEADER_USED: usize = OFF_LABELS + MAX_DIMS * LABEL_RECORD_LEN;
+/// The first minor version with axis labels.
+pub(crate) const LABELS_MINOR: u16 = 1;
 
 const _: () = assert!(HEADER_USED <= HEADER_LEN);
 const _: () = assert!(HEADER_LEN.is_multiple_of(SECTION_ALIGN));

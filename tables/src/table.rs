@@ -226,6 +226,77 @@ impl Scalar {
     }
 }
 
+/// An axis's name and unit (format 1.1), e.g. `x_rel` and `m`; both empty when the table
+/// gives none (a 1.0 file, or a writer that did not name the axis).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AxisLabel {
+    name: [u8; AXIS_LABEL_LEN],
+    name_len: u8,
+    unit: [u8; AXIS_LABEL_LEN],
+    unit_len: u8,
+}
+
+impl AxisLabel {
+    /// No name, no unit.
+    pub const EMPTY: AxisLabel =
+        AxisLabel { name: [0; AXIS_LABEL_LEN], name_len: 0, unit: [0; AXIS_LABEL_LEN], unit_len: 0 };
+
+    /// Packs a name and a unit; `None` unless each is UTF-8 of at most [`AXIS_LABEL_LEN`]
+    /// bytes with no control character and no NUL.
+    pub fn new(name: &str, unit: &str) -> Option<Self> {
+        let (name, name_len) = pack_label(name.as_bytes())?;
+        let (unit, unit_len) = pack_label(unit.as_bytes())?;
+        Some(AxisLabel { name, name_len, unit, unit_len })
+    }
+
+    /// The axis's name (empty: unnamed).
+    pub fn name(&self) -> &str {
+        // Validated as UTF-8 when read or built, so this cannot fail.
+        core::str::from_utf8(self.name.get(..usize::from(self.name_len)).unwrap_or(&[])).unwrap_or("")
+    }
+
+    /// The unit of its coordinate (empty: none given, or dimensionless).
+    pub fn unit(&self) -> &str {
+        core::str::from_utf8(self.unit.get(..usize::from(self.unit_len)).unwrap_or(&[])).unwrap_or("")
+    }
+
+    /// Whether neither a name nor a unit is given.
+    pub fn is_empty(&self) -> bool {
+        self.name_len == 0 && self.unit_len == 0
+    }
+
+    /// Reads a stored record (name bytes, unit bytes), refusing what [`AxisLabel::new`] would.
+    fn from_record(name: &[u8; AXIS_LABEL_LEN], unit: &[u8; AXIS_LABEL_LEN]) -> Option<Self> {
+        let (name, name_len) = unpack_label(name)?;
+        let (unit, unit_len) = unpack_label(unit)?;
+        Some(AxisLabel { name, name_len, unit, unit_len })
+    }
+
+    #[cfg(feature = "std")]
+    pub(crate) fn raw(&self) -> (&[u8; AXIS_LABEL_LEN], &[u8; AXIS_LABEL_LEN]) {
+        (&self.name, &self.unit)
+    }
+}
+
+fn valid_label(b: &[u8]) -> bool {
+    b.len() <= AXIS_LABEL_LEN && core::str::from_utf8(b).is_ok_and(|t| !t.chars().any(char::is_control))
+}
+
+fn pack_label(b: &[u8]) -> Option<([u8; AXIS_LABEL_LEN], u8)> {
+    if !valid_label(b) {
+        return None;
+    }
+    let mut packed = [0u8; AXIS_LABEL_LEN];
+    packed.get_mut(..b.len())?.copy_from_slice(b);
+    Some((packed, b.len() as u8))
+}
+
+fn unpack_label(raw: &[u8; AXIS_LABEL_LEN]) -> Option<([u8; AXIS_LABEL_LEN], u8)> {
+    let len = raw.iter().position(|&c| c == 0).unwrap_or(AXIS_LABEL_LEN);
+    let (text, pad) = raw.split_at(len);
+    (valid_label(text) && pad.iter().all(|&c| c == 0)).then_some((*raw, len as u8))
+}
+
 fn valid_scalar_name(b: &[u8]) -> bool {
     match b.split_first() {
         Some((first, rest)) => {
@@ -321,6 +392,7 @@ pub struct Header {
     disturbance_role: Role,
     ndims: u8,
     axes: [Axis; MAX_DIMS],
+    labels: [AxisLabel; MAX_DIMS],
     nparams: u8,
     params: [f64; MAX_PARAMS],
     nscalars: u8,
@@ -444,6 +516,11 @@ impl<'a> Table<'a> {
     /// Grid axes, outermost first (row-major storage: the last varies fastest).
     pub fn axes(&self) -> &[Axis] {
         self.header.axes.get(..usize::from(self.header.ndims)).unwrap_or(&[])
+    }
+    /// Each axis's name and unit, one per axis ([`AxisLabel::EMPTY`] where the table gives
+    /// none).
+    pub fn axis_labels(&self) -> &[AxisLabel] {
+        self.header.labels.get(..usize::from(self.header.ndims)).unwrap_or(&[])
     }
     /// Total grid nodes (validated not to overflow).
     pub fn nodes(&self) -> u64 {
@@ -639,6 +716,25 @@ impl Header {
         // Every grid-shaped section is indexed with usize, so the node count must fit one.
         usize::try_from(nodes).map_err(|_| ElementCountOverflow { section: None })?;
 
+        // Axis labels: bytes reserved (zero) before 1.1.
+        let mut labels = [AxisLabel::EMPTY; MAX_DIMS];
+        if version_minor < LABELS_MINOR {
+            b.zero(OFF_LABELS, HEADER_USED)?;
+        } else {
+            for (i, label) in labels.iter_mut().enumerate() {
+                let off = OFF_LABELS + i * LABEL_RECORD_LEN;
+                if i >= ndims {
+                    if strict {
+                        b.zero(off, off + LABEL_RECORD_LEN)?;
+                    }
+                    continue;
+                }
+                let name: [u8; AXIS_LABEL_LEN] = b.arr(off);
+                let unit: [u8; AXIS_LABEL_LEN] = b.arr(off + AXIS_LABEL_LEN);
+                *label = AxisLabel::from_record(&name, &unit).ok_or(AxisLabelText { axis: i })?;
+            }
+        }
+
         // Parameters.
         let nparams_raw = b.u32(OFF_NPARAMS);
         if nparams_raw as usize > MAX_PARAMS {
@@ -783,6 +879,7 @@ impl Header {
             disturbance_role,
             ndims: ndims as u8,
             axes,
+            labels,
             nparams: nparams as u8,
             params,
             nscalars: nscalars as u8,

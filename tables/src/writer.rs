@@ -5,7 +5,7 @@ use crate::aligned::AlignedBytes;
 use crate::error::FormatError;
 use crate::layout::*;
 use crate::metadata::{Metadata, MetadataError};
-use crate::table::{Axis, Scalar, Table, checksum};
+use crate::table::{Axis, AxisLabel, Scalar, Table, checksum};
 use std::fs::{self, File};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -20,6 +20,9 @@ pub enum WriteError {
     Invalid(FormatError),
     /// A scalar name is not `[a-z][a-z0-9_.]*` of at most 24 bytes.
     ScalarName(String),
+    /// An axis label (its index) is not UTF-8 of at most 24 bytes without control characters,
+    /// or there are more labels than axes.
+    AxisLabel(usize),
     /// The metadata could not be encoded.
     Metadata(MetadataError),
     /// Writing the file failed.
@@ -36,6 +39,10 @@ impl core::fmt::Display for WriteError {
         match self {
             Self::Invalid(_) => write!(f, "table would be invalid"),
             Self::ScalarName(n) => write!(f, "invalid scalar name {n:?}: use [a-z][a-z0-9_.]*, at most 24 bytes"),
+            Self::AxisLabel(i) => write!(
+                f,
+                "axis {i}: label needs at most 24 bytes of UTF-8 each for name and unit, no control characters, and an axis to name"
+            ),
             Self::Metadata(_) => write!(f, "cannot encode the metadata section"),
             Self::Io { path, .. } => write!(f, "cannot write {}", path.display()),
         }
@@ -48,7 +55,7 @@ impl std::error::Error for WriteError {
             Self::Invalid(e) => Some(e),
             Self::Metadata(e) => Some(e),
             Self::Io { source, .. } => Some(source),
-            Self::ScalarName(_) => None,
+            Self::ScalarName(_) | Self::AxisLabel(_) => None,
         }
     }
 }
@@ -76,6 +83,7 @@ pub struct TableBuilder {
     control_role: Role,
     disturbance_role: Role,
     scalars: Vec<(String, f64)>,
+    labels: Vec<(String, String)>,
     sections: Vec<PendingSection>,
 }
 
@@ -90,6 +98,7 @@ impl TableBuilder {
             control_role: Role::Absent,
             disturbance_role: Role::Absent,
             scalars: Vec::new(),
+            labels: Vec::new(),
             sections: Vec::new(),
         }
     }
@@ -105,6 +114,13 @@ impl TableBuilder {
     pub fn roles(mut self, control: Role, disturbance: Role) -> Self {
         self.control_role = control;
         self.disturbance_role = disturbance;
+        self
+    }
+
+    /// Names the axes and their units, `(name, unit)` one per axis from the first (fewer than
+    /// the axes leave the rest unnamed); each at most 24 bytes of UTF-8.
+    pub fn axis_labels(mut self, labels: &[(&str, &str)]) -> Self {
+        self.labels = labels.iter().map(|(n, u)| (String::from(*n), String::from(*u))).collect();
         self
     }
 
@@ -156,6 +172,13 @@ impl TableBuilder {
             count(self.scalars.len(), MAX_SCALARS).ok_or(TooManyScalars { nscalars: self.scalars.len() as u32 })?;
         let nsections = count(self.sections.len(), MAX_SECTIONS)
             .ok_or(TooManySections { nsections: self.sections.len() as u32 })?;
+        if self.labels.len() > self.axes.len() {
+            return Err(WriteError::AxisLabel(self.axes.len()));
+        }
+        let mut labels = Vec::with_capacity(self.labels.len());
+        for (i, (name, unit)) in self.labels.iter().enumerate() {
+            labels.push(AxisLabel::new(name, unit).ok_or(WriteError::AxisLabel(i))?);
+        }
         let mut scalars = Vec::with_capacity(self.scalars.len());
         for (name, value) in &self.scalars {
             scalars.push(Scalar::new(name, *value).ok_or_else(|| WriteError::ScalarName(name.clone()))?);
@@ -200,6 +223,11 @@ impl TableBuilder {
         }
         for (i, p) in self.params.iter().enumerate() {
             put(OFF_PARAMS + 8 * i, &p.to_le_bytes());
+        }
+        for (i, l) in labels.iter().enumerate() {
+            let (name, unit) = l.raw();
+            put(OFF_LABELS + i * LABEL_RECORD_LEN, name);
+            put(OFF_LABELS + i * LABEL_RECORD_LEN + AXIS_LABEL_LEN, unit);
         }
         for (i, s) in scalars.iter().enumerate() {
             let off = OFF_SCALARS + i * SCALAR_RECORD_LEN;

@@ -20,6 +20,8 @@ const PARAMS: usize = 384;
 const SCALARS: usize = 640;
 const SECTIONS: usize = 1664;
 const SECTION_RECORD: usize = 104;
+const LABELS: usize = 3328;
+const LABEL_RECORD: usize = 48;
 
 /// A 3 x 5 grid (the 60-byte value section leaves 4 bytes of padding before the next
 /// section), two params, two scalars, value section first, metadata last.
@@ -34,6 +36,7 @@ fn builder() -> TableBuilder {
         .roles(Role::Maximize, Role::Minimize)
         .scalar("horizon", 2.0)
         .scalar("level", 0.25)
+        .axis_labels(&[("x_rel", "m"), ("heading", "rad")])
         .section_f32(SectionKind::Value, &[3, 5], &values)
         .metadata(&meta())
         .expect("metadata encodes")
@@ -108,7 +111,7 @@ fn too_short() {
 
 #[test]
 fn unsupported_version() {
-    let e = verdict(|b| b[MAJOR..MAJOR + 2].copy_from_slice(&2u16.to_le_bytes()));
+    let e = verdict(|b| b[MAJOR..MAJOR + 4].copy_from_slice(&[2, 0, 0, 0]));
     assert_eq!(e, FormatError::UnsupportedVersion { major: 2, minor: 0, supported: 1 });
     assert!(e.to_string().contains("unsupported format version 2.0"));
 }
@@ -186,6 +189,7 @@ fn decoded(t: &Table) -> String {
             t.kind(),
             t.version(),
             t.axes(),
+            t.axis_labels(),
             t.model_id(),
             t.params(),
             (t.control_role(), t.disturbance_role()),
@@ -237,6 +241,42 @@ fn newer_minor_version_may_use_reserved_bytes() {
     reseal(&mut b);
     let t = Table::from_bytes(&b).expect("1.7 file readable by a 1.0 reader");
     assert_eq!(t.version(), (1, 7));
+}
+
+#[test]
+fn axis_labels_read_back_and_bad_text_is_refused() {
+    let t = Table::from_bytes(&valid()).unwrap().axis_labels().to_vec();
+    assert_eq!([(t[0].name(), t[0].unit()), (t[1].name(), t[1].unit())], [("x_rel", "m"), ("heading", "rad")]);
+    let name = |axis: usize| LABELS + axis * LABEL_RECORD;
+    let unit = |axis: usize| LABELS + axis * LABEL_RECORD + 24;
+    // Not UTF-8, a control character, a byte after the padding, a label past the last axis.
+    assert_eq!(verdict(|b| b[name(0)] = 0xff), FormatError::AxisLabelText { axis: 0 });
+    assert_eq!(verdict(|b| b[unit(1)] = b'\n'), FormatError::AxisLabelText { axis: 1 });
+    assert_eq!(verdict(|b| b[name(1) + 20] = b'x'), FormatError::AxisLabelText { axis: 1 });
+    assert_eq!(verdict(|b| b[name(2)] = b'x'), FormatError::NonZeroReserved { offset: name(2) });
+    // Full 24 bytes with no NUL, and multi-byte UTF-8, are names.
+    let full = "abcdefghijklmnopqrstuvwx";
+    let b = builder().axis_labels(&[(full, "m/s²")]).build().unwrap();
+    let l = Table::from_bytes(&b).unwrap().axis_labels()[0];
+    assert_eq!((l.name(), l.unit()), (full, "m/s²"));
+    assert!(Table::from_bytes(&b).unwrap().axis_labels()[1].is_empty());
+    // The writer refuses what the reader would.
+    for labels in [&[("abcdefghijklmnopqrstuvwxy", "")][..], &[("a\tb", "")], &[("a", ""), ("b", ""), ("c", "")]] {
+        assert!(matches!(builder().axis_labels(labels).build(), Err(WriteError::AxisLabel(_))), "{labels:?}");
+    }
+}
+
+#[test]
+fn a_1_0_file_has_no_labels_and_its_label_bytes_must_be_zero() {
+    let mut b = valid();
+    b[10..12].copy_from_slice(&0u16.to_le_bytes());
+    b[LABELS..LABELS + 2 * LABEL_RECORD].fill(0);
+    reseal(&mut b);
+    let t = Table::from_bytes(&b).expect("a 1.0 file");
+    assert!(t.axis_labels().iter().all(|l| l.is_empty()));
+    b[LABELS] = b'x';
+    reseal(&mut b);
+    assert_eq!(Table::from_bytes(&b).unwrap_err(), FormatError::NonZeroReserved { offset: LABELS });
 }
 
 #[test]
@@ -500,6 +540,7 @@ fn every_variant_has_its_own_message_with_its_numbers() {
         MissingSection { kind: "value" },
         SectionShape { section: 154 },
         NonFiniteValue { section: 155, kind: "value", index: 156 },
+        AxisLabelText { axis: 157 },
     ];
     // An exhaustive match without a wildcard: a new variant does not compile until it has an
     // index here, and the count below then fails until it is in the list.
@@ -548,8 +589,9 @@ fn every_variant_has_its_own_message_with_its_numbers() {
         MissingSection { .. } => 41,
         SectionShape { .. } => 42,
         NonFiniteValue { .. } => 43,
+        AxisLabelText { .. } => 44,
     };
-    let mut seen = [false; 44];
+    let mut seen = [false; 45];
     for e in &all {
         seen[index(e)] = true;
     }

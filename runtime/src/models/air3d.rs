@@ -34,6 +34,8 @@ impl<T: Float> Air3d<T> {
     pub const PARAMS: [&'static str; 4] = ["evader_speed", "pursuer_speed", "evader_turn_rate", "pursuer_turn_rate"];
     /// Names of the state coordinates.
     pub const STATES: [&'static str; 3] = ["x_rel", "y_rel", "heading_rel"];
+    /// Units of the state coordinates (for labels; every computation is unit-free).
+    pub const UNITS: [&'static str; 3] = ["m", "m", "rad"];
 
     /// From the parameter vector; every entry must be finite and non-negative.
     pub fn from_params(p: &[f64]) -> Result<Self, ModelError> {

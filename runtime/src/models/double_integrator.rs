@@ -17,7 +17,7 @@ pub(super) fn chain_control<T: Float, const N: usize, const A: usize>() -> [[T; 
 }
 
 macro_rules! point_mass {
-    ($(#[$doc:meta])* $name:ident, axes = $a:literal, states = $n:literal, names = $states:expr) => {
+    ($(#[$doc:meta])* $name:ident, axes = $a:literal, states = $n:literal, names = $states:expr, units = $units:expr) => {
         $(#[$doc])*
         ///
         /// State: position and velocity of each axis in turn (`[x1, v1, x2, v2, ...]`); one
@@ -36,6 +36,8 @@ macro_rules! point_mass {
             pub const PARAMS: [&'static str; 2] = ["max_accel", "max_disturbance"];
             /// Names of the state coordinates.
             pub const STATES: [&'static str; $n] = $states;
+            /// Units of the state coordinates (for labels; every computation is unit-free).
+            pub const UNITS: [&'static str; $n] = $units;
 
             /// From the parameter vector: `max_accel > 0`, `max_disturbance >= 0`.
             pub fn from_params(p: &[f64]) -> Result<Self, ModelError> {
@@ -79,13 +81,14 @@ macro_rules! point_mass {
 
 point_mass!(
     /// One axis: `x' = v`, `v' = u + d`.
-    DoubleIntegrator, axes = 1, states = 2, names = ["position", "velocity"]
+    DoubleIntegrator, axes = 1, states = 2, names = ["position", "velocity"], units = ["m", "m/s"]
 );
 point_mass!(
     /// Two independent axes (a planar point mass).
-    PlanarPointMass, axes = 2, states = 4, names = ["x", "vx", "y", "vy"]
+    PlanarPointMass, axes = 2, states = 4, names = ["x", "vx", "y", "vy"], units = ["m", "m/s", "m", "m/s"]
 );
 point_mass!(
     /// Three independent axes (a spatial point mass).
-    SpatialPointMass, axes = 3, states = 6, names = ["x", "vx", "y", "vy", "z", "vz"]
+    SpatialPointMass, axes = 3, states = 6, names = ["x", "vx", "y", "vy", "z", "vz"],
+    units = ["m", "m/s", "m", "m/s", "m", "m/s"]
 );

@@ -24,6 +24,8 @@ impl<T: Float> DubinsCar<T> {
     pub const PARAMS: [&'static str; 3] = ["speed", "max_turn_rate", "max_disturbance"];
     /// Names of the state coordinates.
     pub const STATES: [&'static str; 3] = ["x", "y", "heading"];
+    /// Units of the state coordinates (for labels; every computation is unit-free).
+    pub const UNITS: [&'static str; 3] = ["m", "m", "rad"];
 
     /// From the parameter vector.
     pub fn from_params(p: &[f64]) -> Result<Self, ModelError> {

@@ -59,6 +59,8 @@ impl<T: Float> DynamicCarRelative<T> {
     ];
     /// Names of the state coordinates.
     pub const STATES: [&'static str; 5] = ["x", "y", "heading", "speed", "turn_rate"];
+    /// Units of the state coordinates (for labels; every computation is unit-free).
+    pub const UNITS: [&'static str; 5] = ["m", "m", "rad", "m/s", "rad/s"];
 
     /// From the parameter vector (accelerations positive, the rest non-negative).
     pub fn from_params(p: &[f64]) -> Result<Self, ModelError> {

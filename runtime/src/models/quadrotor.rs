@@ -41,6 +41,8 @@ impl<T: Float> QuadrotorLateral<T> {
     pub const PARAMS: [&'static str; 6] = ["gravity", "d0", "d1", "n0", "max_angle", "max_rate_disturbance"];
     /// Names of the state coordinates.
     pub const STATES: [&'static str; 4] = ["position", "velocity", "angle", "angle_rate"];
+    /// Units of the state coordinates (for labels; every computation is unit-free).
+    pub const UNITS: [&'static str; 4] = ["m", "m/s", "rad", "rad/s"];
 
     /// From the parameter vector (all positive but the adversary bound, which may be 0, and
     /// `max_angle < π/2`, where `tan` is finite).
@@ -107,6 +109,8 @@ impl<T: Float> QuadrotorVertical<T> {
     pub const PARAMS: [&'static str; 4] = ["gravity", "thrust_gain", "max_thrust", "max_rate_disturbance"];
     /// Names of the state coordinates.
     pub const STATES: [&'static str; 2] = ["position", "velocity"];
+    /// Units of the state coordinates (for labels; every computation is unit-free).
+    pub const UNITS: [&'static str; 2] = ["m", "m/s"];
 
     /// From the parameter vector (all positive but the adversary bound, which may be 0).
     pub fn from_params(p: &[f64]) -> Result<Self, ModelError> {

@@ -254,6 +254,12 @@ macro_rules! registry {
                     $(Self::$ty => &$ty::<f32>::STATES,)*
                 }
             }
+            /// Units of the state coordinates, one per state (`m`, `rad`, `m/s`, ...).
+            pub const fn state_units(self) -> &'static [&'static str] {
+                match self {
+                    $(Self::$ty => &$ty::<f32>::UNITS,)*
+                }
+            }
             /// Number of states.
             pub const fn state_dim(self) -> usize {
                 match self {
@@ -347,7 +353,7 @@ macro_rules! registry {
             const fn dims<S: ControlAffine<f32, N, M, K>, const N: usize, const M: usize, const K: usize>() {}
             $(
                 dims::<$ty<f32>, $n, $m, $k>();
-                assert!($ty::<f32>::STATES.len() == $n);
+                assert!($ty::<f32>::STATES.len() == $n && $ty::<f32>::UNITS.len() == $n);
             )*
         };
 

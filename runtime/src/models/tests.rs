@@ -431,6 +431,10 @@ fn model_ids_are_stable() {
         assert_eq!((id as u32, id.name()), (n, name));
         assert_eq!((id.state_dim(), id.control_dim(), id.disturbance_dim()), dims, "{name}");
         assert_eq!(id.state_names().len(), id.state_dim(), "{name}");
+        // Every state has a unit, and name and unit fit a table's axis label.
+        for (state, unit) in id.state_names().iter().zip(id.state_units()) {
+            assert!(!unit.is_empty() && reachtab_tables::AxisLabel::new(state, unit).is_some(), "{name}: {state}");
+        }
     }
     assert_eq!(ModelId::from_u32(0), None);
     assert_eq!(ModelId::from_u32(11), None);

@@ -8,7 +8,7 @@
 use super::{Bounds, ControlAffine, Float, ModelError};
 
 macro_rules! tracking_integrator {
-    ($(#[$doc:meta])* $name:ident, axes = $a:literal, states = $n:literal, dist = $k:literal, names = $states:expr) => {
+    ($(#[$doc:meta])* $name:ident, axes = $a:literal, states = $n:literal, dist = $k:literal, names = $states:expr, units = $units:expr) => {
         $(#[$doc])*
         ///
         /// State: relative position and velocity of each axis in turn (`[r1, v1, r2, v2, ...]`);
@@ -30,6 +30,8 @@ macro_rules! tracking_integrator {
             pub const PARAMS: [&'static str; 3] = ["max_accel", "max_rate_disturbance", "max_accel_disturbance"];
             /// Names of the state coordinates.
             pub const STATES: [&'static str; $n] = $states;
+            /// Units of the state coordinates (for labels; every computation is unit-free).
+            pub const UNITS: [&'static str; $n] = $units;
 
             /// From the parameter vector.
             pub fn from_params(p: &[f64]) -> Result<Self, ModelError> {
@@ -76,9 +78,9 @@ macro_rules! tracking_integrator {
 
 tracking_integrator!(
     /// One axis: `r' = v + d_r`, `v' = u + d_v`.
-    TrackingIntegrator, axes = 1, states = 2, dist = 2, names = ["position", "velocity"]
+    TrackingIntegrator, axes = 1, states = 2, dist = 2, names = ["position", "velocity"], units = ["m", "m/s"]
 );
 tracking_integrator!(
     /// Two independent axes.
-    PlanarTrackingIntegrator, axes = 2, states = 4, dist = 4, names = ["x", "vx", "y", "vy"]
+    PlanarTrackingIntegrator, axes = 2, states = 4, dist = 4, names = ["x", "vx", "y", "vy"], units = ["m", "m/s", "m", "m/s"]
 );
