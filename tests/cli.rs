@@ -552,8 +552,30 @@ fn simulate_pursuit_evasion_reports_json_draws_a_png_and_refuses_bad_input() {
     }
     assert_eq!(v["trials"], 40);
     assert_eq!(v["collisions"], 0);
-    let bytes = std::fs::read(&png).unwrap();
-    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let (w, h, _) = decode_png(&png);
+    assert_eq!((w, h), (1280, 600));
+    // The SVG twin: title, axes with units, the time plot's thresholds and every series.
+    let svg = dir.path("trial.svg");
+    let o = run(&[&args[..], &["--svg", svg.to_str().unwrap()]].concat());
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let texts = svg_texts(&svg);
+    for want in [
+        "simulate pursuit-evasion: trial 0 of seed 4, Random pursuer",
+        "x [m]",
+        "y [m]",
+        "time t [s]",
+        "V at the relative state [m]",
+        "reference oval",
+        "pursuer",
+        "evader, tracking (MPC)",
+        "evader, avoiding",
+        "starts",
+        "α1 (enter avoidance) = 0.01 m",
+        "α2 (leave avoidance) = 0.08 m",
+        "V (gaps: beyond the grid, far)",
+    ] {
+        assert!(texts.iter().any(|t| t.contains(want)), "{want:?} in {texts:?}");
+    }
 
     // Text output names the settings.
     let o = run(&args);
@@ -673,6 +695,32 @@ fn simulate_fastrack_plans_around_inflated_obstacles_without_collisions() {
     let dim = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
     assert_eq!(&bytes[12..16], b"IHDR");
     assert!(dim(16) >= 200 && dim(20) >= 100, "{} x {}", dim(16), dim(20));
+    let (w, h, _) = decode_png(&png);
+    assert_eq!((w, h), (1400, 600));
+    let world_svg = dir.path("world.svg");
+    let o = run(&[&args[..], &["--svg", world_svg.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let texts = svg_texts(&world_svg);
+    for want in [
+        "simulate fastrack: Dubins car behind a point planner, run 0",
+        "the world from above",
+        "x [m]",
+        "y [m]",
+        "time t [s]",
+        "vehicle - planner distance [m]",
+        "tube: planner ± level",
+        "obstacle inflated by the level",
+        "obstacle",
+        "planner",
+        "vehicle",
+        "bound teb = ",
+        "start",
+        "goal",
+        "level kept = ",
+        "|vehicle - planner|",
+    ] {
+        assert!(texts.iter().any(|t| t.contains(want)), "{want:?} in {texts:?}");
+    }
     // The bound table's slice: its kind and level in the title and legend.
     let svg = dir.path("bound.svg");
     let o = run(&["inspect", table.to_str().unwrap(), "--svg", svg.to_str().unwrap()]);

@@ -9,6 +9,8 @@ use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
 pub(crate) mod capture;
+pub(crate) mod fastrack;
+pub(crate) mod pursuit;
 pub(crate) mod value;
 
 /// DejaVu Sans, cut to the characters figures write (`tools/subset_font.sh`;
@@ -75,17 +77,33 @@ pub(crate) fn save(fig: &impl Figure, out: &Outputs) -> anyhow::Result<()> {
         write_png(path, w as usize, h as usize, &rgb)?;
     }
     if let Some(path) = &out.svg {
-        let mut text = String::new();
-        {
-            let root = SVGBackend::with_string(&mut text, (w, h)).into_drawing_area();
-            root.fill(&WHITE).map_err(fail)?;
-            fig.draw(&root)?;
-            root.present().map_err(fail)?;
-        }
+        let text = svg(fig)?;
         reachtab_tables::write_atomic(path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
+}
+
+/// `fig` as SVG text.
+pub(crate) fn svg(fig: &impl Figure) -> anyhow::Result<String> {
+    register_font()?;
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, fig.size()).into_drawing_area();
+        root.fill(&WHITE).map_err(fail)?;
+        fig.draw(&root)?;
+        root.present().map_err(fail)?;
+    }
+    Ok(text)
+}
+
+/// The text of every `<text>` element of an SVG, trimmed (for tests).
+#[cfg(test)]
+pub(crate) fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim().replace("&apos;", "'")))
+        .collect()
 }
 
 /// A number for a title or a tick: at most 4 significant digits, no trailing zeros.
@@ -155,66 +173,4 @@ fn write_png(path: &Path, w: usize, h: usize, rgb: &[u8]) -> anyhow::Result<()> 
         writer.finish().context("finishing PNG")?;
     }
     reachtab_tables::write_atomic(path, &bytes).with_context(|| format!("cannot write {}", path.display()))
-}
-
-/// A small RGB canvas with world coordinates.
-pub(crate) struct Canvas {
-    pub(crate) w: usize,
-    pub(crate) h: usize,
-    pub(crate) rgb: Vec<u8>,
-    pub(crate) lo: [f64; 2],
-    pub(crate) scale: f64,
-}
-
-impl Canvas {
-    pub(crate) fn px(&self, p: [f64; 2]) -> (f64, f64) {
-        ((p[0] - self.lo[0]) * self.scale, self.h as f64 - 1.0 - (p[1] - self.lo[1]) * self.scale)
-    }
-
-    pub(crate) fn dot(&mut self, x: f64, y: f64, r: f64, c: [u8; 3]) {
-        let ri = r.ceil() as i64 + 1;
-        for dy in -ri..=ri {
-            for dx in -ri..=ri {
-                let (px, py) = (x.round() as i64 + dx, y.round() as i64 + dy);
-                let d = ((px as f64 - x).powi(2) + (py as f64 - y).powi(2)).sqrt();
-                if d <= r && px >= 0 && py >= 0 && (px as usize) < self.w && (py as usize) < self.h {
-                    let i = (py as usize * self.w + px as usize) * 3;
-                    self.rgb[i..i + 3].copy_from_slice(&c);
-                }
-            }
-        }
-    }
-
-    pub(crate) fn line(&mut self, a: [f64; 2], b: [f64; 2], width: f64, c: [u8; 3]) {
-        let ((x0, y0), (x1, y1)) = (self.px(a), self.px(b));
-        let n = ((x1 - x0).hypot(y1 - y0).ceil() as usize).max(1);
-        for i in 0..=n {
-            let t = i as f64 / n as f64;
-            self.dot(x0 + t * (x1 - x0), y0 + t * (y1 - y0), width / 2.0, c);
-        }
-    }
-
-    /// A box filled with `c`.
-    pub(crate) fn rect(&mut self, lo: [f64; 2], hi: [f64; 2], c: [u8; 3]) {
-        let ((x0, y1), (x1, y0)) = (self.px(lo), self.px(hi));
-        let clamp = |v: f64, n: usize| v.round().clamp(0.0, n as f64) as usize;
-        for y in clamp(y0, self.h)..clamp(y1, self.h) {
-            for x in clamp(x0, self.w)..clamp(x1, self.w) {
-                let i = (y * self.w + x) * 3;
-                self.rgb[i..i + 3].copy_from_slice(&c);
-            }
-        }
-    }
-
-    pub(crate) fn save(&self, path: &Path) -> anyhow::Result<()> {
-        write_png(path, self.w, self.h, &self.rgb)
-    }
-
-    pub(crate) fn ring(&mut self, p: [f64; 2], r: f64, c: [u8; 3]) {
-        let (x, y) = self.px(p);
-        for k in 0..64 {
-            let t = k as f64 / 64.0 * std::f64::consts::TAU;
-            self.dot(x + r * t.cos(), y + r * t.sin(), 1.2, c);
-        }
-    }
 }

@@ -1,10 +1,10 @@
 //! `reachtab simulate fastrack`: trackers behind planners, in open space and random worlds.
 
-use crate::picture::Canvas;
+use crate::picture::Outputs;
 use crate::{Format, Outcome};
 use anyhow::Context;
 use reachtab_runtime::TableFile;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -59,10 +59,14 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t)]
     format: Format,
-    /// Draw one run: obstacles (dark), their inflation (light grey), the TEB tube around the
-    /// planner (light blue), the planner's path (black) and the car's (blue).
+    /// Draw one run: the world with the obstacles, their inflation and the planner's tube, the
+    /// planner's path and the vehicle's; and the tracking error over time against the level
+    /// and the bound (legends name every colour, line and marker).
     #[arg(long)]
     png: Option<PathBuf>,
+    /// The same picture as SVG.
+    #[arg(long)]
+    svg: Option<PathBuf>,
     /// Which run to draw.
     #[arg(long, default_value_t = 0)]
     png_run: usize,
@@ -82,7 +86,10 @@ fn fastrack_car(a: &Args, table: &reachtab_runtime::Table<'_>) -> anyhow::Result
     if !a.open_space {
         return fastrack_car_world(a, table);
     }
-    anyhow::ensure!(a.png.is_none(), "--png: the open-space study has no world to draw (leave out --open-space)");
+    anyhow::ensure!(
+        a.png.is_none() && a.svg.is_none(),
+        "--png, --svg: the open-space study has no world to draw (leave out --open-space)"
+    );
     let duration = a.duration.unwrap_or(StudyConfig::default().duration);
     anyhow::ensure!(duration.is_finite() && duration > 0.0, "--duration must be finite and > 0 (got {duration})");
     let cfg = StudyConfig {
@@ -159,11 +166,17 @@ fn fastrack_car_world(a: &Args, table: &reachtab_runtime::Table<'_>) -> anyhow::
     };
     let mut trace = RunTrace::default();
     let t0 = Instant::now();
-    let report = run_car_worlds(table, &cfg, a.png.as_ref().map(|_| (a.png_run, &mut trace)))
+    let out = Outputs::new(a.png.as_deref(), a.svg.as_deref());
+    let report = run_car_worlds(table, &cfg, (!out.is_empty()).then_some((a.png_run, &mut trace)))
         .with_context(|| format!("{}", a.table.display()))?;
     let wall = t0.elapsed().as_secs_f64();
-    if let Some(png) = &a.png {
-        draw_world(&trace, report.level, report.teb, png)?;
+    if !out.is_empty() {
+        let title = format!(
+            "simulate fastrack: 5D car behind a Dubins planner, run {}, {:?} disturbance",
+            a.png_run, cfg.disturbance
+        );
+        let fig = crate::picture::fastrack::WorldRun { title, trace: &trace, level: report.level, teb: report.teb };
+        crate::picture::save(&fig, &out)?;
     }
     let title = format!(
         "fastrack (5D car behind a Dubins planner): {} runs in {:.0} x {:.0} m worlds with {} boxes, {:?} disturbance",
@@ -212,11 +225,17 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
     };
     let mut trace = RunTrace::default();
     let t0 = Instant::now();
-    let report = run_worlds(&table, &cfg, a.png.as_ref().map(|_| (a.png_run, &mut trace)))
+    let out = Outputs::new(a.png.as_deref(), a.svg.as_deref());
+    let report = run_worlds(&table, &cfg, (!out.is_empty()).then_some((a.png_run, &mut trace)))
         .with_context(|| format!("{}", a.table.display()))?;
     let wall = t0.elapsed().as_secs_f64();
-    if let Some(png) = &a.png {
-        draw_world(&trace, report.level, report.teb, png)?;
+    if !out.is_empty() {
+        let title = format!(
+            "simulate fastrack: Dubins car behind a point planner, run {}, {:?} disturbance",
+            a.png_run, cfg.disturbance
+        );
+        let fig = crate::picture::fastrack::WorldRun { title, trace: &trace, level: report.level, teb: report.teb };
+        crate::picture::save(&fig, &out)?;
     }
     let title = format!(
         "fastrack: {} runs in {:.0} x {:.0} m worlds with {} boxes, {:?} disturbance",
@@ -293,11 +312,18 @@ fn fastrack_quad(a: &Args, x: &TableFile) -> anyhow::Result<Outcome> {
     };
     let mut trace = RunTrace::<3>::default();
     let t0 = Instant::now();
-    let report = run_quad_worlds([&tx, &ty, &tz], &cfg, a.png.as_ref().map(|_| (a.png_run, &mut trace)))
+    let out = Outputs::new(a.png.as_deref(), a.svg.as_deref());
+    let report = run_quad_worlds([&tx, &ty, &tz], &cfg, (!out.is_empty()).then_some((a.png_run, &mut trace)))
         .with_context(|| format!("{} / {}", a.table.display(), z_path.display()))?;
     let wall = t0.elapsed().as_secs_f64();
-    if let Some(png) = &a.png {
-        draw_room(&trace, report.level.map(|l| l + cfg.margin), png)?;
+    if !out.is_empty() {
+        let title = format!(
+            "simulate fastrack: 10D quadrotor behind a point planner, run {}, {:?} disturbance",
+            a.png_run, cfg.disturbance
+        );
+        let fig =
+            crate::picture::fastrack::RoomRun { title, trace: &trace, inflate: report.level.map(|l| l + cfg.margin) };
+        crate::picture::save(&fig, &out)?;
     }
     let norm = |v: [f64; 3]| v[0].hypot(v[1]).hypot(v[2]);
     match a.format {
@@ -354,90 +380,4 @@ fn fastrack_quad(a: &Args, x: &TableFile) -> anyhow::Result<Outcome> {
         }
     }
     Ok(if report.collisions == 0 && report.left_table == 0 { Outcome::Success } else { Outcome::Shortfall })
-}
-
-/// One quadrotor run: the room from above (x, y) over the room from the side (x, z); boxes
-/// dark, their inflation light grey, the planner black, the quadrotor blue.
-fn draw_room(trace: &reachtab_studies::world::RunTrace<3>, inflate: [f64; 3], path: &Path) -> anyhow::Result<()> {
-    let world = trace.world.as_ref().context("no run traced")?;
-    let w = 1000usize;
-    let scale = w as f64 / world.size[0];
-    let views = [(1usize, "top"), (2usize, "side")];
-    let heights: Vec<usize> = views.iter().map(|(k, _)| (world.size[*k] * scale).ceil() as usize).collect();
-    let gap = 12usize;
-    let mut rgb = Vec::new();
-    for (v, (k, _)) in views.iter().enumerate() {
-        let h = heights[v];
-        let mut c = Canvas { w, h, rgb: vec![255; w * h * 3], lo: [0.0, 0.0], scale };
-        let pick = |p: [f64; 3]| [p[0], p[*k]];
-        // Deeper boxes first, so nearer ones (higher from above, in front from the side) cover them.
-        let mut order: Vec<_> = world.obstacles.iter().collect();
-        let depth = if *k == 1 { 2 } else { 1 };
-        order.sort_by(|a, b| a.hi[depth].total_cmp(&b.hi[depth]));
-        for o in &order {
-            let g = o.inflated(inflate);
-            c.rect(pick(g.lo), pick(g.hi), [215, 215, 215]);
-        }
-        for o in &order {
-            // Shade by depth: nearer boxes darker.
-            let t = o.hi[depth] / world.size[depth];
-            let grey = (150.0 - 90.0 * t).round() as u8;
-            c.rect(pick(o.lo), pick(o.hi), [grey, grey, grey]);
-        }
-        for win in trace.planner.windows(2) {
-            c.line(pick(win[0]), pick(win[1]), 2.0, [30, 30, 30]);
-        }
-        for win in trace.vehicle.windows(2) {
-            c.line(pick(win[0]), pick(win[1]), 2.5, [33, 102, 172]);
-        }
-        c.ring(pick(world.start), 6.0, [30, 30, 30]);
-        c.ring(pick(world.goal), 6.0, [0, 140, 0]);
-        if let Some(q) = trace.collision {
-            let (x, y) = c.px(pick(q));
-            c.dot(x, y, 8.0, [215, 48, 39]);
-        }
-        rgb.extend_from_slice(&c.rgb);
-        if v + 1 < views.len() {
-            rgb.extend(std::iter::repeat_n(200u8, w * gap * 3));
-        }
-    }
-    let h = heights.iter().sum::<usize>() + gap;
-    Canvas { w, h, rgb, lo: [0.0, 0.0], scale }.save(path)
-}
-
-fn draw_world(trace: &reachtab_studies::world::RunTrace, level: f64, teb: f64, path: &Path) -> anyhow::Result<()> {
-    let world = trace.world.as_ref().context("no run traced")?;
-    let w = 1000usize;
-    let scale = w as f64 / world.size[0];
-    let h = (world.size[1] * scale).ceil() as usize;
-    let mut c = Canvas { w, h, rgb: vec![255; w * h * 3], lo: [0.0, 0.0], scale };
-    // The tube: discs of radius `level` around the planner (light blue), drawn first.
-    let tube = [222, 235, 247];
-    for p in trace.planner.iter().step_by(2) {
-        let (x, y) = c.px(*p);
-        c.dot(x, y, level * scale, tube);
-    }
-    for o in &world.obstacles {
-        c.rect(o.inflated([level, level]).lo, o.inflated([level, level]).hi, [215, 215, 215]);
-    }
-    for o in &world.obstacles {
-        c.rect(o.lo, o.hi, [90, 90, 90]);
-    }
-    for win in trace.planner.windows(2) {
-        c.line(win[0], win[1], 2.0, [30, 30, 30]);
-    }
-    for win in trace.vehicle.windows(2) {
-        c.line(win[0], win[1], 2.5, [33, 102, 172]);
-    }
-    // The bound's circle (radius teb) at the end, for scale.
-    if let Some(p) = trace.planner.last() {
-        c.ring(*p, teb * scale, [33, 102, 172]);
-    }
-    c.ring(world.start, 6.0, [30, 30, 30]);
-    c.ring(world.goal, 6.0, [0, 140, 0]);
-    if let Some(q) = trace.collision {
-        let (x, y) = c.px(q);
-        c.dot(x, y, 8.0, [215, 48, 39]);
-    }
-    c.save(path)
 }

@@ -1,13 +1,11 @@
 //! `reachtab simulate pursuit-evasion`: the air3D supervisor against a pursuer.
 
-use crate::picture::Canvas;
+use crate::picture::Outputs;
 use crate::{Format, Outcome};
 use anyhow::Context;
 use reachtab_runtime::TableFile;
-use reachtab_studies::pursuit_evasion::{
-    Evader, MpcSettings, Pursuer, StartSet, StudyConfig, TrialTrace, run_study, trace_trial,
-};
-use std::path::{Path, PathBuf};
+use reachtab_studies::pursuit_evasion::{Evader, MpcSettings, Pursuer, StartSet, StudyConfig, run_study, trace_trial};
+use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -56,10 +54,13 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t)]
     format: Format,
-    /// Draw one trial: the oval (grey), the evader's path (blue, red where it evades) and the
-    /// pursuer's (black); start points as rings, a collision as a filled red disc.
+    /// Draw one trial: the two paths around the oval, and V along the trial against alpha1
+    /// and alpha2 with the avoidance intervals shaded (legends name every line and marker).
     #[arg(long)]
     png: Option<PathBuf>,
+    /// The same picture as SVG.
+    #[arg(long)]
+    svg: Option<PathBuf>,
     /// Which trial to draw.
     #[arg(long, default_value_t = 0)]
     png_trial: usize,
@@ -88,10 +89,18 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
     let t0 = Instant::now();
     let report = run_study(&table, &cfg).with_context(|| format!("{}", a.table.display()))?;
     let wall = t0.elapsed().as_secs_f64();
-    if let Some(png) = &a.png {
+    let out = Outputs::new(a.png.as_deref(), a.svg.as_deref());
+    if !out.is_empty() {
         anyhow::ensure!(a.png_trial < a.trials, "--png-trial {} but only {} trials", a.png_trial, a.trials);
         let trace = trace_trial(&table, &cfg, a.png_trial)?;
-        draw(&trace, &cfg, png)?;
+        let title = format!(
+            "simulate pursuit-evasion: trial {} of seed {}, {:?} pursuer, {}",
+            a.png_trial,
+            cfg.seed,
+            cfg.pursuer,
+            if cfg.lookahead { "80 ms look-ahead" } else { "no look-ahead" }
+        );
+        crate::picture::save(&crate::picture::pursuit::PursuitTrial { title, trace: &trace, cfg: &cfg }, &out)?;
     }
     match a.format {
         Format::Json => println!("{}", serde_json::to_string(&report)?),
@@ -121,46 +130,4 @@ pub fn run(a: Args) -> anyhow::Result<Outcome> {
         }
     }
     Ok(if report.collisions == 0 { Outcome::Success } else { Outcome::Shortfall })
-}
-fn draw(trace: &TrialTrace, cfg: &StudyConfig, path: &Path) -> anyhow::Result<()> {
-    let pts = trace.evader.iter().chain(&trace.pursuer);
-    let mut lo = [cfg.oval.center[0] - cfg.oval.semi_axes[0], cfg.oval.center[1] - cfg.oval.semi_axes[1]];
-    let mut hi = [cfg.oval.center[0] + cfg.oval.semi_axes[0], cfg.oval.center[1] + cfg.oval.semi_axes[1]];
-    for p in pts {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    let margin = 0.1;
-    let (lo, hi) = ([lo[0] - margin, lo[1] - margin], [hi[0] + margin, hi[1] + margin]);
-    let w = 800usize;
-    let scale = w as f64 / (hi[0] - lo[0]);
-    let h = ((hi[1] - lo[1]) * scale).ceil() as usize;
-    let mut c = Canvas { w, h, rgb: vec![255; w * h * 3], lo, scale };
-    let grey = [170, 170, 170];
-    let n = 400;
-    for i in 0..n {
-        let (a, b) = (i as f64 / n as f64 * std::f64::consts::TAU, (i + 1) as f64 / n as f64 * std::f64::consts::TAU);
-        c.line(cfg.oval.point(a), cfg.oval.point(b), 3.0, grey);
-    }
-    for win in trace.pursuer.windows(2) {
-        c.line(win[0], win[1], 2.0, [30, 30, 30]);
-    }
-    for (i, win) in trace.evader.windows(2).enumerate() {
-        let avoid = trace.avoid.get(i).copied().unwrap_or(false);
-        let (width, col) = if avoid { (4.0, [215, 48, 39]) } else { (2.5, [33, 102, 172]) };
-        c.line(win[0], win[1], width, col);
-    }
-    if let (Some(e), Some(p)) = (trace.evader.first(), trace.pursuer.first()) {
-        c.ring(*e, 7.0, [33, 102, 172]);
-        c.ring(*p, 7.0, [30, 30, 30]);
-    }
-    if trace.collided
-        && let Some(e) = trace.evader.last()
-    {
-        let (x, y) = c.px(*e);
-        c.dot(x, y, 8.0, [215, 48, 39]);
-    }
-    c.save(path)
 }

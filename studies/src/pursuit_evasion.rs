@@ -393,6 +393,11 @@ pub struct TrialTrace {
     pub pursuer: Vec<[f64; 2]>,
     /// Whether the evader was in avoidance during the period from each tick.
     pub avoid: Vec<bool>,
+    /// The table's V at the relative state of each tick (m; NaN beyond the grid, where the
+    /// pursuer is far: V exceeds α2 all along the grid's edge).
+    pub value: Vec<f64>,
+    /// Seconds between ticks.
+    pub period: f64,
     /// Whether the trial ended in a collision.
     pub collided: bool,
 }
@@ -611,6 +616,8 @@ impl<'t> Setup<'t> {
                 t.evader.push([e.x, e.y]);
                 t.pursuer.push([p.x, p.y]);
                 t.avoid.push(avoiding);
+                t.value.push(self.table.value(&to_f32(rel)).map_or(f64::NAN, f64::from));
+                t.period = PERIOD;
             }
             // Every source of `ue` (the MPC's clamped QP, the supervisor's turns) is in bounds.
             prev = ([e.x, e.y, e.heading], ue);
