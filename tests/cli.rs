@@ -97,6 +97,12 @@ fn solve_then_inspect_reports_the_documented_fields() {
     assert_eq!(axes[1]["n"], 11);
     assert_eq!(axes[1]["periodic"], false);
     assert_eq!(axes[0]["name"], "position");
+    // Names and units are the table's own (format 1.1), written from the model's.
+    assert_eq!(
+        (axes[0]["unit"].as_str(), axes[1]["name"].as_str(), axes[1]["unit"].as_str()),
+        (Some("m"), Some("velocity"), Some("m/s"))
+    );
+    assert_eq!(v["version"]["minor"], 1);
     let sections = v["sections"].as_array().unwrap();
     assert!(sections.iter().all(|s| s["offset"].as_u64().unwrap() % 64 == 0 && s["aligned"] == true));
     assert_eq!(sections[0]["kind"], "value");

@@ -267,3 +267,35 @@ fn one_parse_tells_a_grid_solve_from_a_capture_set_spec() {
     let e = err(&AIR3D.replace("[grid]", "[grud]"));
     assert!(e.message.contains("unknown field `grud`"), "{e}");
 }
+
+#[test]
+fn axis_labels_come_from_the_model_or_the_spec() {
+    let p = Problem::from_str(AIR3D, None).unwrap();
+    let want: Vec<(String, String)> =
+        [("x_rel", "m"), ("y_rel", "m"), ("heading_rel", "rad")].map(|(n, u)| (n.into(), u.into())).to_vec();
+    assert_eq!(p.axis_labels, want);
+    // Written into the table.
+    let sol = solve(&p, &SolveOptions::default()).unwrap();
+    let bytes = reachtab_precompute::table_builder(&p, &sol).unwrap().build().unwrap();
+    let t = reachtab_tables::Table::from_bytes(&bytes).unwrap();
+    let got: Vec<(String, String)> = t.axis_labels().iter().map(|l| (l.name().into(), l.unit().into())).collect();
+    assert_eq!(got, want);
+    let text = AIR3D.replace(
+        "periodic = [false, false, true]",
+        "periodic = [false, false, true]\nunits = [\"ft\", \"ft\", \"rad\"]",
+    );
+    let p = Problem::from_str(&text, None).unwrap();
+    assert_eq!((p.axis_labels[0].0.as_str(), p.axis_labels[0].1.as_str()), ("x_rel", "ft"));
+    let text =
+        AIR3D.replace("periodic = [false, false, true]", "periodic = [false, false, true]\nnames = [\"a\", \"b\"]");
+    let e = err(&text);
+    assert_eq!(e.key, "grid.names", "{e}");
+    assert!(e.message.contains("2 entries for 3 axes"), "{e}");
+    let long = "x".repeat(25);
+    let text = AIR3D.replace(
+        "periodic = [false, false, true]",
+        &format!("periodic = [false, false, true]\nnames = [\"a\", \"{long}\", \"c\"]"),
+    );
+    let e = err(&text);
+    assert_eq!(e.key, "grid.names[1]", "{e}");
+}
