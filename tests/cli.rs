@@ -848,7 +848,20 @@ fn intersection_specs_solve_inspect_query_and_simulate() {
     let o = run(&["simulate", "intersection", "--table", ts, "--trials", "20", "--svg", trial_svg.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let texts = svg_texts(&trial_svg);
-    for want in ["capture sets and one trial", "p1 [mm]", "trial, nominal input", "trial, override", "start"] {
+    for want in [
+        "capture sets and one trial",
+        "p1 [mm]",
+        "trial, nominal input",
+        "trial, override",
+        "start",
+        "positions over time",
+        "time t [s]",
+        "position [mm]",
+        "override acting",
+        "the conflict area on each path",
+        "p1, vehicle 1 (controlled)",
+        "p2, vehicle 2 (human)",
+    ] {
         assert!(texts.iter().any(|t| t.contains(want)), "{want:?} in {texts:?}");
     }
     // inspect draws the three slices (speeds and inputs in flight from --at).

@@ -29,7 +29,15 @@ pub(crate) struct CaptureSlices<'t> {
     inside: [Vec<bool>; 3],
     bad: [[f64; 2]; 2],
     trace: Option<&'t Trace>,
+    /// Sample time (s).
+    dt: f64,
+    /// Per sample of the trace: whether its state lies in the capture set of that sample's
+    /// estimate (where the override must act).
+    in_set: Vec<bool>,
 }
+
+/// Height of the time plot under the panels, when a trial is drawn.
+const TIME: u32 = 300;
 
 impl<'t> CaptureSlices<'t> {
     /// Samples the three sets at `speeds` `(v1, v2)` and `flight` (inputs in flight).
@@ -59,6 +67,18 @@ impl<'t> CaptureSlices<'t> {
             format!(", in flight {} mm/s²", flight.iter().map(|u| num(*u)).collect::<Vec<_>>().join(", "))
         };
         let what = if trace.is_some() { "capture sets and one trial" } else { "capture sets" };
+        let delay = flight.len();
+        let in_set = trace.map_or_else(Vec::new, |t| {
+            t.states
+                .iter()
+                .zip(&t.estimates)
+                .enumerate()
+                .map(|(i, (x, e))| {
+                    let f = t.in_flight.get(i).map_or(&[][..], |f| &f[..delay.min(f.len())]);
+                    m.in_capture_after(*x, f, *e, timing)
+                })
+                .collect()
+        });
         Self {
             title: format!("{name}: {what}, {} timing", timing.name()),
             subtitle: format!(
@@ -69,17 +89,23 @@ impl<'t> CaptureSlices<'t> {
             inside,
             bad: m.bad(),
             trace,
+            dt: m.dt(),
+            in_set,
         }
     }
 }
 
 impl Figure for CaptureSlices<'_> {
     fn size(&self) -> (u32, u32) {
-        (3 * PANEL + 20, PANEL + HEAD + 40)
+        (3 * PANEL + 20, PANEL + HEAD + 40 + if self.trace.is_some() { TIME } else { 0 })
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()> {
         let (head, body) = root.split_vertically(HEAD);
+        let (body, time) = body.split_vertically(PANEL + 40);
+        if let Some(t) = self.trace {
+            self.draw_time(&time, t)?;
+        }
         head.draw_text(&self.title, &(FAMILY, 20).into_font().color(&BLACK), (16, 10)).map_err(fail)?;
         head.draw_text(&self.subtitle, &(FAMILY, 14).into_font().color(&RGBColor(70, 70, 70)), (16, 40))
             .map_err(fail)?;
@@ -153,6 +179,97 @@ type Chart<'a, DB> =
     ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
 
 impl CaptureSlices<'_> {
+    /// Both positions over time, the bad set's interval on each path, the samples whose state
+    /// lies in the capture set of the current estimate, and the override intervals.
+    fn draw_time<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, t: &Trace) -> anyhow::Result<()> {
+        let n = t.states.len();
+        let end = (n.max(2) - 1) as f64 * self.dt;
+        let mut chart = ChartBuilder::on(area)
+            .caption("positions over time", (FAMILY, 16))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.0..end, LO..HI)
+            .map_err(fail)?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .x_desc("time t [s]")
+            .y_desc("position [mm]")
+            .x_label_formatter(&|v| num(*v))
+            .y_label_formatter(&|v| num(*v))
+            .label_style((FAMILY, 12))
+            .axis_desc_style((FAMILY, 14))
+            .draw()
+            .map_err(fail)?;
+        // Vertical bands over runs of flagged samples.
+        let bands = |flags: &[bool], colour: RGBColor| {
+            let mut out = Vec::new();
+            let mut start = None;
+            for (i, &f) in flags.iter().chain(std::iter::once(&false)).enumerate() {
+                match (f, start) {
+                    (true, None) => start = Some(i),
+                    (false, Some(s)) => {
+                        out.push(Rectangle::new([(s as f64 * self.dt, LO), (i as f64 * self.dt, HI)], colour.filled()));
+                        start = None;
+                    }
+                    _ => {}
+                }
+            }
+            out
+        };
+        let swatch = |c: RGBColor| move |(x, y): (i32, i32)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], c.filled());
+        let line =
+            |c: RGBColor| move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2));
+        let over = RGBColor(250, 220, 190);
+        chart.draw_series(bands(&t.overridden, over)).map_err(fail)?.label("override acting").legend(swatch(over));
+        let [[a1, b1], [a2, b2]] = self.bad;
+        let area_band = RGBColor(200, 200, 200);
+        chart
+            .draw_series([
+                Rectangle::new([(0.0, a1), (end, b1)], area_band.mix(0.6).filled()),
+                Rectangle::new([(0.0, a2), (end, b2)], area_band.mix(0.6).filled()),
+            ])
+            .map_err(fail)?
+            .label("the conflict area on each path")
+            .legend(swatch(area_band));
+        let path = |k: usize| t.states.iter().enumerate().map(|(i, x)| (i as f64 * self.dt, x[k])).collect::<Vec<_>>();
+        chart
+            .draw_series(std::iter::once(PathElement::new(path(0), BLACK.stroke_width(2))))
+            .map_err(fail)?
+            .label("p1, vehicle 1 (controlled)")
+            .legend(line(BLACK));
+        chart
+            .draw_series(std::iter::once(PathElement::new(path(2), DECIDED.stroke_width(2))))
+            .map_err(fail)?
+            .label("p2, vehicle 2 (human)")
+            .legend(line(DECIDED));
+        // Present only where the override let the state in (the paper's rule; never the exact one).
+        if self.in_set.iter().any(|&f| f) {
+            let inside = t
+                .states
+                .iter()
+                .zip(&self.in_set)
+                .enumerate()
+                .filter(|(_, (_, f))| **f)
+                .map(|(i, (x, _))| Circle::new((i as f64 * self.dt, x[0]), 3, COLLISION.filled()));
+            chart
+                .draw_series(inside)
+                .map_err(fail)?
+                .label("p1 where the state is in the capture set of its estimate")
+                .legend(|(x, y)| Circle::new((x + 9, y), 4, COLLISION.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FAMILY, 12))
+            .draw()
+            .map_err(fail)?;
+        Ok(())
+    }
+
     fn draw_trace<DB: DrawingBackend>(&self, chart: &mut Chart<'_, DB>, t: &Trace) -> anyhow::Result<()> {
         let line =
             |c: RGBColor| move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2));
