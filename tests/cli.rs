@@ -474,6 +474,18 @@ fn inspect_draws_a_slice_with_axes_units_title_colour_bar_and_level() {
     draw(&[]);
     let (w, h, rgb) = decode_png(&png_path);
     assert_eq!((w, h, rgb.len()), (900, 680, 900 * 680 * 3));
+    // The title is drawn as text from the embedded font (no system font library): its band
+    // above the plot holds dark glyph pixels, and only there, left to right like a line.
+    let dark = |y0: u32, y1: u32| {
+        (y0..y1).flat_map(|y| (0..w).map(move |x| (x, y))).filter(|&(x, y)| {
+            let i = ((y * w + x) * 3) as usize;
+            rgb[i..i + 3].iter().all(|&c| c < 90)
+        })
+    };
+    let title: Vec<(u32, u32)> = dark(0, 34).collect();
+    assert!(title.len() > 300, "title glyphs drawn: {} dark pixels", title.len());
+    let span = title.iter().map(|p| p.0).max().unwrap() - title.iter().map(|p| p.0).min().unwrap();
+    assert!(span > 200, "a line of text, not a dot: {span} px wide");
     // Colour counts: strong blue (V well below the level) and strong red (well above).
     let count = |rgb: &[u8]| {
         let px = || rgb.chunks_exact(3);
