@@ -2,7 +2,7 @@
 //! in flight, one titled panel each, with the bad set and, for a closed-loop trial, its
 //! trajectory (`inspect --png/--svg` on a capture-set table, `simulate intersection --png/--svg`).
 
-use super::{FAMILY, Figure, fail, num};
+use super::{Chart, FAMILY, Figure, axes, bands, fail, heading, legend, line, num, swatch};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use reachtab_runtime::capture::{Estimate, Intersection, Timing};
@@ -106,9 +106,7 @@ impl Figure for CaptureSlices<'_> {
         if let Some(t) = self.trace {
             self.draw_time(&time, t)?;
         }
-        head.draw_text(&self.title, &(FAMILY, 20).into_font().color(&BLACK), (16, 10)).map_err(fail)?;
-        head.draw_text(&self.subtitle, &(FAMILY, 14).into_font().color(&RGBColor(70, 70, 70)), (16, 40))
-            .map_err(fail)?;
+        heading(&head, &self.title, &self.subtitle)?;
         let panels = body.split_evenly((1, 3));
         let names = ["C{A,B}: mode not yet known", "C{A}: driver accelerating", "C{B}: driver braking"];
         for (k, area) in panels.iter().enumerate() {
@@ -119,19 +117,7 @@ impl Figure for CaptureSlices<'_> {
                 .y_label_area_size(64)
                 .build_cartesian_2d(LO..HI, LO..HI)
                 .map_err(fail)?;
-            chart
-                .configure_mesh()
-                .disable_mesh()
-                .x_desc("p1 [mm]")
-                .y_desc("p2 [mm]")
-                .x_labels(5)
-                .y_labels(5)
-                .x_label_formatter(&|v| num(*v))
-                .y_label_formatter(&|v| num(*v))
-                .label_style((FAMILY, 12))
-                .axis_desc_style((FAMILY, 14))
-                .draw()
-                .map_err(fail)?;
+            axes(&mut chart, "p1 [mm]", "p2 [mm]", false, 5)?;
             let (pw, ph) = chart.plotting_area().dim_in_pixel();
             let mut rgb = Vec::with_capacity(pw as usize * ph as usize * 3);
             for py in 0..ph as usize {
@@ -145,8 +131,6 @@ impl Figure for CaptureSlices<'_> {
             let image = BitMapElement::with_owned_buffer((LO, HI), (pw, ph), rgb)
                 .ok_or_else(|| anyhow::anyhow!("raster size"))?;
             chart.draw_series(std::iter::once(image)).map_err(fail)?;
-            let swatch =
-                |c: RGBColor| move |(x, y): (i32, i32)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], c.filled());
             // Legend entries for the raster's colour (the raster itself is one image).
             chart
                 .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
@@ -162,21 +146,11 @@ impl Figure for CaptureSlices<'_> {
             if let Some(t) = self.trace {
                 self.draw_trace(&mut chart, t)?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font((FAMILY, 12))
-                .draw()
-                .map_err(fail)?;
+            legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         }
         Ok(())
     }
 }
-
-type Chart<'a, DB> =
-    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
 
 impl CaptureSlices<'_> {
     /// Both positions over time, the bad set's interval on each path, the samples whose state
@@ -191,38 +165,13 @@ impl CaptureSlices<'_> {
             .y_label_area_size(64)
             .build_cartesian_2d(0.0..end, LO..HI)
             .map_err(fail)?;
-        chart
-            .configure_mesh()
-            .light_line_style(WHITE)
-            .x_desc("time t [s]")
-            .y_desc("position [mm]")
-            .x_label_formatter(&|v| num(*v))
-            .y_label_formatter(&|v| num(*v))
-            .label_style((FAMILY, 12))
-            .axis_desc_style((FAMILY, 14))
-            .draw()
-            .map_err(fail)?;
-        // Vertical bands over runs of flagged samples.
-        let bands = |flags: &[bool], colour: RGBColor| {
-            let mut out = Vec::new();
-            let mut start = None;
-            for (i, &f) in flags.iter().chain(std::iter::once(&false)).enumerate() {
-                match (f, start) {
-                    (true, None) => start = Some(i),
-                    (false, Some(s)) => {
-                        out.push(Rectangle::new([(s as f64 * self.dt, LO), (i as f64 * self.dt, HI)], colour.filled()));
-                        start = None;
-                    }
-                    _ => {}
-                }
-            }
-            out
-        };
-        let swatch = |c: RGBColor| move |(x, y): (i32, i32)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], c.filled());
-        let line =
-            |c: RGBColor| move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2));
+        axes(&mut chart, "time t [s]", "position [mm]", true, 10)?;
         let over = RGBColor(250, 220, 190);
-        chart.draw_series(bands(&t.overridden, over)).map_err(fail)?.label("override acting").legend(swatch(over));
+        chart
+            .draw_series(bands(&t.overridden, self.dt, (LO, HI), over))
+            .map_err(fail)?
+            .label("override acting")
+            .legend(swatch(over));
         let [[a1, b1], [a2, b2]] = self.bad;
         let area_band = RGBColor(200, 200, 200);
         chart
@@ -238,12 +187,12 @@ impl CaptureSlices<'_> {
             .draw_series(std::iter::once(PathElement::new(path(0), BLACK.stroke_width(2))))
             .map_err(fail)?
             .label("p1, vehicle 1 (controlled)")
-            .legend(line(BLACK));
+            .legend(line(BLACK, 2));
         chart
             .draw_series(std::iter::once(PathElement::new(path(2), DECIDED.stroke_width(2))))
             .map_err(fail)?
             .label("p2, vehicle 2 (human)")
-            .legend(line(DECIDED));
+            .legend(line(DECIDED, 2));
         // Present only where the override let the state in (the paper's rule; never the exact one).
         if self.in_set.iter().any(|&f| f) {
             let inside = t
@@ -259,20 +208,11 @@ impl CaptureSlices<'_> {
                 .label("p1 where the state is in the capture set of its estimate")
                 .legend(|(x, y)| Circle::new((x + 9, y), 4, COLLISION.filled()));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 12))
-            .draw()
-            .map_err(fail)?;
+        legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         Ok(())
     }
 
     fn draw_trace<DB: DrawingBackend>(&self, chart: &mut Chart<'_, DB>, t: &Trace) -> anyhow::Result<()> {
-        let line =
-            |c: RGBColor| move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2));
         let segments = |over: bool| {
             t.states
                 .windows(2)
@@ -285,8 +225,8 @@ impl CaptureSlices<'_> {
                     )
                 })
         };
-        chart.draw_series(segments(false)).map_err(fail)?.label("trial, nominal input").legend(line(BLACK));
-        chart.draw_series(segments(true)).map_err(fail)?.label("trial, override").legend(line(OVERRIDE));
+        chart.draw_series(segments(false)).map_err(fail)?.label("trial, nominal input").legend(line(BLACK, 2));
+        chart.draw_series(segments(true)).map_err(fail)?.label("trial, override").legend(line(OVERRIDE, 2));
         if let Some(first) = t.states.first() {
             chart
                 .draw_series(std::iter::once(Circle::new((first[0], first[2]), 6, BLACK.stroke_width(2))))

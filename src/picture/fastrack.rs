@@ -3,9 +3,8 @@
 //! error over time against the bound. The quadrotor's room is drawn from above and from the
 //! side, its error per axis against each chain's bound.
 
-use super::{FAMILY, Figure, fail, num};
+use super::{Chart, FAMILY, Figure, axes, fail, heading, legend, line, num, swatch};
 use plotters::coord::Shift;
-use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use reachtab_studies::world::RunTrace;
 
@@ -19,32 +18,6 @@ const COLLISION: RGBColor = RGBColor(215, 48, 39);
 const AXES: [RGBColor; 3] = [RGBColor(33, 102, 172), RGBColor(230, 120, 0), RGBColor(0, 140, 0)];
 /// Seconds between the trace's samples.
 const SAMPLE: f64 = 0.1;
-
-type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
-
-fn line(c: RGBColor, w: u32) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
-    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(w))
-}
-fn swatch(c: RGBColor) -> impl Fn((i32, i32)) -> Rectangle<(i32, i32)> {
-    move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], c.filled())
-}
-
-fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>, at: SeriesLabelPosition) -> anyhow::Result<()> {
-    chart
-        .configure_series_labels()
-        .position(at)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FAMILY, 12))
-        .draw()
-        .map_err(fail)
-}
-
-fn heading<DB: DrawingBackend>(head: &DrawingArea<DB, Shift>, title: &str, sub: &str) -> anyhow::Result<()> {
-    head.draw_text(title, &(FAMILY, 20).into_font().color(&BLACK), (16, 10)).map_err(fail)?;
-    head.draw_text(sub, &(FAMILY, 14).into_font().color(&RGBColor(70, 70, 70)), (16, 38)).map_err(fail)?;
-    Ok(())
-}
 
 /// A map panel of `size` (two axes picked from the world's), equal scales.
 fn map<'a, DB: DrawingBackend>(
@@ -60,17 +33,7 @@ fn map<'a, DB: DrawingBackend>(
         .y_label_area_size(48)
         .build_cartesian_2d(0.0..size[0], 0.0..size[1])
         .map_err(fail)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(names[0])
-        .y_desc(names[1])
-        .x_label_formatter(&|v| num(*v))
-        .y_label_formatter(&|v| num(*v))
-        .label_style((FAMILY, 12))
-        .axis_desc_style((FAMILY, 14))
-        .draw()
-        .map_err(fail)?;
+    axes(&mut chart, names[0], names[1], false, 10)?;
     Ok(chart)
 }
 
@@ -99,17 +62,7 @@ fn time_plot<DB: DrawingBackend>(
         .y_label_area_size(56)
         .build_cartesian_2d(0.0..end, 0.0..1.1 * top.max(1e-6))
         .map_err(fail)?;
-    chart
-        .configure_mesh()
-        .light_line_style(WHITE)
-        .x_desc("time t [s]")
-        .y_desc("vehicle - planner distance [m]")
-        .x_label_formatter(&|v| num(*v))
-        .y_label_formatter(&|v| num(*v))
-        .label_style((FAMILY, 12))
-        .axis_desc_style((FAMILY, 14))
-        .draw()
-        .map_err(fail)?;
+    axes(&mut chart, "time t [s]", "vehicle - planner distance [m]", true, 10)?;
     for (name, c, v) in bounds {
         chart
             .draw_series(std::iter::once(PathElement::new(vec![(0.0, *v), (end, *v)], c.stroke_width(1))))

@@ -5,6 +5,7 @@
 
 use anyhow::{Context, bail};
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -104,6 +105,86 @@ pub(crate) fn svg_texts(svg: &str) -> Vec<String> {
         .skip(1)
         .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim().replace("&apos;", "'")))
         .collect()
+}
+
+/// Chart coordinates of every figure: two `f64` axes.
+pub(crate) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A figure's title line and the line under it.
+pub(crate) fn heading<DB: DrawingBackend>(head: &DrawingArea<DB, Shift>, title: &str, sub: &str) -> anyhow::Result<()> {
+    head.draw_text(title, &(FAMILY, 20).into_font().color(&BLACK), (16, 10)).map_err(fail)?;
+    head.draw_text(sub, &(FAMILY, 14).into_font().color(&RGBColor(70, 70, 70)), (16, 38)).map_err(fail)?;
+    Ok(())
+}
+
+/// Axes with ticks, numbers and the two axis labels; `grid` draws the major grid lines,
+/// `ticks` sets how many numbers each axis gets at most.
+pub(crate) fn axes<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    x: &str,
+    y: &str,
+    grid: bool,
+    ticks: usize,
+) -> anyhow::Result<()> {
+    let mut mesh = chart.configure_mesh();
+    if grid {
+        mesh.light_line_style(WHITE);
+    } else {
+        mesh.disable_mesh();
+    }
+    mesh.x_desc(x)
+        .y_desc(y)
+        .x_labels(ticks)
+        .y_labels(ticks)
+        .x_label_formatter(&|v| num(*v))
+        .y_label_formatter(&|v| num(*v))
+        .label_style((FAMILY, 12))
+        .axis_desc_style((FAMILY, 14))
+        .draw()
+        .map_err(fail)
+}
+
+/// The legend of every labelled series, boxed, at `at`.
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    at: SeriesLabelPosition,
+) -> anyhow::Result<()> {
+    chart
+        .configure_series_labels()
+        .position(at)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FAMILY, 12))
+        .draw()
+        .map_err(fail)
+}
+
+/// A legend glyph: a line of colour `c` and width `w`.
+pub(crate) fn line(c: RGBColor, w: u32) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(w))
+}
+
+/// A legend glyph: a filled box of colour `c`.
+pub(crate) fn swatch(c: RGBColor) -> impl Fn((i32, i32)) -> Rectangle<(i32, i32)> {
+    move |(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], c.filled())
+}
+
+/// Vertical bands, from `y0` to `y1`, over each run of set flags (flag `i` covers
+/// `[i, i + 1) * step` in x).
+pub(crate) fn bands(flags: &[bool], step: f64, (y0, y1): (f64, f64), colour: RGBColor) -> Vec<Rectangle<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for (i, &f) in flags.iter().chain(std::iter::once(&false)).enumerate() {
+        match (f, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                out.push(Rectangle::new([(s as f64 * step, y0), (i as f64 * step, y1)], colour.filled()));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    out
 }
 
 /// A number for a title or a tick: at most 4 significant digits, no trailing zeros.

@@ -2,7 +2,7 @@
 //! around the reference oval, and the table's V along the trial against the supervisor's
 //! thresholds α1 and α2, with the avoidance intervals shaded.
 
-use super::{FAMILY, Figure, fail, num};
+use super::{FAMILY, Figure, axes, bands, fail, heading, legend, line, num, swatch};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use reachtab_studies::pursuit_evasion::{StudyConfig, TrialTrace};
@@ -31,7 +31,6 @@ impl Figure for PursuitTrial<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()> {
         let t = self.trace;
         let (head, body) = root.split_vertically(HEAD);
-        head.draw_text(&self.title, &(FAMILY, 20).into_font().color(&BLACK), (16, 10)).map_err(fail)?;
         let sub = format!(
             "{} s, {} ticks of {} ms; {}",
             num(t.period * t.avoid.len() as f64),
@@ -39,7 +38,7 @@ impl Figure for PursuitTrial<'_> {
             num(1000.0 * t.period),
             if t.collided { "ended in a collision" } else { "no collision" }
         );
-        head.draw_text(&sub, &(FAMILY, 14).into_font().color(&RGBColor(70, 70, 70)), (16, 38)).map_err(fail)?;
+        heading(&head, &self.title, &sub)?;
         let (map, plot) = body.split_horizontally(W / 2);
         self.draw_map(&map)?;
         self.draw_value(&plot)
@@ -68,20 +67,7 @@ impl PursuitTrial<'_> {
             .y_label_area_size(60)
             .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)
             .map_err(fail)?;
-        chart
-            .configure_mesh()
-            .light_line_style(WHITE)
-            .x_desc("x [m]")
-            .y_desc("y [m]")
-            .x_label_formatter(&|v| num(*v))
-            .y_label_formatter(&|v| num(*v))
-            .label_style((FAMILY, 12))
-            .axis_desc_style((FAMILY, 14))
-            .draw()
-            .map_err(fail)?;
-        let line = |c: RGBColor, w: u32| {
-            move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(w))
-        };
+        axes(&mut chart, "x [m]", "y [m]", true, 10)?;
         let oval: Vec<(f64, f64)> =
             (0..=400).map(|i| o.point(i as f64 / 400.0 * std::f64::consts::TAU)).map(|p| (p[0], p[1])).collect();
         chart
@@ -126,14 +112,7 @@ impl PursuitTrial<'_> {
                 .label("collision")
                 .legend(|(x, y)| Circle::new((x + 10, y), 6, AVOID.filled()));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 12))
-            .draw()
-            .map_err(fail)?;
+        legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         Ok(())
     }
 
@@ -152,38 +131,13 @@ impl PursuitTrial<'_> {
             .y_label_area_size(64)
             .build_cartesian_2d(0.0..end, y0..y1)
             .map_err(fail)?;
-        chart
-            .configure_mesh()
-            .light_line_style(WHITE)
-            .x_desc("time t [s]")
-            .y_desc("V at the relative state [m]")
-            .x_label_formatter(&|v| num(*v))
-            .y_label_formatter(&|v| num(*v))
-            .label_style((FAMILY, 12))
-            .axis_desc_style((FAMILY, 14))
-            .draw()
-            .map_err(fail)?;
+        axes(&mut chart, "time t [s]", "V at the relative state [m]", true, 10)?;
         // Avoidance intervals: one band per run of ticks in avoidance.
-        let mut bands = Vec::new();
-        let mut start = None;
-        for (i, &a) in t.avoid.iter().chain(std::iter::once(&false)).enumerate() {
-            match (a, start) {
-                (true, None) => start = Some(i),
-                (false, Some(s)) => {
-                    bands.push(Rectangle::new([(s as f64 * t.period, y0), (i as f64 * t.period, y1)], SHADE.filled()));
-                    start = None;
-                }
-                _ => {}
-            }
-        }
         chart
-            .draw_series(bands)
+            .draw_series(bands(&t.avoid, t.period, (y0, y1), SHADE))
             .map_err(fail)?
             .label("evader avoiding")
-            .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 20, y + 6)], SHADE.filled()));
-        let line = |c: RGBColor, w: u32| {
-            move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(w))
-        };
+            .legend(swatch(SHADE));
         for (alpha, name, colour) in
             [(cfg.alpha1, "α1 (enter avoidance)", AVOID), (cfg.alpha2, "α2 (leave avoidance)", EVADER)]
         {
@@ -219,14 +173,7 @@ impl PursuitTrial<'_> {
             .map_err(fail)?
             .label("V (gaps: beyond the grid, far)")
             .legend(line(PURSUER, 2));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 12))
-            .draw()
-            .map_err(fail)?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         Ok(())
     }
 }

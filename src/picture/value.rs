@@ -4,7 +4,7 @@
 //! contour in black (marching squares on the sampled values). A colour bar maps colours to
 //! values with the level marked.
 
-use super::{FAMILY, Figure, Slice, fail, num};
+use super::{FAMILY, Figure, Slice, axes, fail, heading, legend, num};
 use crate::labels::Label;
 use anyhow::{Context, bail};
 use plotters::coord::Shift;
@@ -153,9 +153,7 @@ impl Figure for ValueSlice {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()> {
         let (head, body) = root.split_vertically(64);
-        head.draw_text(&self.title, &(FAMILY, 20).into_font().color(&BLACK), (16, 10)).map_err(fail)?;
-        head.draw_text(&self.subtitle, &(FAMILY, 14).into_font().color(&RGBColor(70, 70, 70)), (16, 38))
-            .map_err(fail)?;
+        heading(&head, &self.title, &self.subtitle)?;
         let (main, bar) = body.split_horizontally(W - 150);
         let [(x0, x1), (y0, y1)] = self.range;
         let mut chart = ChartBuilder::on(&main)
@@ -164,17 +162,7 @@ impl Figure for ValueSlice {
             .y_label_area_size(72)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(fail)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc(self.x.text())
-            .y_desc(self.y.text())
-            .x_label_formatter(&|v| num(*v))
-            .y_label_formatter(&|v| num(*v))
-            .label_style((FAMILY, 14))
-            .axis_desc_style((FAMILY, 16))
-            .draw()
-            .map_err(fail)?;
+        axes(&mut chart, &self.x.text(), &self.y.text(), false, 10)?;
         // The raster at the plotting area's pixel size (nearest sample).
         let (pw, ph) = chart.plotting_area().dim_in_pixel();
         let mut rgb = Vec::with_capacity(pw as usize * ph as usize * 3);
@@ -193,14 +181,7 @@ impl Figure for ValueSlice {
             .map_err(fail)?
             .label(level)
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 14))
-            .draw()
-            .map_err(fail)?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         self.draw_bar(&bar)
     }
 }
