@@ -144,7 +144,8 @@ impl Figure for WorldRun<'_> {
                 .label(format!("bound teb = {} m around the planner's end", num(self.teb)))
                 .legend(|(x, y)| Circle::new((x + 10, y), 6, VEHICLE.stroke_width(1)));
         }
-        self.marks(&mut chart, world.start, world.goal, t.collision)?;
+        let pt = |p: [f64; 2]| (p[0], p[1]);
+        mark(&mut chart, pt(world.start), pt(world.goal), t.collision.map(pt))?;
         legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         let err: Vec<f64> = t.planner.iter().zip(&t.vehicle).map(|(p, v)| (v[0] - p[0]).hypot(v[1] - p[1])).collect();
         time_plot(
@@ -155,18 +156,7 @@ impl Figure for WorldRun<'_> {
     }
 }
 
-impl WorldRun<'_> {
-    fn marks<'a, DB: DrawingBackend + 'a>(
-        &self,
-        chart: &mut Chart<'a, DB>,
-        start: [f64; 2],
-        goal: [f64; 2],
-        collision: Option<[f64; 2]>,
-    ) -> anyhow::Result<()> {
-        mark(chart, (start[0], start[1]), (goal[0], goal[1]), collision.map(|q| (q[0], q[1])))
-    }
-}
-
+/// Start and goal rings, and the collision, if any.
 fn mark<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     start: (f64, f64),
