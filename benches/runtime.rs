@@ -352,6 +352,97 @@ fn capture(c: &mut Criterion) {
     g.finish();
 }
 
+/// Safe-distance ACC (Magdici & Althoff, the paper's parameters, both profiles): the closed
+/// form against the table's worst-corner reading (601 x 601 nodes, 0.1 m/s), and the
+/// switch's whole per-tick check (the host's step motion, the minimum gap, `d_safe` at the
+/// step's end) with each source. Speeds spread over [0, 60] m/s.
+fn acc(c: &mut Criterion) {
+    use reachtab_runtime::acc::switch::{Observation, StepLimits, check_step};
+    use reachtab_runtime::acc::{Profile, SafeDistance, SafeDistanceParams, SafeDistanceTable, f32_up};
+    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut draw = |lo: f64, hi: f64| {
+        s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        lo + (hi - lo) * ((s >> 40) as f64 / (1u64 << 24) as f64)
+    };
+    let obs: Vec<Observation> = (0..STATES)
+        .map(|_| Observation {
+            gap: draw(0.0, 150.0),
+            v_host: draw(0.0, 58.0),
+            a_host: draw(-3.0, 3.0),
+            v_lead: draw(0.0, 60.0),
+        })
+        .collect();
+    let lim = StepLimits { a_min: -10.0, a_max: 10.0, dt: 0.1 };
+    let mut g = c.benchmark_group("acc");
+    for (name, profile) in [("mixed", Profile::Mixed { base: 3.0 }), ("full", Profile::Full)] {
+        let sd = SafeDistance::new(SafeDistanceParams {
+            lead_min_accel: -10.0,
+            host_min_accel: -10.0,
+            host_max_accel: 0.0,
+            reaction_time: 0.0,
+            margin: 0.0,
+            profile,
+        })
+        .unwrap();
+        let axes = [Axis::bounded(0.0, 60.0, 601), Axis::bounded(0.0, 60.0, 601)];
+        let values: Vec<f32> =
+            (0..601 * 601).map(|k| f32_up(sd.d_safe(axes[0].node(k / 601), axes[1].node(k % 601)).unwrap())).collect();
+        let bytes = TableBuilder::new(TableKind::SafeDistance, &axes)
+            .model(0, &SafeDistanceTable::to_params(sd.params()))
+            .section_f32(SectionKind::Value, &[601, 601], &values)
+            .build()
+            .unwrap();
+        let table = Table::from_bytes(&bytes).unwrap();
+        let t = SafeDistanceTable::from_table(&table).unwrap();
+        let mut i = 0usize;
+        g.bench_function(format!("d_safe closed form, {name}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % STATES;
+                black_box(sd.d_safe(black_box(obs[i].v_host), black_box(obs[i].v_lead)))
+            })
+        });
+        g.bench_function(format!("d_safe table corner, {name}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % STATES;
+                black_box(t.upper(black_box(obs[i].v_host), black_box(obs[i].v_lead)))
+            })
+        });
+        // A control loop's speeds change little from tick to tick: the table's cells are then
+        // in cache (the random states above miss it).
+        let ticks: Vec<(f64, f64)> = (0..STATES)
+            .map(|k| {
+                let t = k as f64 * 0.1;
+                (30.0 + 20.0 * (t / 40.0).sin(), 30.0 + 20.0 * (t / 35.0).cos())
+            })
+            .collect();
+        g.bench_function(format!("d_safe table corner, consecutive ticks, {name}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % STATES;
+                black_box(t.upper(black_box(ticks[i].0), black_box(ticks[i].1)))
+            })
+        });
+        g.bench_function(format!("d_safe closed form, consecutive ticks, {name}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % STATES;
+                black_box(sd.d_safe(black_box(ticks[i].0), black_box(ticks[i].1)))
+            })
+        });
+        g.bench_function(format!("switch check, closed form, {name}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % STATES;
+                black_box(check_step(&sd, black_box(&obs[i]), black_box(1.0), &lim))
+            })
+        });
+        g.bench_function(format!("switch check, table, {name}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % STATES;
+                black_box(check_step(&t, black_box(&obs[i]), black_box(1.0), &lim))
+            })
+        });
+    }
+    g.finish();
+}
+
 /// Opening a table: the reader's one pass over the bytes (CRC-32 and the finiteness of every
 /// value, 16 KiB at a time) against the CRC-32 alone, on a 33 MB value table (2900 x 2900 f32).
 fn open(c: &mut Criterion) {
@@ -376,6 +467,6 @@ fn open(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = runtime, supervisor, tracker, capture, open
+    targets = runtime, supervisor, tracker, capture, acc, open
 }
 criterion_main!(benches);

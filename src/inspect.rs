@@ -57,10 +57,34 @@ struct Report {
     values: Option<ValueStats>,
     #[serde(skip_serializing_if = "Option::is_none")]
     capture: Option<CaptureReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    safe_distance: Option<SafeDistanceReport>,
     metadata: Option<MetaReport>,
     /// Why the table is not valid (only when `valid` is false).
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<String>,
+}
+
+/// A safe-distance table's parameters (m, s, m/s²), as the runtime reads them, and whether
+/// every node is at or above the closed form.
+#[derive(Serialize)]
+struct SafeDistanceReport {
+    profile: &'static str,
+    lead_min_accel: f64,
+    host_min_accel: f64,
+    host_max_accel: f64,
+    reaction_time: f64,
+    margin: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    exp_base: Option<f64>,
+    /// Duration of the mixed profile's exponential part (s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    exp_duration: Option<f64>,
+    /// Its largest jerk (m/s³).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    peak_jerk: Option<f64>,
+    /// Every stored value at or above the closed form at its node.
+    nodes_at_or_above_exact: bool,
 }
 
 /// A capture-set table's parameters (units mm, s), as the runtime reads them.
@@ -301,6 +325,39 @@ fn report(table: &Table<'_>, path: String) -> Report {
         _ => None,
     };
     let error = error.or(capture_error);
+    let (safe_distance, sd_error) = match reachtab_runtime::acc::SafeDistanceTable::from_table(table) {
+        Ok(t) => {
+            let p = t.model().params();
+            let check = t.check();
+            let mixed = matches!(p.profile, reachtab_runtime::acc::Profile::Mixed { .. });
+            let report = SafeDistanceReport {
+                profile: p.profile.name(),
+                lead_min_accel: p.lead_min_accel,
+                host_min_accel: p.host_min_accel,
+                host_max_accel: p.host_max_accel,
+                reaction_time: p.reaction_time,
+                margin: p.margin,
+                exp_base: match p.profile {
+                    reachtab_runtime::acc::Profile::Mixed { base } => Some(base),
+                    reachtab_runtime::acc::Profile::Full => None,
+                },
+                exp_duration: mixed.then(|| t.model().exponential_duration()),
+                peak_jerk: mixed.then(|| t.model().peak_jerk()),
+                nodes_at_or_above_exact: check.is_ok(),
+            };
+            let err = check.err().map(|(i, j)| {
+                format!(
+                    "node ({i}, {j}) at v_host {}, v_lead {} m/s holds less than the closed form's d_safe",
+                    t.host_axis().node(i),
+                    t.lead_axis().node(j)
+                )
+            });
+            (Some(report), err)
+        }
+        Err(e) if table.kind() == reachtab_runtime::TableKind::SafeDistance => (None, Some(e.to_string())),
+        Err(_) => (None, None),
+    };
+    let error = error.or(sd_error);
     let capture = capture.map(|c| {
         use reachtab_runtime::capture::Estimate;
         let m = c.model();
@@ -337,6 +394,7 @@ fn report(table: &Table<'_>, path: String) -> Report {
         scalars,
         values,
         capture,
+        safe_distance,
         metadata,
         error,
     }
@@ -448,7 +506,7 @@ fn text(r: &Report) -> String {
             let _ = writeln!(s, "model: {} (id {})  {}", m.name.unwrap_or("unknown"), m.id, params.join(" "));
             let _ = writeln!(s, "roles: control {}, disturbance {}", r.control_role, r.disturbance_role);
         }
-        None if r.capture.is_some() => {}
+        None if r.capture.is_some() || r.safe_distance.is_some() => {}
         None => {
             let _ = writeln!(s, "model: none");
         }
@@ -485,6 +543,31 @@ fn text(r: &Report) -> String {
             num(c.estimator_tolerance)
         );
     }
+    if let Some(d) = &r.safe_distance {
+        let profile = match (d.exp_base, d.exp_duration, d.peak_jerk) {
+            (Some(c), Some(t), Some(j)) => format!(
+                "mixed profile, 1 - c^t with c = {} until full braking after {} s (peak jerk {} m/s³)",
+                num(c),
+                num(t),
+                num(j)
+            ),
+            _ => "full profile".into(),
+        };
+        let _ = writeln!(
+            s,
+            "safe distance: {profile}; leader brakes at {} m/s², host at {} m/s² after {} s at up to {} m/s², margin {} m",
+            num(d.lead_min_accel),
+            num(d.host_min_accel),
+            num(d.reaction_time),
+            num(d.host_max_accel),
+            num(d.margin)
+        );
+        let _ = writeln!(
+            s,
+            "every node at or above the closed form: {}",
+            if d.nodes_at_or_above_exact { "yes" } else { "NO" }
+        );
+    }
     if !r.scalars.is_empty() {
         let sc: Vec<String> = r.scalars.iter().map(|(k, v)| format!("{k}={}", num(*v))).collect();
         let _ = writeln!(s, "scalars: {}", sc.join(" "));
@@ -503,7 +586,15 @@ fn text(r: &Report) -> String {
             if sec.aligned { "aligned" } else { "MISALIGNED" }
         );
     }
-    if let Some(v) = &r.values {
+    if let (Some(v), Some(_)) = (&r.values, &r.safe_distance) {
+        let _ = writeln!(
+            s,
+            "d_safe: min {} m, max {} m over {} nodes",
+            v.min.map_or("-".into(), num),
+            v.max.map_or("-".into(), num),
+            v.nodes
+        );
+    } else if let Some(v) = &r.values {
         let _ = writeln!(
             s,
             "values: min {} max {}, {} NaN, {:.2}% of {} nodes with V <= 0",

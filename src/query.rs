@@ -102,6 +102,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if args.mode.is_some() {
         bail!("--mode is for capture-set tables; this is a {} table", table.kind().name());
     }
+    if table.kind() == reachtab_runtime::TableKind::SafeDistance {
+        let t = reachtab_runtime::acc::SafeDistanceTable::from_table(&table)
+            .with_context(|| format!("{}", args.table.display()))?;
+        let failed = safe_distance(&t, args.outside, lines, &mut out, args.format)?;
+        out.flush()?;
+        return Ok(if failed { Outcome::BadInput } else { Outcome::Success });
+    }
     let any_failed = match table.axes().len() {
         1 => answer::<1>(&table, policy, lines, &mut out, args.format)?,
         2 => answer::<2>(&table, policy, lines, &mut out, args.format)?,
@@ -217,6 +224,106 @@ fn text(a: &Answer<'_>) -> String {
         s += &format!(", disturbance ({})", list(d));
     }
     s
+}
+
+/// One safe-distance answer (m, s).
+#[derive(Serialize)]
+struct SafeDistanceAnswer<'a> {
+    state: &'a [f64],
+    /// The table's worst-corner reading (the closed form where the host is beyond the table
+    /// and `--outside conservative`): never below the exact value.
+    value: f64,
+    /// The closed form.
+    exact: f64,
+    case: &'static str,
+    closest_at_s: f64,
+    in_domain: bool,
+}
+
+/// `d_safe` at each `v_host,v_lead` (m/s): the table's conservative reading and the closed form.
+fn safe_distance(
+    t: &reachtab_runtime::acc::SafeDistanceTable<'_>,
+    outside: Outside,
+    lines: Box<dyn Iterator<Item = std::io::Result<String>> + '_>,
+    out: &mut impl Write,
+    format: Format,
+) -> anyhow::Result<bool> {
+    use reachtab_runtime::acc::AccError;
+    let mut any_failed = false;
+    let (h, l) = (t.host_axis(), t.lead_axis());
+    for (i, line) in lines.enumerate() {
+        let line = line.context("reading states")?;
+        let trimmed = line.trim();
+        if trimmed.is_empty() || trimmed.starts_with('#') {
+            continue;
+        }
+        let parsed: Result<Vec<f64>, String> = trimmed
+            .split(',')
+            .map(str::trim)
+            .enumerate()
+            .map(|(i, t)| t.parse::<f64>().map_err(|_| format!("coordinate {i} `{t}` is not a number")))
+            .collect();
+        let result = parsed.as_ref().map_err(Clone::clone).and_then(|v| {
+            let [vh, vl] = v[..] else {
+                return Err(format!("{} coordinates, the table takes 2: v_host,v_lead (m/s)", v.len()));
+            };
+            let exact = t.model().worst(vh, vl).map_err(|e| e.to_string())?;
+            let in_domain = vh <= h.node(h.n - 1) && vh >= h.lo && vl <= l.node(l.n - 1) && vl >= l.lo;
+            let value = match t.upper(vh, vl) {
+                Ok(v) => f64::from(v),
+                Err(AccError::OutOfDomain) if outside == Outside::Conservative => exact.d_safe,
+                Err(e) => {
+                    return Err(format!(
+                        "{e}: speeds on [{}, {}] m/s (--outside conservative answers the closed form)",
+                        h.lo, h.hi
+                    ));
+                }
+            };
+            if !in_domain && outside == Outside::Reject {
+                return Err(format!(
+                    "speeds must lie in [{}, {}] m/s (--outside conservative answers the conservative value)",
+                    l.lo, l.hi
+                ));
+            }
+            Ok((value, exact, in_domain))
+        });
+        match result {
+            Ok((value, exact, in_domain)) => {
+                let v = parsed.as_deref().unwrap_or(&[]);
+                let a = SafeDistanceAnswer {
+                    state: v,
+                    value,
+                    exact: exact.d_safe,
+                    case: exact.case.name(),
+                    closest_at_s: exact.time,
+                    in_domain,
+                };
+                match format {
+                    Format::Json => writeln!(out, "{}", serde_json::to_string(&a)?)?,
+                    Format::Text => writeln!(
+                        out,
+                        "v_host {} m/s, v_lead {} m/s: d_safe {} m (never below the exact {} m), closest {} at t = {} s{}",
+                        v[0],
+                        v[1],
+                        value,
+                        exact.d_safe,
+                        exact.case.name(),
+                        exact.time,
+                        if in_domain { "" } else { " (outside the table: conservative)" }
+                    )?,
+                }
+            }
+            Err(error) => {
+                any_failed = true;
+                let f = Failure { line: i + 1, state: None, error };
+                match format {
+                    Format::Json => writeln!(out, "{}", serde_json::to_string(&f)?)?,
+                    Format::Text => writeln!(out, "line {}: error: {}", f.line, f.error)?,
+                }
+            }
+        }
+    }
+    Ok(any_failed)
 }
 
 /// Capture-set membership at each state (exact: computed from the state by the runtime).

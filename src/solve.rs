@@ -4,6 +4,7 @@
 use crate::Outcome;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use reachtab_precompute::acc_spec::{self, SafeDistanceProblem};
 use reachtab_precompute::capture_spec::{self, CaptureProblem};
 use reachtab_precompute::problem::AnyProblem;
 use reachtab_precompute::{Control, Observer, Problem, Progress, RunInfo, SolveOptions, SolveState, checkpoint};
@@ -55,6 +56,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let problem = match AnyProblem::from_file(&args.spec)? {
         AnyProblem::Grid(p) => *p,
         AnyProblem::Capture(p) => return solve_capture(&args, &p),
+        AnyProblem::SafeDistance(p) => return solve_safe_distance(&args, &p),
     };
     let out = args.output.unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
     let ckpt = checkpoint::path_for(&out);
@@ -215,6 +217,49 @@ fn solve_capture(args: &Args, problem: &CaptureProblem) -> anyhow::Result<Outcom
         return Ok(Outcome::Shortfall);
     }
     capture_spec::table_builder(problem, &solution)
+        .and_then(|b| b.write(&out))
+        .map_err(|e| anyhow::Error::new(e).context(format!("writing {}", out.display())))?;
+    if !args.quiet {
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(Outcome::Success)
+}
+
+/// A safe-distance spec: the closed form at every node, checked for monotonicity and against
+/// a fine-step simulation, written only if both hold.
+fn solve_safe_distance(args: &Args, problem: &SafeDistanceProblem) -> anyhow::Result<Outcome> {
+    if args.resume {
+        anyhow::bail!("--resume: a safe-distance spec has no checkpoints (it takes about a second)");
+    }
+    let out = args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
+    let solution = pool.install(|| acc_spec::solve(problem));
+    let p = problem.model.params();
+    let [ah, al] = problem.axes;
+    if !args.quiet {
+        eprintln!(
+            "solved {}: d_safe ({} profile) on {} x {} nodes in {:.3} s; {} nodes against the simulation (largest difference {:.2e} m), {} pairs out of order",
+            problem.name,
+            p.profile.name(),
+            ah.n,
+            al.n,
+            solution.wall_time_s,
+            solution.sim_checked,
+            solution.sim_max_error,
+            solution.monotone_violations
+        );
+        let cases: Vec<String> = solution.cases.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        eprintln!("closest approach by case (nodes): {}", cases.join(", "));
+    }
+    if !solution.ok() {
+        eprintln!(
+            "error: {} not written: the checks failed (tolerance {:.0e} m, no pair out of order)",
+            out.display(),
+            acc_spec::SIM_TOLERANCE
+        );
+        return Ok(Outcome::Shortfall);
+    }
+    acc_spec::table_builder(problem, &solution)
         .and_then(|b| b.write(&out))
         .map_err(|e| anyhow::Error::new(e).context(format!("writing {}", out.display())))?;
     if !args.quiet {

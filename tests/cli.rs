@@ -935,3 +935,63 @@ fn intersection_specs_solve_inspect_query_and_simulate() {
         assert!(!dir.path("bad.rtab").exists());
     }
 }
+
+#[test]
+fn safe_distance_specs_solve_inspect_and_query() {
+    let dir = Dir::new("acc");
+    for (spec, profile) in [("specs/acc_mixed.toml", "mixed"), ("specs/acc_full.toml", "full")] {
+        let t = dir.path(&format!("{profile}.rtab"));
+        let ts = t.to_str().unwrap();
+        let o = run(&["solve", spec, "-o", ts]);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(stderr(&o).contains("0 pairs out of order"), "{}", stderr(&o));
+        let (o, v) = inspect_json(&t);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(v["kind"], "safe_distance");
+        assert_eq!(v["safe_distance"]["profile"], profile);
+        assert_eq!(v["safe_distance"]["nodes_at_or_above_exact"], true);
+        let sc = &v["scalars"];
+        for key in ["lead_min_accel", "host_min_accel", "host_max_accel", "reaction_time", "margin"] {
+            assert!(sc[key].is_number(), "{key}: {sc}");
+        }
+        assert_eq!(sc["exp_base"].is_number(), profile == "mixed", "{sc}");
+        assert!(sc["sim_max_error"].as_f64().unwrap() < 1e-4, "{sc}");
+        assert_eq!(v["axes"][0]["name"], "v_host");
+        assert_eq!(v["axes"][1]["unit"], "m/s");
+        // A leader at rest, full braking at 10 m/s²: the host's braking distance v²/20 (the
+        // mixed profile needs more); the table's reading is never below the closed form.
+        let o = run(&["query", ts, "--state", "20,0", "--format", "json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let q: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let (value, exact) = (q["value"].as_f64().unwrap(), q["exact"].as_f64().unwrap());
+        assert!(value >= exact, "{q}");
+        if profile == "full" {
+            assert!((exact - 20.0).abs() < 1e-9, "{q}");
+        } else {
+            assert!(exact > 20.0, "{q}");
+        }
+        // Bad speeds: exit 2 with a message naming the rule; a host beyond the table is an
+        // error unless --outside conservative (then the closed form).
+        for (state, want) in [("nan,3", "finite"), ("-1,3", "finite"), ("61,3", "above the table"), ("3", "takes 2")] {
+            let o = run(&["query", ts, &format!("--state={state}")]);
+            assert_eq!(o.status.code(), Some(2), "{state}");
+            assert!(stdout(&o).contains(want), "{state}: {}", stdout(&o));
+        }
+        let o = run(&["query", ts, "--state=61,3", "--outside", "conservative", "--format", "json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let q: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(q["in_domain"], false);
+        assert_eq!(q["value"], q["exact"]);
+    }
+    // A bad spec: the key and its line.
+    let bad = dir.path("bad.toml");
+    std::fs::write(
+        &bad,
+        "[safe_distance]\nprofile = \"full\"\nexp_base = 2.0\nlead_min_accel = -10.0\nhost_min_accel = -10.0\n",
+    )
+    .unwrap();
+    let o = run(&["solve", bad.to_str().unwrap(), "-o", dir.path("bad.rtab").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(":3:") && stderr(&o).contains("safe_distance.exp_base"), "{}", stderr(&o));
+}

@@ -4,6 +4,7 @@
 //! Numerical outcomes (horizon reached, converged, interrupted) are a [`SolveStatus`] in the
 //! [`Solution`], not an error; errors are bad input and I/O.
 
+pub mod acc_spec;
 pub mod capture_spec;
 pub mod checkpoint;
 pub mod grid;

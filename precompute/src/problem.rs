@@ -1,6 +1,7 @@
 //! A validated problem: what a spec means, with every inconsistency reported against the key
 //! that causes it.
 
+use crate::acc_spec::SafeDistanceProblem;
 use crate::capture_spec::CaptureProblem;
 use crate::grid::Grid;
 use crate::shapes::Shape;
@@ -22,6 +23,8 @@ pub enum AnyProblem {
     Grid(Box<Problem>),
     /// A capture-set spec (`[intersection]`): sets checked and recorded, no grid.
     Capture(Box<CaptureProblem>),
+    /// A safe-distance spec (`[safe_distance]`): the closed form tabulated and checked.
+    SafeDistance(Box<SafeDistanceProblem>),
 }
 
 impl AnyProblem {
@@ -37,6 +40,8 @@ impl AnyProblem {
         let cx = Ctx { text, path };
         Ok(if file.intersection.is_some() {
             Self::Capture(Box::new(CaptureProblem::from_spec(&file, &cx)?))
+        } else if file.safe_distance.is_some() {
+            Self::SafeDistance(Box::new(SafeDistanceProblem::from_spec(&file, &cx)?))
         } else {
             Self::Grid(Box::new(Problem::from_spec(&file, &cx)?))
         })
@@ -47,6 +52,7 @@ impl AnyProblem {
         match self {
             Self::Grid(p) => &p.name,
             Self::Capture(p) => &p.name,
+            Self::SafeDistance(p) => &p.name,
         }
     }
 }
@@ -104,6 +110,9 @@ impl Problem {
             if cx.has(key) {
                 return Err(cx.err(key, format!("[{key}] belongs to a capture-set spec (with [intersection])")));
             }
+        }
+        if file.safe_distance.is_some() {
+            return Err(cx.err("safe_distance", "a safe-distance spec, not a grid solve"));
         }
         let grid = grid(cx, file)?;
         let mut settings = file.solve.clone();

@@ -42,7 +42,9 @@ impl std::error::Error for SpecError {}
 
 /// The top level of a spec file: one grammar for every kind of spec. A spec with
 /// `[intersection]` is a capture-set spec (read by
-/// [`CaptureProblem`](crate::capture_spec::CaptureProblem)); any other is a grid solve
+/// [`CaptureProblem`](crate::capture_spec::CaptureProblem)); one with `[safe_distance]` a
+/// safe-distance spec ([`SafeDistanceProblem`](crate::acc_spec::SafeDistanceProblem)); any
+/// other is a grid solve
 /// (read by [`Problem`](crate::Problem)); [`AnyProblem`](crate::problem::AnyProblem) tells
 /// them apart from this one parse.
 #[derive(Debug, Clone, Deserialize)]
@@ -75,6 +77,8 @@ pub struct SpecFile {
     pub estimator: Option<EstimatorSpec>,
     /// With `[intersection]`: the domain and sampling of `solve`'s checks.
     pub check: Option<CheckSpec>,
+    /// A safe-distance table for adaptive cruise control (Magdici & Althoff).
+    pub safe_distance: Option<crate::acc_spec::SafeDistanceSpec>,
 }
 
 /// `[intersection]`: two vehicles on crossing paths, the second in one of two driving modes.

@@ -3,7 +3,7 @@
 //! a `Result` or a documented total value.
 //!
 //! **Every `Ok` is finite.** No entry point (value, gradient, optimal control and disturbance,
-//! Hamiltonian, dynamics, [`supervisor`], [`tracker`], [`capture`]) answers NaN or an
+//! Hamiltonian, dynamics, [`supervisor`], [`tracker`], [`capture`], [`acc`]) answers NaN or an
 //! infinity: a non-finite state, gradient or command is an error, and so is an answer that
 //! would overflow `f32` where the table's finite numbers are combined
 //! ([`QueryError::NonFiniteAnswer`]). Outside the grid the [`DomainPolicy`] decides: an error,
@@ -41,6 +41,7 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod acc;
 pub mod capture;
 pub mod models;
 pub mod supervisor;

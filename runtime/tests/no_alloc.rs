@@ -374,3 +374,42 @@ fn the_capture_override_and_table_view_allocate_nothing() {
     assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "the override or the table view allocated");
     assert!(overridden > 100 && overridden < total - 100, "both decisions exercised: {overridden} of {total}");
 }
+
+#[test]
+fn the_safe_distance_and_the_acc_switch_allocate_nothing() {
+    use reachtab_runtime::acc::switch::{Command, Observation, StepLimits, Switch};
+    use reachtab_runtime::acc::{Profile, SafeDistance, SafeDistanceParams, SafeDistanceTable, f32_up};
+    let sd = SafeDistance::new(SafeDistanceParams {
+        lead_min_accel: -10.0,
+        host_min_accel: -10.0,
+        host_max_accel: 1.0,
+        reaction_time: 0.2,
+        margin: 1.0,
+        profile: Profile::Mixed { base: 3.0 },
+    })
+    .unwrap();
+    let axes = [reachtab_tables::Axis::bounded(0.0, 60.0, 121); 2];
+    let values: Vec<f32> =
+        (0..121 * 121).map(|k| f32_up(sd.d_safe(axes[0].node(k / 121), axes[1].node(k % 121)).unwrap())).collect();
+    let bytes = reachtab_tables::TableBuilder::new(reachtab_tables::TableKind::SafeDistance, &axes)
+        .model(0, &SafeDistanceTable::to_params(sd.params()))
+        .section_f32(SectionKind::Value, &[121, 121], &values)
+        .build()
+        .unwrap();
+    COUNTED.with(|k| k.set(true));
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let table = Table::from_bytes(&bytes).unwrap();
+    let t = SafeDistanceTable::from_table(&table).unwrap();
+    let mut switch = Switch::new(StepLimits { a_min: -10.0, a_max: 10.0, dt: 0.1 }).unwrap();
+    let (mut sum, mut emergencies) = (0.0f64, 0usize);
+    for i in 0..20_000u32 {
+        let x = f64::from(i);
+        let (vh, vl) = ((x * 0.37) % 60.0, (x * 0.73) % 60.0);
+        sum += sd.d_safe(vh, vl).unwrap() + f64::from(t.upper(vh, vl).unwrap());
+        let obs = Observation { gap: (x * 1.3) % 120.0, v_host: vh, a_host: (x * 0.11) % 2.0 - 1.0, v_lead: vl };
+        let (cmd, _) = if i % 2 == 0 { switch.decide(&sd, &obs, 1.0) } else { switch.decide(&t, &obs, 1.0) };
+        emergencies += usize::from(matches!(cmd, Command::Emergency { .. }));
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before, "the safe distance or the switch allocated");
+    assert!(sum > 0.0 && emergencies > 1000 && emergencies < 19_000, "both decisions exercised: {emergencies}");
+}
