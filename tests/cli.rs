@@ -995,3 +995,74 @@ fn safe_distance_specs_solve_inspect_and_query() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains(":3:") && stderr(&o).contains("safe_distance.exp_base"), "{}", stderr(&o));
 }
+
+#[test]
+fn simulate_acc_runs_behind_real_leaders_and_refuses_bad_data() {
+    let dir = Dir::new("accsim");
+    let t = dir.path("acc.rtab");
+    let ts = t.to_str().unwrap();
+    assert!(run(&["solve", "specs/acc_mixed.toml", "-o", ts, "-q"]).status.success());
+    let o = run(&["simulate", "acc", "--table", ts, "--leaders", "4", "--brakes", "2", "--format", "json"]);
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in [
+        "vehicles",
+        "duration_s",
+        "collisions",
+        "min_gap",
+        "violations",
+        "emergency_fraction",
+        "mean_jerk",
+        "std_jerk",
+        "mean_ds",
+        "std_ds",
+        "mean_gap",
+        "std_gap",
+        "lead_accel_out_of_bounds",
+        "check_ns_median",
+        "mpc_ms_median",
+    ] {
+        assert!(v[key].is_number(), "{key}: {v}");
+    }
+    assert_eq!(v["vehicles"], 4);
+    assert_eq!(v["collisions"], 0);
+    assert_eq!(v["violations"], 0, "the MPC never applies a failed input");
+    assert!(v["min_gap"].as_f64().unwrap() > 0.0 && v["emergency_fraction"].as_f64().unwrap() > 0.0, "{v}");
+    // A platoon reports each place; the baselines count the steps that break d_safe.
+    let o = run(&["simulate", "acc", "--table", ts, "--leaders", "2", "--platoon", "3", "--format", "json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["platoon"].as_array().unwrap().len(), 3, "{v}");
+    let o = run(&["simulate", "acc", "--table", ts, "--controller", "pi", "--brakes", "3", "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["violations"].as_u64().unwrap() > 0, "{v}");
+    assert!(v["mpc_ms_median"].is_null(), "{v}");
+    // The paper's sample-time rule collides under sudden brakes: exit 1.
+    let o = run(&["simulate", "acc", "--table", ts, "--check", "paper", "--brakes", "3", "--format", "json"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["collisions"].as_u64().unwrap() > 0, "{v}");
+    // The figure.
+    let png = dir.path("acc.png");
+    let o = run(&["simulate", "acc", "--table", ts, "--leaders", "1", "--png", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+    // Bad data: the file and line, never a panic.
+    let head = "Vehicle_ID,Frame_ID,Local_Y\n";
+    let rows: String = (0..40).map(|k| format!("7,{},{}\n", 100 + k, 3.0 * k as f64)).collect();
+    for (name, text, want) in [
+        ("nocol.csv", "Vehicle_ID,Frame_ID,v_Vel\n7,1,3.0\n".to_string(), ":1: missing column `Local_Y`"),
+        ("frames.csv", format!("{head}7,100,0.0\n7,102,3.0\n"), ":3: vehicle 7: frame 102 after frame 100"),
+        ("one.csv", format!("{head}{rows}8,5,1.0\n"), ":42: vehicle 8 has one row"),
+        ("number.csv", format!("{head}7,100,abc\n"), ":2: Local_Y `abc` is not a finite number"),
+        ("fields.csv", format!("{head}7,100\n"), ":2: 2 fields, the header has 3"),
+    ] {
+        let f = dir.path(name);
+        std::fs::write(&f, text).unwrap();
+        let o = run(&["simulate", "acc", "--table", ts, "--data", f.to_str().unwrap()]);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&format!("{name}{want}")), "{name}: {}", stderr(&o));
+    }
+}

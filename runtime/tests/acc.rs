@@ -133,6 +133,19 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(5000))]
+
+    /// The step motion exists for every finite state and jerk within the limits, never
+    /// reverses, and ends where the position at the step's end says.
+    #[test]
+    fn holding_a_jerk_is_total(v0 in prop_oneof![Just(0.0), 0.0f64..60.0], a0 in -10.0f64..10.0, j in prop_oneof![-50.0f64..50.0, -0.5f64..0.5]) {
+        let (s, v, a) = hold_jerk(v0, a0, j, &LIMITS).unwrap();
+        prop_assert!(s >= -1e-12 && v >= 0.0 && (-10.0..=10.0).contains(&a));
+        prop_assert!((hold_jerk_at(v0, a0, j, &LIMITS, 0.1).unwrap() - s).abs() < 1e-12);
+    }
+}
+
 /// A safe-distance table of `p` with `n x n` nodes on `[0, 60]` m/s, as `solve` writes one.
 fn table_bytes(p: &SafeDistanceParams, n: u64) -> AlignedBytes {
     let sd = SafeDistance::new(*p).unwrap();
@@ -223,7 +236,16 @@ const LIMITS: StepLimits = StepLimits { a_min: -10.0, a_max: 10.0, dt: 0.1 };
 #[test]
 fn holding_a_jerk_matches_fine_integration() {
     // Ramps into saturation, to standstill and out of it again.
-    for (v0, a0, j) in [(10.0, 0.0, 2.0), (0.3, -5.0, 40.0), (0.05, -1.0, -2.0), (20.0, 9.9, 5.0), (0.0, 0.0, 2.0)] {
+    for (v0, a0, j) in [
+        (10.0, 0.0, 2.0),
+        (0.3, -5.0, 40.0),
+        (0.05, -1.0, -2.0),
+        (20.0, 9.9, 5.0),
+        (0.0, 0.0, 2.0),
+        // At rest with a slight brake that the jerk releases within the step (IDM met it).
+        (0.0, -0.005768320446215336, 0.17609393473435375),
+        (0.0, -1.0, 50.0),
+    ] {
         let (s, v, a) = hold_jerk(v0, a0, j, &LIMITS).unwrap();
         let (mut fs, mut fv, mut fa) = (0.0, v0, a0);
         let h = 1e-6;

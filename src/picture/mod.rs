@@ -9,6 +9,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
+pub(crate) mod acc;
 pub(crate) mod capture;
 pub(crate) mod fastrack;
 pub(crate) mod pursuit;

@@ -1,5 +1,6 @@
 //! `reachtab simulate`: closed-loop studies on tables.
 
+mod acc;
 mod fastrack;
 pub(crate) mod intersection;
 mod pursuit_evasion;
@@ -37,11 +38,18 @@ enum Study {
     /// the paper's K-step prediction instead, and `--sets sampled` the paper's sets. Exit code
     /// 1 if any trial collides.
     Intersection(intersection::Args),
+    /// Magdici & Althoff's safe adaptive cruise control: a host behind each real NGSIM US-101
+    /// leader (the shipped 20-vehicle subset, or `--data FILE...`), the MPC on jerk under the
+    /// emergency switch with the table's d_safe, or PI / IDM baselines without a switch.
+    /// Collisions are checked at 1 ms within every 0.1 s step. Exit code 1 if any run
+    /// collides.
+    Acc(acc::Args),
 }
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     match args.study {
         Study::PursuitEvasion(a) => pursuit_evasion::run(a),
         Study::Fastrack(a) => fastrack::run(a),
         Study::Intersection(a) => intersection::run(a),
+        Study::Acc(a) => acc::run_cli(a),
     }
 }

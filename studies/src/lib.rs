@@ -3,6 +3,7 @@
 //! many seeded runs. Each study reads a table through `reachtab-runtime` exactly as a
 //! controller would; the tables themselves come from `reachtab-precompute`.
 //!
+//! - [`acc`]: safe adaptive cruise control behind real NGSIM US-101 leaders.
 //! - [`pursuit_evasion`]: an MPC-tracking car supervised by the air3D table against a pursuer.
 //! - [`fastrack`]: trackers following planners in open space and through random worlds.
 //! - [`intersection`]: the hidden-mode capture sets' override against simulated drivers.
@@ -11,6 +12,8 @@
 //! Every study is deterministic for its seed; runs draw from independent
 //! [`SplitMix64`](reachtab_precompute::rng::SplitMix64) streams.
 
+pub mod acc;
+mod condensed;
 pub mod fastrack;
 pub mod intersection;
 pub mod pursuit_evasion;

@@ -212,25 +212,8 @@ impl TrackingMpc {
         let a = [[1.0, 0.0, -ts * v * s0], [0.0, 1.0, ts * v * c0], [0.0, 0.0, 1.0]];
         let b = [0.0, 0.0, ts];
         let c = [ts * (v * c0 + v * s0 * x0[2]), ts * (v * s0 - v * c0 * x0[2]), 0.0];
-        let mul = |m: &[[f64; 3]; 3], y: [f64; 3]| -> [f64; 3] {
-            std::array::from_fn(|i| (0..3).map(|j| m[i][j] * y[j]).sum())
-        };
         // Free response F_i (all inputs zero) and input responses G[i][j] = Â^(i-1-j) B̂.
-        let mut free = Vec::with_capacity(n);
-        let mut y = x;
-        for _ in 0..n {
-            let ay = mul(&a, y);
-            y = std::array::from_fn(|k| ay[k] + c[k]);
-            free.push(y);
-        }
-        let mut g = vec![vec![[0.0; 3]; n]; n];
-        for j in 0..n {
-            let mut col = b;
-            for i in j..n {
-                g[i][j] = col;
-                col = mul(&a, col);
-            }
-        }
+        let (free, g) = crate::condensed::responses(&a, b, c, x, n);
         let q = self.settings.weights;
         // Cost Σ_i (F_i + Σ_j G_ij u_j - r_i)ᵀ Q (…) = ½ uᵀ P u + qᵀ u + const.
         let mut p = vec![vec![0.0; n]; n];

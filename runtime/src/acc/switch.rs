@@ -155,13 +155,9 @@ fn host_pieces(v0: f64, a0: f64, j: f64, lim: &StepLimits) -> Option<([Piece; MA
             f64::INFINITY
         };
         let at_rest = v <= 0.0 && (a < 0.0 || (a == 0.0 && jj <= 0.0));
-        let len = if at_rest {
-            // At rest until the acceleration turns positive.
-            let go = if jj > 0.0 { -a / jj } else { f64::INFINITY };
-            rem.min(go).min(t_sat)
-        } else {
-            rem.min(t_sat).min(first_stop(v, a, jj))
-        };
+        // At rest until the acceleration turns positive.
+        let go = if at_rest && jj > 0.0 { -a / jj } else { f64::INFINITY };
+        let len = if at_rest { rem.min(go).min(t_sat) } else { rem.min(t_sat).min(first_stop(v, a, jj)) };
         let len = len.max(0.0);
         *slot = if at_rest {
             Piece { t0: t, len, s0: s, v0: 0.0, a0: 0.0, j: 0.0 }
@@ -170,13 +166,14 @@ fn host_pieces(v0: f64, a0: f64, j: f64, lim: &StepLimits) -> Option<([Piece; MA
         };
         s = slot.s(len);
         v = if at_rest { 0.0 } else { slot.v(len).max(0.0) };
-        a = (a + jj * len).clamp(lim.a_min, lim.a_max);
         // Land exactly on a saturation or a restart (the next piece's test is then exact).
-        if len == t_sat {
-            a = if jj > 0.0 { lim.a_max } else { lim.a_min };
-        } else if at_rest && jj > 0.0 && len == -a / jj {
-            a = 0.0;
-        }
+        a = if len == t_sat {
+            if jj > 0.0 { lim.a_max } else { lim.a_min }
+        } else if len == go {
+            0.0
+        } else {
+            (a + jj * len).clamp(lim.a_min, lim.a_max)
+        };
         t += len;
     }
     (t >= lim.dt).then_some((out, MAX_PIECES))
@@ -276,6 +273,36 @@ pub fn check_step<S: SafeDistanceSource + ?Sized>(
     })
 }
 
+/// The paper's check, for comparison (not safe between samples, nor against a leader that
+/// brakes within the step): the leader at constant speed over the step, the gap compared with
+/// `d_safe` at the step's end only. `min_gap` reports the end gap.
+pub fn check_step_paper<S: SafeDistanceSource + ?Sized>(
+    src: &S,
+    obs: &Observation,
+    jerk: f64,
+    lim: &StepLimits,
+) -> Result<StepCheck, AccError> {
+    if !(obs.gap.is_finite() && obs.v_lead.is_finite() && obs.v_lead >= 0.0) {
+        return Err(AccError::Speed);
+    }
+    let (ds, v, a) = hold_jerk(obs.v_host, obs.a_host, jerk, lim).ok_or(AccError::Speed)?;
+    let end_gap = obs.gap + obs.v_lead * lim.dt - ds;
+    let d = src.d_safe_upper(v, obs.v_lead)?;
+    if !end_gap.is_finite() {
+        return Err(AccError::Speed);
+    }
+    Ok(StepCheck { pass: end_gap >= d, min_gap: end_gap, end_gap, end_d_safe: d, end_v_host: v, end_a_host: a })
+}
+
+/// Which check a [`Switch`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rule {
+    /// [`check_step`]: the whole step, the leader braking at any instant (the default).
+    Exact,
+    /// [`check_step_paper`]: the paper's, for comparison.
+    Paper,
+}
+
 /// The host's motion over a step (m, m/s, m/s²) holding `jerk` from `(v0, a0)`, exactly as
 /// [`check_step`] computes it (for simulations that must move the host as the check assumed):
 /// `(displacement, speed, acceleration)` at the step's end, or `None` for invalid inputs.
@@ -315,16 +342,22 @@ pub enum Command {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Switch {
     limits: StepLimits,
+    rule: Rule,
     since: Option<f64>,
 }
 
 impl Switch {
-    /// A switch for the host's limits and step.
+    /// A switch for the host's limits and step, with [`check_step`].
     pub fn new(limits: StepLimits) -> Result<Self, AccError> {
+        Self::with_rule(limits, Rule::Exact)
+    }
+
+    /// A switch with the given check.
+    pub fn with_rule(limits: StepLimits, rule: Rule) -> Result<Self, AccError> {
         if !limits.valid() {
             return Err(AccError::Param { name: "limits", why: "need a_min < 0 < a_max and 0 < dt <= 10 s" });
         }
-        Ok(Self { limits, since: None })
+        Ok(Self { limits, rule, since: None })
     }
 
     /// The limits.
@@ -345,7 +378,10 @@ impl Switch {
         obs: &Observation,
         nominal_jerk: f64,
     ) -> (Command, Result<StepCheck, AccError>) {
-        let c = check_step(src, obs, nominal_jerk, &self.limits);
+        let c = match self.rule {
+            Rule::Exact => check_step(src, obs, nominal_jerk, &self.limits),
+            Rule::Paper => check_step_paper(src, obs, nominal_jerk, &self.limits),
+        };
         if matches!(c, Ok(StepCheck { pass: true, .. })) {
             self.since = None;
             return (Command::Nominal(nominal_jerk), c);
