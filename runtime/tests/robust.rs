@@ -20,7 +20,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 const HULL_TOL: f32 = 1e-5;
 
 /// One base table of each kind and dimension that ships: value functions on 1 to 6 axes (the
-/// 2- to 6-axis ones with a model), tracking-error bounds on 2, 3, 4 and 5 axes.
+/// 2- to 6-axis ones with a model), tracking-error bounds on 2, 3, 4 and 5 axes, and
+/// safe-distance tables of both profiles.
 struct Base {
     bytes: AlignedBytes,
 }
@@ -55,6 +56,52 @@ fn value_table(kind: TableKind, model: Option<ModelId>, axes: &[Axis], control: 
     Base { bytes: b.build().expect("base table builds") }
 }
 
+/// A safe-distance table as `solve` writes one: d_safe rounded up at 7 x 6 nodes.
+fn safe_distance_table(profile: acc::Profile) -> Base {
+    let p = acc::SafeDistanceParams {
+        lead_min_accel: -10.0,
+        host_min_accel: -9.0,
+        host_max_accel: 1.0,
+        reaction_time: 0.2,
+        margin: 0.5,
+        profile,
+    };
+    let sd = acc::SafeDistance::new(p).expect("valid parameters");
+    let axes = [Axis::bounded(0.0, 60.0, 7), Axis::bounded(0.0, 60.0, 6)];
+    let values: Vec<f32> =
+        (0..42).map(|k| acc::f32_up(sd.d_safe(axes[0].node(k / 6), axes[1].node(k % 6)).expect("in range"))).collect();
+    let b = TableBuilder::new(TableKind::SafeDistance, &axes)
+        .model(0, &acc::SafeDistanceTable::to_params(&p))
+        .section_f32(SectionKind::Value, &[7, 6], &values);
+    Base { bytes: b.build().expect("base table builds") }
+}
+
+/// Every safe-distance entry point on a table the reader accepted: the corner reading within
+/// the stored values, the closed form and the switch's check finite whenever `Ok`.
+fn query_safe_distance(t: &Table, x: &[f32; 6]) -> Result<(), TestCaseError> {
+    use acc::switch::{Observation, StepLimits, check_step, check_step_paper};
+    let Ok(sd) = acc::SafeDistanceTable::from_table(t) else { return Ok(()) };
+    let h = hull(t);
+    let (vh, vl) = (f64::from(x[0]), f64::from(x[1]));
+    if let Ok(v) = sd.upper(vh, vl) {
+        check_value(v, h)?;
+        ANSWERED.fetch_add(1, Ordering::Relaxed);
+    }
+    if let Ok(w) = sd.model().worst(vh, vl) {
+        prop_assert!(w.d_safe.is_finite() && w.time.is_finite(), "{w:?}");
+    }
+    let obs = Observation { gap: f64::from(x[2]), v_host: vh, a_host: f64::from(x[3]), v_lead: vl };
+    let lim = StepLimits { a_min: -10.0, a_max: 10.0, dt: 0.1 };
+    for c in [check_step(&sd, &obs, f64::from(x[4]), &lim), check_step_paper(&sd, &obs, f64::from(x[4]), &lim)]
+        .into_iter()
+        .flatten()
+    {
+        let f = [c.min_gap, c.end_gap, c.end_d_safe, c.end_v_host, c.end_a_host];
+        prop_assert!(f.iter().all(|v| v.is_finite()), "{c:?}");
+    }
+    Ok(())
+}
+
 static BASES: LazyLock<Vec<Base>> = LazyLock::new(|| {
     let b = |lo: f64, hi: f64, n: u64| Axis::bounded(lo, hi, n);
     let p = |n: u64| Axis::periodic(-std::f64::consts::PI, std::f64::consts::PI, n);
@@ -84,6 +131,8 @@ static BASES: LazyLock<Vec<Base>> = LazyLock::new(|| {
             Role::Minimize,
             &track,
         ),
+        safe_distance_table(acc::Profile::Mixed { base: 3.0 }),
+        safe_distance_table(acc::Profile::Full),
     ]
 });
 
@@ -317,7 +366,10 @@ fn query_all<const D: usize>(t: &Table, x: &[f32; D]) -> Result<(), TestCaseErro
 fn query_kinds(t: &Table, x: &[f32; 6]) -> Result<(), TestCaseError> {
     match t.axes().len() {
         1 => query_all::<1>(t, &[x[0]])?,
-        2 => query_all::<2>(t, &[x[0], x[1]])?,
+        2 => {
+            query_all::<2>(t, &[x[0], x[1]])?;
+            query_safe_distance(t, x)?;
+        }
         3 => {
             let s = [x[0], x[1], x[2]];
             query_all::<3>(t, &s)?;
@@ -415,6 +467,9 @@ fn the_unmutated_bases_answer_inside_their_grids() {
         let centre = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0];
         let ok = match t.axes().len() {
             1 => ValueTable::<1>::new(&t).unwrap().value(&[0.0]).is_ok(),
+            2 if t.kind() == TableKind::SafeDistance => {
+                acc::SafeDistanceTable::from_table(&t).unwrap().upper(30.0, 20.0).is_ok()
+            }
             2 => ValueTable::<2>::new(&t).unwrap().optimal_control(&[0.0, 0.0]).is_ok(),
             3 => ValueTable::<3>::new(&t).unwrap().optimal_control(&[0.0, 0.0, 0.0]).is_ok(),
             4 => ValueTable::<4>::new(&t).unwrap().optimal_control(&[0.0; 4]).is_ok(),
