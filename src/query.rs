@@ -226,6 +226,40 @@ fn text(a: &Answer<'_>) -> String {
     s
 }
 
+/// The state lines as `f64` coordinates, blank and `#` lines skipped: (0-based line, the
+/// coordinates or why not).
+fn f64_states<'a>(
+    lines: Box<dyn Iterator<Item = std::io::Result<String>> + 'a>,
+) -> impl Iterator<Item = anyhow::Result<(usize, Result<Vec<f64>, String>)>> + 'a {
+    lines.enumerate().filter_map(|(i, line)| {
+        let line = match line.context("reading states") {
+            Ok(l) => l,
+            Err(e) => return Some(Err(e)),
+        };
+        let trimmed = line.trim();
+        if trimmed.is_empty() || trimmed.starts_with('#') {
+            return None;
+        }
+        let parsed = trimmed
+            .split(',')
+            .map(str::trim)
+            .enumerate()
+            .map(|(i, t)| t.parse::<f64>().map_err(|_| format!("coordinate {i} `{t}` is not a number")))
+            .collect();
+        Some(Ok((i, parsed)))
+    })
+}
+
+/// One failed line, in the output's format.
+fn failure(out: &mut impl Write, format: Format, line: usize, error: String) -> anyhow::Result<()> {
+    let f = Failure { line, state: None, error };
+    match format {
+        Format::Json => writeln!(out, "{}", serde_json::to_string(&f)?)?,
+        Format::Text => writeln!(out, "line {}: error: {}", f.line, f.error)?,
+    }
+    Ok(())
+}
+
 /// One safe-distance answer (m, s).
 #[derive(Serialize)]
 struct SafeDistanceAnswer<'a> {
@@ -251,18 +285,8 @@ fn safe_distance(
     use reachtab_runtime::acc::AccError;
     let mut any_failed = false;
     let (h, l) = (t.host_axis(), t.lead_axis());
-    for (i, line) in lines.enumerate() {
-        let line = line.context("reading states")?;
-        let trimmed = line.trim();
-        if trimmed.is_empty() || trimmed.starts_with('#') {
-            continue;
-        }
-        let parsed: Result<Vec<f64>, String> = trimmed
-            .split(',')
-            .map(str::trim)
-            .enumerate()
-            .map(|(i, t)| t.parse::<f64>().map_err(|_| format!("coordinate {i} `{t}` is not a number")))
-            .collect();
+    for item in f64_states(lines) {
+        let (i, parsed) = item?;
         let result = parsed.as_ref().map_err(Clone::clone).and_then(|v| {
             let [vh, vl] = v[..] else {
                 return Err(format!("{} coordinates, the table takes 2: v_host,v_lead (m/s)", v.len()));
@@ -315,11 +339,7 @@ fn safe_distance(
             }
             Err(error) => {
                 any_failed = true;
-                let f = Failure { line: i + 1, state: None, error };
-                match format {
-                    Format::Json => writeln!(out, "{}", serde_json::to_string(&f)?)?,
-                    Format::Text => writeln!(out, "line {}: error: {}", f.line, f.error)?,
-                }
+                failure(out, format, i + 1, error)?;
             }
         }
     }
@@ -339,18 +359,8 @@ fn capture(
     let p = m.params();
     let mut any_failed = false;
     let want = 4 + c.delay();
-    for (i, line) in lines.enumerate() {
-        let line = line.context("reading states")?;
-        let trimmed = line.trim();
-        if trimmed.is_empty() || trimmed.starts_with('#') {
-            continue;
-        }
-        let parsed: Result<Vec<f64>, String> = trimmed
-            .split(',')
-            .map(str::trim)
-            .enumerate()
-            .map(|(i, t)| t.parse::<f64>().map_err(|_| format!("coordinate {i} `{t}` is not a number")))
-            .collect();
+    for item in f64_states(lines) {
+        let (i, parsed) = item?;
         let result = parsed.as_ref().map_err(Clone::clone).and_then(|v| {
             if v.len() != want {
                 let what = if c.delay() > 0 { format!("p1,v1,p2,v2 and {} inputs in flight", c.delay()) } else { "p1,v1,p2,v2".into() };
@@ -410,11 +420,7 @@ fn capture(
             }
             Err(error) => {
                 any_failed = true;
-                let f = Failure { line: i + 1, state: None, error };
-                match format {
-                    Format::Json => writeln!(out, "{}", serde_json::to_string(&f)?)?,
-                    Format::Text => writeln!(out, "line {}: error: {}", f.line, f.error)?,
-                }
+                failure(out, format, i + 1, error)?;
             }
         }
     }
