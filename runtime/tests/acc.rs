@@ -2,7 +2,9 @@
 //! table's conservative reading, and the emergency switch against adversarial leaders.
 
 use proptest::prelude::*;
-use reachtab_runtime::acc::switch::{Command, Observation, StepLimits, Switch, check_step, hold_jerk, hold_jerk_at};
+use reachtab_runtime::acc::switch::{
+    Command, Observation, StepLimits, Switch, check_step, hold_jerk, hold_jerk_at, hold_jerk_path,
+};
 use reachtab_runtime::acc::{
     AccError, Case, Phase, Profile, SafeDistance, SafeDistanceParams, SafeDistanceTable, f32_up, simulate,
 };
@@ -261,6 +263,13 @@ fn holding_a_jerk_matches_fine_integration() {
         );
         let mid = hold_jerk_at(v0, a0, j, &LIMITS, 0.1).unwrap();
         assert!((mid - s).abs() < 1e-12);
+        // The sampled path gives each instant's position, the last the step's displacement.
+        let mut path = [0.0; 11];
+        hold_jerk_path(v0, a0, j, &LIMITS, &mut path).unwrap();
+        for (i, p) in path.iter().enumerate() {
+            assert_eq!(*p, hold_jerk_at(v0, a0, j, &LIMITS, 0.1 * i as f64 / 10.0).unwrap());
+        }
+        assert_eq!(path[10], s);
     }
 }
 

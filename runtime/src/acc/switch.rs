@@ -319,7 +319,24 @@ pub fn hold_jerk(v0: f64, a0: f64, jerk: f64, lim: &StepLimits) -> Option<(f64, 
 /// a0)`, as [`check_step`] computes it.
 pub fn hold_jerk_at(v0: f64, a0: f64, jerk: f64, lim: &StepLimits, t: f64) -> Option<f64> {
     let (pieces, used) = host_pieces(v0, a0, jerk, lim)?;
+    position_in(pieces.get(..used)?, t)
+}
+
+/// The host's positions (m) at `path.len()` evenly spaced instants of the step, `0` to `dt`
+/// (`dt i / (len - 1)`), holding `jerk` from `(v0, a0)`, as [`hold_jerk_at`] gives each;
+/// the motion is computed once. `None` for invalid inputs or fewer than two instants.
+pub fn hold_jerk_path(v0: f64, a0: f64, jerk: f64, lim: &StepLimits, path: &mut [f64]) -> Option<()> {
+    let (pieces, used) = host_pieces(v0, a0, jerk, lim)?;
     let pieces = pieces.get(..used)?;
+    let last = path.len().checked_sub(1).filter(|&n| n > 0)?;
+    for (i, p) in path.iter_mut().enumerate() {
+        *p = position_in(pieces, lim.dt * i as f64 / last as f64)?;
+    }
+    Some(())
+}
+
+/// Position at time `t` of a step's motion (the piece holding `t`, or the last).
+fn position_in(pieces: &[Piece], t: f64) -> Option<f64> {
     let piece = pieces.iter().find(|p| t <= p.t0 + p.len).or(pieces.last())?;
     Some(piece.s((t - piece.t0).clamp(0.0, piece.len)))
 }

@@ -25,7 +25,7 @@ use ngsim::Leader;
 use reachtab_precompute::rng::SplitMix64;
 use reachtab_runtime::acc::switch::{
     Command, Observation, Rule, SafeDistanceSource, StepLimits, Switch, check_step, check_step_paper, hold_jerk,
-    hold_jerk_at,
+    hold_jerk_path,
 };
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -403,9 +403,10 @@ pub fn run<S: SafeDistanceSource + ?Sized>(
                     let (ds, v, a) = hold_jerk(v0, a0, j, &lim).ok_or_else(|| {
                         StudyError::Settings(format!("host motion not computable from v {v0}, a {a0}, jerk {j}"))
                     })?;
-                    for (i, p) in car.path.iter_mut().enumerate() {
-                        let t = DT * i as f64 / SUBSTEPS as f64;
-                        *p = s0 + hold_jerk_at(v0, a0, j, &lim, t).unwrap_or(ds);
+                    hold_jerk_path(v0, a0, j, &lim, &mut car.path)
+                        .ok_or_else(|| StudyError::Settings("host motion not computable".into()))?;
+                    for p in car.path.iter_mut() {
+                        *p += s0;
                     }
                     (car.s, car.v, car.a) = (s0 + ds, v, a);
                 }
