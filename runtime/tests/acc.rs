@@ -394,3 +394,17 @@ fn the_step_check_is_exact_where_the_gap_dips_within_a_step() {
     let (cmd, c) = switch.decide(&sd, &Observation { gap: f64::NAN, ..obs }, 0.0);
     assert!(matches!(cmd, Command::Emergency { since: 0.0 }) && c.is_err());
 }
+
+/// A step whose first piece ends at the host's stop with a rounding residue of speed (the
+/// case the proptest found: `v0` 0.396 m/s, `a0` -3.90, jerk -44.2) still has a motion.
+#[test]
+fn holding_a_jerk_through_a_stop_lands_at_rest() {
+    let (v0, a0, j) = (0.39625123048962907, -3.9031474632566105, -44.1507106387954);
+    let (s, v, a) = hold_jerk(v0, a0, j, &LIMITS).unwrap();
+    assert_eq!(v, 0.0);
+    assert!((-10.0..=10.0).contains(&a));
+    // Distance to the stop from the cubic: v0 t + a0 t²/2 + j t³/6 at the stop time.
+    let t = (-a0 - (a0 * a0 - 2.0 * j * v0).sqrt()) / j;
+    let exact = v0 * t + 0.5 * a0 * t * t + j * t * t * t / 6.0;
+    assert!((s - exact).abs() < 1e-12, "{s} vs {exact}");
+}

@@ -157,7 +157,8 @@ fn host_pieces(v0: f64, a0: f64, j: f64, lim: &StepLimits) -> Option<([Piece; MA
         let at_rest = v <= 0.0 && (a < 0.0 || (a == 0.0 && jj <= 0.0));
         // At rest until the acceleration turns positive.
         let go = if at_rest && jj > 0.0 { -a / jj } else { f64::INFINITY };
-        let len = if at_rest { rem.min(go).min(t_sat) } else { rem.min(t_sat).min(first_stop(v, a, jj)) };
+        let stop = if at_rest { f64::INFINITY } else { first_stop(v, a, jj) };
+        let len = if at_rest { rem.min(go).min(t_sat) } else { rem.min(t_sat).min(stop) };
         let len = len.max(0.0);
         *slot = if at_rest {
             Piece { t0: t, len, s0: s, v0: 0.0, a0: 0.0, j: 0.0 }
@@ -165,7 +166,9 @@ fn host_pieces(v0: f64, a0: f64, j: f64, lim: &StepLimits) -> Option<([Piece; MA
             Piece { t0: t, len, s0: s, v0: v, a0: a, j: jj }
         };
         s = slot.s(len);
-        v = if at_rest { 0.0 } else { slot.v(len).max(0.0) };
+        // A piece that ends at the stop lands exactly at rest (rounding could leave a speed
+        // of 1e-17 whose next stop is 1e-18 s away, and the pieces would run out).
+        v = if at_rest || len == stop { 0.0 } else { slot.v(len).max(0.0) };
         // Land exactly on a saturation or a restart (the next piece's test is then exact).
         a = if len == t_sat {
             if jj > 0.0 { lim.a_max } else { lim.a_min }
