@@ -86,16 +86,16 @@ fn the_hj_tube_and_the_exact_sets_agree_within_a_cell() {
     }
 }
 
-/// The same on a grid twice as fine (30 mm, 37.5 mm/s; about 3.5 minutes on 2 cores): the
-/// exact sets are still never optimistic beyond a cell, and the states where they are more
-/// conservative than the feedback game beyond a cell (measured: 64 and 16 of about 620 000
-/// nodes inside) show how little the paper's open-loop sets give away to feedback.
+/// The same on a grid twice as fine (30 mm, 37.5 mm/s; about 2.5 minutes on 2 cores): the
+/// two still agree within a cell at every node (measured: about 627 000 nodes inside both,
+/// none beyond a cell either way), and the disagreeing nodes shrink with the cell.
 #[test]
 #[ignore]
 fn the_hj_comparison_on_a_grid_twice_as_fine() {
     for (e, c) in compare(71, 21) {
         assert_eq!(c.hj_only_far, 0, "{e:?}: {c:?}");
-        assert!(c.exact_only_far * 2000 <= c.both, "{e:?}: {c:?}");
+        assert_eq!(c.exact_only_far, 0, "{e:?}: {c:?}");
+        assert!((c.hj_only + c.exact_only) * 100 <= 3 * c.both, "{e:?}: {c:?}");
     }
 }
 

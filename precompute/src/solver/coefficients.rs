@@ -48,23 +48,75 @@ where
 {
     pub(crate) const ENTRIES: usize = entry_count(N, M, K);
 
-    /// Probes and tabulates the model's pieces on `grid`.
+    /// Probes and tabulates the model's pieces on `grid`, then checks the tables against the
+    /// model at every node: an entry whose dependence the probe missed (a saturation that
+    /// acts at one node of an axis, say) is tabulated over the whole grid instead, so the
+    /// cache always equals the model node by node, bit for bit.
     pub(crate) fn new(model: &'m S, grid: &Grid) -> Self {
         let nodes: Vec<Vec<f32>> = grid.axes().iter().map(|a| (0..a.n).map(|i| a.node(i) as f32).collect()).collect();
-        let masks = probe(model, &nodes);
+        let mut masks = probe(model, &nodes);
         let shape: Vec<usize> = grid.axes().iter().map(|a| a.n as usize).collect();
-        let total: usize =
-            masks.iter().map(|m| m.iter().zip(&shape).filter(|(d, _)| **d).map(|(_, n)| n).product::<usize>()).sum();
-        let entries = (total <= grid.len()).then(|| {
-            masks.iter().enumerate().map(|(e, mask)| tabulate_entry(model, &nodes, &shape, mask, e)).collect()
-        });
-        Self {
+        let build = |masks: &[[bool; N]]| {
+            let total: usize = masks
+                .iter()
+                .map(|m| m.iter().zip(&shape).filter(|(d, _)| **d).map(|(_, n)| n).product::<usize>())
+                .sum();
+            (total <= grid.len()).then(|| {
+                masks.iter().enumerate().map(|(e, mask)| tabulate_entry(model, &nodes, &shape, mask, e)).collect()
+            })
+        };
+        let entries = build(&masks);
+        let mut c = Self {
             model,
             entries,
-            nodes,
+            nodes: nodes.clone(),
             control_bounds: model.control_bounds(),
             disturbance_bounds: model.disturbance_bounds(),
+        };
+        let missed = c.mismatched(grid);
+        if missed.iter().any(|m| *m) {
+            for (mask, _) in masks.iter_mut().zip(&missed).filter(|(_, m)| **m) {
+                *mask = [true; N];
+            }
+            c.entries = build(&masks);
         }
+        c
+    }
+
+    /// The entries whose cached value differs from the model's (bit for bit) at some node.
+    fn mismatched(&self, grid: &Grid) -> Vec<bool> {
+        use rayon::prelude::*;
+        if self.entries.is_none() {
+            return vec![false; Self::ENTRIES];
+        }
+        let shape: Vec<usize> = grid.axes().iter().map(|a| a.n as usize).collect();
+        let row_len = shape[N - 1];
+        (0..grid.len() / row_len)
+            .into_par_iter()
+            .fold(
+                || (vec![false; Self::ENTRIES], vec![vec![0.0f32; row_len]; Self::ENTRIES], vec![None; Self::ENTRIES]),
+                |(mut bad, mut rows, mut konst), row| {
+                    let mut lead = [0usize; N];
+                    let mut r = row;
+                    for k in (0..N - 1).rev() {
+                        lead[k] = r % shape[k];
+                        r /= shape[k];
+                    }
+                    self.fill_row(&lead[..N - 1], row_len, &mut rows, &mut konst);
+                    let mut want = vec![0.0f32; Self::ENTRIES];
+                    for i in 0..row_len {
+                        lead[N - 1] = i;
+                        let x: [f32; N] = std::array::from_fn(|k| self.nodes[k][lead[k]]);
+                        flatten(&Parts::of(self.model, &x), &mut want);
+                        for (e, (b, w)) in bad.iter_mut().zip(&want).enumerate() {
+                            *b |= Self::entry_at(&rows, &konst, e, i).to_bits() != w.to_bits();
+                        }
+                    }
+                    (bad, rows, konst)
+                },
+            )
+            .map(|(bad, _, _)| bad)
+            .reduce(|| vec![false; Self::ENTRIES], |a, b| a.iter().zip(&b).map(|(x, y)| *x || *y).collect())
     }
 
     /// The same pieces evaluated per node (as for grids whose tables would be too large).
@@ -166,7 +218,8 @@ where
 }
 
 /// Which axes each entry depends on. An entry is taken to be independent of axis k when
-/// changing x_k between nodes never changes its value (bit for bit) at a spread of states.
+/// sweeping x_k over all its nodes never changes its value (bit for bit) at a spread of
+/// states; [`Coefficients::new`] then checks the guess at every node.
 fn probe<S, const N: usize, const M: usize, const K: usize>(model: &S, nodes: &[Vec<f32>]) -> Vec<[bool; N]>
 where
     S: ControlAffine<f32, N, M, K>,
@@ -185,13 +238,15 @@ where
     for _ in 0..32 {
         let x: [f32; N] = std::array::from_fn(|k| nodes[k][pick(nodes[k].len())]);
         flatten(&Parts::of(model, &x), &mut a);
-        for k in 0..N {
+        for (k, axis) in nodes.iter().enumerate() {
             let mut y = x;
-            y[k] = nodes[k][pick(nodes[k].len())];
-            flatten(&Parts::of(model, &y), &mut b);
-            for (m, (va, vb)) in masks.iter_mut().zip(a.iter().zip(&b)) {
-                if va.to_bits() != vb.to_bits() {
-                    m[k] = true;
+            for node in axis {
+                y[k] = *node;
+                flatten(&Parts::of(model, &y), &mut b);
+                for (m, (va, vb)) in masks.iter_mut().zip(a.iter().zip(&b)) {
+                    if va.to_bits() != vb.to_bits() {
+                        m[k] = true;
+                    }
                 }
             }
         }
@@ -350,5 +405,39 @@ mod tests {
         let p = PlanarPointMass { max_accel: 1.0f32, max_disturbance: 0.2 };
         let g4 = Grid::new(vec![Axis::bounded(-1.0, 1.0, 4); 4]);
         check_against_model(&p, &g4);
+    }
+
+    /// A brake that acts only at one corner node of the grid: sweeping one axis from a
+    /// random state almost never sees it, so the check at every node must.
+    struct Corner;
+
+    impl ControlAffine<f32, 3, 1, 1> for Corner {
+        fn drift(&self, x: &[f32; 3]) -> [f32; 3] {
+            [x[1], 0.0, 0.0]
+        }
+        fn control_matrix(&self, x: &[f32; 3]) -> [[f32; 1]; 3] {
+            let corner = x[0] <= -6.0 && x[1] <= -10.0 && x[2] <= 0.0;
+            [[0.0], [if corner { 0.0 } else { 1.0 }], [0.0]]
+        }
+        fn disturbance_matrix(&self, _x: &[f32; 3]) -> [[f32; 1]; 3] {
+            [[0.0], [0.0], [1.0]]
+        }
+        fn control_bounds(&self) -> Bounds<f32, 1> {
+            Bounds { lo: [-1.0], hi: [1.0] }
+        }
+        fn disturbance_bounds(&self) -> Bounds<f32, 1> {
+            Bounds { lo: [-1.0], hi: [1.0] }
+        }
+    }
+
+    #[test]
+    fn a_dependence_the_probe_misses_is_caught_at_every_node() {
+        let grid =
+            Grid::new(vec![Axis::bounded(-6.0, 20.0, 41), Axis::bounded(-10.0, 10.0, 41), Axis::bounded(0.0, 1.0, 41)]);
+        let nodes: Vec<Vec<f32>> = grid.axes().iter().map(|a| (0..a.n).map(|i| a.node(i) as f32).collect()).collect();
+        // The probe alone takes the corner's entry for a constant ...
+        assert_eq!(probe(&Corner, &nodes)[3 + 1], [false; 3]);
+        // ... and the cache is still the model at every node.
+        check_against_model(&Corner, &grid);
     }
 }
