@@ -10,6 +10,7 @@ pub mod checkpoint;
 pub mod grid;
 pub mod ode;
 pub mod problem;
+pub mod reach;
 pub mod rng;
 pub mod run;
 pub mod shapes;
