@@ -145,6 +145,27 @@ impl LinearStep {
         Ok(Self { r, phi: t.add(&e), gamma_full: gamma.add(&e_r), t, gamma, input_terms, f, f_u, remainder: phi_bound })
     }
 
+    /// The step with the fewest Taylor terms (from `min_terms` up to 60) whose remainder bound
+    /// `φ` is at most `max_remainder`: stiff matrices (`‖A‖∞ r` of several units) need 20 or
+    /// more.
+    pub fn with_remainder(a: &DMatrix<f64>, r: f64, min_terms: usize, max_remainder: f64) -> Result<Self, LinearError> {
+        let mut last = None;
+        for terms in min_terms.max(1)..=60 {
+            match Self::new(a, r, terms) {
+                Ok(s) if s.remainder <= max_remainder => return Ok(s),
+                Ok(s) => last = Some(Ok(s)),
+                Err(LinearError::TooLarge { .. }) => continue,
+                Err(e) => return Err(e),
+            }
+        }
+        last.unwrap_or_else(|| Self::new(a, r, 60))
+    }
+
+    /// `T + E`, an interval matrix holding `e^{A r}`.
+    pub fn exponential(&self) -> &IntervalMatrix {
+        &self.phi
+    }
+
     /// The step's length.
     pub fn step(&self) -> f64 {
         self.r
@@ -155,27 +176,50 @@ impl LinearStep {
         self.remainder
     }
 
-    /// The sets after one step from `r0` with constant input `u_c` and varying input in `w`
-    /// (a zonotope whose centre is the origin; pass a point at the origin for none).
-    pub fn advance(&self, r0: &Zonotope, u_c: &DVector<f64>, w: &Zonotope) -> Result<StepSets, LinearError> {
+    /// The response to the varying input `w` over one step from rest, `P` (`w` centred at the
+    /// origin): the first term (`r W`) keeps its generators; the higher terms and the
+    /// remainder, small for a short step, are boxed together.
+    pub fn input_response(&self, w: &Zonotope) -> Result<Zonotope, LinearError> {
         if w.center().iter().any(|x| *x != 0.0) {
             return Err(SetError::Dimension("the varying input's set must be centred at the origin".into()).into());
         }
-        let uc = Zonotope::point(u_c.clone());
-        let mut p = Zonotope::point(DVector::zeros(r0.dim()));
-        for term in &self.input_terms {
-            p = p.minkowski_sum(&w.interval_map(term)?)?;
+        let mut rest = Zonotope::point(DVector::zeros(w.dim()));
+        for term in self.input_terms.iter().skip(1) {
+            rest = rest.minkowski_sum(&w.interval_map(term)?)?;
         }
-        let p = p.compact();
-        let time_point =
-            r0.interval_map(&self.phi)?.minkowski_sum(&uc.interval_map(&self.gamma_full)?)?.minkowski_sum(&p)?;
+        let first = match self.input_terms.first() {
+            Some(t) => w.interval_map(t)?,
+            None => Zonotope::point(DVector::zeros(w.dim())),
+        };
+        Ok(first.minkowski_sum(&rest.reduce_girard(1))?.compact())
+    }
+
+    /// `e^{A r} Z ⊕ Γ(r) u_c` enclosed: the step's end without the varying input.
+    pub fn propagate(&self, z: &Zonotope, u_c: &DVector<f64>) -> Result<Zonotope, LinearError> {
+        let uc = Zonotope::point(u_c.clone());
+        Ok(z.interval_map(&self.phi)?.minkowski_sum(&uc.interval_map(&self.gamma_full)?)?.compact())
+    }
+
+    /// Every state during the step from `r0` with constant input `u_c`, the varying input's
+    /// response `p` ([`Self::input_response`]) added.
+    pub fn during(&self, r0: &Zonotope, u_c: &DVector<f64>, p: &Zonotope) -> Result<Zonotope, LinearError> {
+        let uc = Zonotope::point(u_c.clone());
         let end = r0.interval_map(&self.t)?.minkowski_sum(&uc.interval_map(&self.gamma)?)?;
-        let time_interval = r0
+        Ok(r0
             .hull_enclosure(&end)?
             .minkowski_sum(&r0.interval_map(&self.f)?)?
             .minkowski_sum(&uc.interval_map(&self.f_u)?)?
-            .minkowski_sum(&p)?;
-        Ok(StepSets { time_point: time_point.compact(), time_interval: time_interval.compact() })
+            .minkowski_sum(p)?
+            .compact())
+    }
+
+    /// The sets after one step from `r0` with constant input `u_c` and varying input in `w`
+    /// (a zonotope whose centre is the origin; pass a point at the origin for none).
+    pub fn advance(&self, r0: &Zonotope, u_c: &DVector<f64>, w: &Zonotope) -> Result<StepSets, LinearError> {
+        let p = self.input_response(w)?;
+        let time_point = self.propagate(r0, u_c)?.minkowski_sum(&p)?.compact();
+        let time_interval = self.during(r0, u_c, &p)?;
+        Ok(StepSets { time_point, time_interval })
     }
 }
 

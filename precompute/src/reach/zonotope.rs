@@ -297,8 +297,17 @@ impl Zonotope {
             return z;
         }
         // Keep max - n generators, box the rest into n.
+        // The criterion in coordinates scaled by the set's own extent, so that it does not
+        // depend on the units (metres against radians).
+        let scale = z.abs_sum().map(|x| if x > 0.0 { 1.0 / x } else { 0.0 });
         let mut idx: Vec<(f64, usize)> =
-            z.g.column_iter().enumerate().map(|(j, c)| (c.abs().sum() - c.amax(), j)).collect();
+            z.g.column_iter()
+                .enumerate()
+                .map(|(j, c)| {
+                    let c = c.abs().component_mul(&scale);
+                    (c.sum() - c.max(), j)
+                })
+                .collect();
         idx.sort_by(|a, b| a.0.total_cmp(&b.0));
         let split = z.g.ncols() - (max - n);
         let boxed: Vec<usize> = idx[..split].iter().map(|p| p.1).collect();
