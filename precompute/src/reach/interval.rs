@@ -79,6 +79,11 @@ impl Interval {
         self.lo <= x && x <= self.hi
     }
 
+    /// Whether `other` lies in this interval.
+    pub fn encloses(&self, other: &Self) -> bool {
+        self.lo <= other.lo && other.hi <= self.hi
+    }
+
     /// The smallest interval holding both.
     pub fn hull(&self, other: &Self) -> Self {
         Self::checked(self.lo.min(other.lo), self.hi.max(other.hi))

@@ -161,6 +161,21 @@ impl LinearStep {
         last.unwrap_or_else(|| Self::new(a, r, 60))
     }
 
+    /// `T + E`, an interval matrix holding `e^{A r}`.
+    pub fn exponential(&self) -> &IntervalMatrix {
+        &self.phi
+    }
+
+    /// The step's length.
+    pub fn step(&self) -> f64 {
+        self.r
+    }
+
+    /// The remainder bound `φ` of the exponential's series.
+    pub fn remainder(&self) -> f64 {
+        self.remainder
+    }
+
     /// The response to the varying input `w` over one step from rest, `P` (`w` centred at the
     /// origin): the first term (`r W`) keeps its generators; the higher terms and the
     /// remainder, small for a short step, are boxed together.
@@ -253,10 +268,10 @@ mod tests {
             worst_interval = worst_interval.max((exact_lo(t1) - hi_.lo).max(hi_.hi - exact_hi(t0)));
             z = s.time_point;
         }
-        // The time-point sets are that recurrence up to the remainder and rounding (0.0095
-        // wider than exact at t = 3). The interval sets also hold the whole step's input
-        // response at every instant of the step, so at its start they are up to that plus
-        // `(e^r - 1) |u|` wider than the exact union.
+        // The time-point sets are that recurrence up to the remainder and rounding (so at most
+        // (e^r - 1) r-ish wider than exact: 0.0095 at t = 3). The interval sets hold the whole
+        // step's input response at every instant of the step as well, so at its start they
+        // are up to that plus `(e^r - 1) |u|` wider than the exact union.
         assert!(worst_point < 1e-9, "{worst_point}");
         assert!(worst_interval < 2.0 * r.exp_m1() + 1e-4, "{worst_interval}");
     }

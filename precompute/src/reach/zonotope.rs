@@ -53,6 +53,21 @@ impl IntervalMatrix {
         Self { mid: DMatrix::zeros(rows, cols), rad: DMatrix::from_element(rows, cols, r.abs()) }
     }
 
+    /// From entry intervals, row-major.
+    pub fn from_intervals(rows: usize, cols: usize, e: &[Interval]) -> Self {
+        let mut mid = DMatrix::zeros(rows, cols);
+        let mut rad = DMatrix::zeros(rows, cols);
+        for i in 0..rows {
+            for j in 0..cols {
+                let x = e[i * cols + j];
+                let m = x.mid();
+                mid[(i, j)] = m;
+                rad[(i, j)] = (x.hi - m).max(m - x.lo).next_up();
+            }
+        }
+        Self { mid, rad }
+    }
+
     /// Entry `(i, j)` as an interval.
     pub fn entry(&self, i: usize, j: usize) -> Interval {
         let (m, r) = (self.mid[(i, j)], self.rad[(i, j)]);
