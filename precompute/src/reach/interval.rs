@@ -79,6 +79,11 @@ impl Interval {
         self.lo <= x && x <= self.hi
     }
 
+    /// The point 0.
+    pub fn is_zero(&self) -> bool {
+        self.lo == 0.0 && self.hi == 0.0
+    }
+
     /// Whether `other` lies in this interval.
     pub fn encloses(&self, other: &Self) -> bool {
         self.lo <= other.lo && other.hi <= self.hi
@@ -162,6 +167,13 @@ fn max4(v: [f64; 4]) -> f64 {
 impl Add for Interval {
     type Output = Self;
     fn add(self, o: Self) -> Self {
+        // Adding the point 0 is exact (and keeps a zero derivative exactly zero).
+        if o.is_zero() {
+            return self;
+        }
+        if self.is_zero() {
+            return o;
+        }
         Self::checked(down(self.lo + o.lo), up(self.hi + o.hi))
     }
 }
@@ -169,6 +181,12 @@ impl Add for Interval {
 impl Sub for Interval {
     type Output = Self;
     fn sub(self, o: Self) -> Self {
+        if o.is_zero() {
+            return self;
+        }
+        if self.is_zero() {
+            return -o;
+        }
         Self::checked(down(self.lo - o.hi), up(self.hi - o.lo))
     }
 }
@@ -183,6 +201,10 @@ impl Neg for Interval {
 impl Mul for Interval {
     type Output = Self;
     fn mul(self, o: Self) -> Self {
+        // The point 0 times a bounded interval is exactly 0.
+        if (self.is_zero() && o.is_finite()) || (o.is_zero() && self.is_finite()) {
+            return Self::point(0.0);
+        }
         let p = [self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi];
         // 0 * inf is NaN: an unbounded factor times an interval holding 0 is unbounded.
         if p.iter().any(|x| x.is_nan()) {

@@ -17,6 +17,8 @@ pub trait Scalar: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = 
     fn cos(self) -> Self;
     /// `1 / x` (an interval holding 0 gives the unbounded interval).
     fn recip(self) -> Self;
+    /// Exactly zero.
+    fn is_zero(&self) -> bool;
 }
 
 impl Scalar for f64 {
@@ -31,6 +33,9 @@ impl Scalar for f64 {
     }
     fn recip(self) -> Self {
         1.0 / self
+    }
+    fn is_zero(&self) -> bool {
+        *self == 0.0
     }
 }
 
@@ -47,6 +52,9 @@ impl Scalar for Interval {
     fn recip(self) -> Self {
         Interval::recip(&self)
     }
+    fn is_zero(&self) -> bool {
+        Interval::is_zero(self)
+    }
 }
 
 /// `f`, `∇f` and `∇²f` (symmetric; the full square is kept for simple loops).
@@ -61,6 +69,24 @@ pub struct Jet<S, const N: usize> {
 }
 
 impl<S: Scalar, const N: usize> Jet<S, N> {
+    /// No gradient and no Hessian.
+    fn is_constant(&self) -> bool {
+        self.g.iter().all(S::is_zero) && self.h.iter().flatten().all(S::is_zero)
+    }
+
+    /// Every part multiplied by `c` (the product rule with a constant, in the same operation
+    /// order: `a * c` for each part).
+    fn times(mut self, c: S) -> Self {
+        self.v = self.v * c;
+        for (g, row) in self.g.iter_mut().zip(self.h.iter_mut()) {
+            *g = *g * c;
+            for h in row.iter_mut() {
+                *h = *h * c;
+            }
+        }
+        self
+    }
+
     /// A constant.
     pub fn cst(x: f64) -> Self {
         Self { v: S::cst(x), g: [S::cst(0.0); N], h: [[S::cst(0.0); N]; N] }
@@ -134,6 +160,9 @@ impl<S: Scalar, const N: usize> Scalar for Jet<S, N> {
     fn recip(self) -> Self {
         Jet::recip(&self)
     }
+    fn is_zero(&self) -> bool {
+        self.v.is_zero() && self.is_constant()
+    }
 }
 
 impl<S: Scalar, const N: usize> Add for Jet<S, N> {
@@ -174,11 +203,20 @@ impl<S: Scalar, const N: usize> Neg for Jet<S, N> {
 impl<S: Scalar, const N: usize> Mul for Jet<S, N> {
     type Output = Self;
     fn mul(self, o: Self) -> Self {
+        // A constant factor (the model's parameters) scales: the same numbers, fewer products.
+        if o.is_constant() {
+            return self.times(o.v);
+        }
+        if self.is_constant() {
+            return o.times(self.v);
+        }
         let mut out = Self { v: self.v * o.v, g: [S::cst(0.0); N], h: [[S::cst(0.0); N]; N] };
         for i in 0..N {
             out.g[i] = self.g[i] * o.v + self.v * o.g[i];
-            for k in 0..N {
-                out.h[i][k] = self.h[i][k] * o.v + self.v * o.h[i][k] + self.g[i] * o.g[k] + o.g[i] * self.g[k];
+            for k in i..N {
+                let x = self.h[i][k] * o.v + self.v * o.h[i][k] + self.g[i] * o.g[k] + o.g[i] * self.g[k];
+                out.h[i][k] = x;
+                out.h[k][i] = x;
             }
         }
         out

@@ -44,7 +44,6 @@ pub enum LinearError {
 /// The precomputed matrices of one step of length `r` for a fixed `A`.
 #[derive(Clone, Debug)]
 pub struct LinearStep {
-    r: f64,
     /// `T`, the truncated exponential (interval: the products are rounded).
     t: IntervalMatrix,
     /// `T + E`.
@@ -53,14 +52,12 @@ pub struct LinearStep {
     gamma_full: IntervalMatrix,
     /// `Γ`.
     gamma: IntervalMatrix,
-    /// `A^i r^{i+1} / (i+1)!` for `i <= η`, and `E r` last.
-    input_terms: Vec<IntervalMatrix>,
+    /// The varying input's deviation terms `c_i A^i r^{i+1}`, `i = 1..=η`, and `2 E r` last.
+    deviation_terms: Vec<IntervalMatrix>,
     /// `F`.
     f: IntervalMatrix,
     /// `F_u`.
     f_u: IntervalMatrix,
-    /// `φ`.
-    remainder: f64,
 }
 
 /// The sets of one step.
@@ -86,6 +83,31 @@ fn bracket(i: usize, r: f64) -> Interval {
     Interval { lo: low * (1.0 + 1e-14) - f64::MIN_POSITIVE, hi: 0.0 }
 }
 
+/// `‖A‖∞ r`, rounded up.
+fn norm_step(a: &DMatrix<f64>, r: f64) -> f64 {
+    let norm = (0..a.nrows()).map(|i| a.row(i).iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max);
+    ((norm * (1.0 + 1e-15 * a.ncols() as f64)).next_up() * r).next_up()
+}
+
+/// `φ = (‖A‖ r)^{η+1} / (η+1)! / (1 - ‖A‖ r / (η+2))`, the bound of the series' tail beyond
+/// `η` terms, rounded up; an error when `‖A‖ r >= η + 2`.
+fn series_remainder(norm_r: f64, eta: usize) -> Result<f64, LinearError> {
+    let limit = eta as f64 + 2.0;
+    if norm_r >= limit {
+        return Err(LinearError::TooLarge { norm_r, limit });
+    }
+    let num = norm_r.powi(eta as i32 + 1) / factorial(eta + 1);
+    Ok((num / (1.0 - norm_r / limit) * (1.0 + 1e-12)).next_up())
+}
+
+/// `c_i = ∫₀¹ |x^i / i! - 1 / (i+1)!| dx = 2 x₀ i / ((i+1) (i+1)!)`, `x₀ = (i+1)^{-1/i}` (where
+/// the integrand changes sign), widened by a relative 1e-14 for the library's `powf`.
+fn deviation(i: usize) -> f64 {
+    let fi = i as f64;
+    let x0 = (fi + 1.0).powf(-1.0 / fi);
+    2.0 * x0 * fi / ((fi + 1.0) * factorial(i + 1)) * (1.0 + 1e-14)
+}
+
 impl LinearStep {
     /// The step of length `r` for `A` with `terms` (η) Taylor terms.
     pub fn new(a: &DMatrix<f64>, r: f64, terms: usize) -> Result<Self, LinearError> {
@@ -100,16 +122,8 @@ impl LinearStep {
             return Err(SetError::NonFinite("A").into());
         }
         let eta = terms.max(1);
-        let norm = (0..n).map(|i| a.row(i).abs().sum()).fold(0.0, f64::max);
-        let norm_r = (norm * r).next_up();
-        let limit = eta as f64 + 2.0;
-        if norm_r >= limit {
-            return Err(LinearError::TooLarge { norm_r, limit });
-        }
-        let phi_bound = {
-            let num = norm_r.powi(eta as i32 + 1) / factorial(eta + 1);
-            (num / (1.0 - norm_r / limit) * (1.0 + 1e-12)).next_up()
-        };
+        let norm_r = norm_step(a, r);
+        let phi_bound = series_remainder(norm_r, eta)?;
         let e = IntervalMatrix::symmetric(n, n, phi_bound);
         let e_r = IntervalMatrix::symmetric(n, n, (phi_bound * r).next_up().next_up());
         // Powers A^i, i = 0..=η, in interval arithmetic.
@@ -121,7 +135,7 @@ impl LinearStep {
         let coef = |x: f64| Interval::point(x);
         let mut t = IntervalMatrix::point(DMatrix::zeros(n, n));
         let mut gamma = IntervalMatrix::point(DMatrix::zeros(n, n));
-        let mut input_terms = Vec::with_capacity(eta + 2);
+        let mut deviation_terms = Vec::with_capacity(eta + 1);
         for (i, p) in powers.iter().enumerate() {
             // r^i / i! and r^{i+1} / (i+1)! as intervals (the powers and quotients rounded).
             let ti = Interval::point(r.powi(i as i32)) * coef(1.0).div(&coef(factorial(i)));
@@ -129,11 +143,13 @@ impl LinearStep {
             let ti = widen(ti);
             let gi = widen(gi);
             t = t.add(&p.scale(ti));
-            let term = p.scale(gi);
-            gamma = gamma.add(&term);
-            input_terms.push(term);
+            gamma = gamma.add(&p.scale(gi));
+            if i >= 1 {
+                deviation_terms
+                    .push(p.scale(widen(Interval::point(r.powi(i as i32 + 1)) * Interval::point(deviation(i)))));
+            }
         }
-        input_terms.push(e_r.clone());
+        deviation_terms.push(e_r.scale(Interval::point(2.0)));
         let mut f = e.clone();
         for (i, p) in powers.iter().enumerate().skip(2) {
             f = f.add(&p.scale(widen(bracket(i, r) * coef(1.0).div(&coef(factorial(i))))));
@@ -142,56 +158,49 @@ impl LinearStep {
         for i in 2..=eta + 1 {
             f_u = f_u.add(&powers[i - 1].scale(widen(bracket(i, r) * coef(1.0).div(&coef(factorial(i))))));
         }
-        Ok(Self { r, phi: t.add(&e), gamma_full: gamma.add(&e_r), t, gamma, input_terms, f, f_u, remainder: phi_bound })
+        Ok(Self { phi: t.add(&e), gamma_full: gamma.add(&e_r), t, gamma, deviation_terms, f, f_u })
     }
 
     /// The step with the fewest Taylor terms (from `min_terms` up to 60) whose remainder bound
     /// `φ` is at most `max_remainder`: stiff matrices (`‖A‖∞ r` of several units) need 20 or
     /// more.
     pub fn with_remainder(a: &DMatrix<f64>, r: f64, min_terms: usize, max_remainder: f64) -> Result<Self, LinearError> {
-        let mut last = None;
-        for terms in min_terms.max(1)..=60 {
-            match Self::new(a, r, terms) {
-                Ok(s) if s.remainder <= max_remainder => return Ok(s),
-                Ok(s) => last = Some(Ok(s)),
-                Err(LinearError::TooLarge { .. }) => continue,
-                Err(e) => return Err(e),
-            }
+        if !(r.is_finite() && r > 0.0) {
+            return Err(LinearError::Step(r));
         }
-        last.unwrap_or_else(|| Self::new(a, r, 60))
-    }
-
-    /// `T + E`, an interval matrix holding `e^{A r}`.
-    pub fn exponential(&self) -> &IntervalMatrix {
-        &self.phi
-    }
-
-    /// The step's length.
-    pub fn step(&self) -> f64 {
-        self.r
-    }
-
-    /// The remainder bound `φ` of the exponential's series.
-    pub fn remainder(&self) -> f64 {
-        self.remainder
+        if !a.iter().all(|x| x.is_finite()) {
+            return Err(SetError::NonFinite("A").into());
+        }
+        let norm_r = norm_step(a, r);
+        let terms = (min_terms.max(1)..=60)
+            .find(|&t| series_remainder(norm_r, t).is_ok_and(|phi| phi <= max_remainder))
+            .unwrap_or(60);
+        Self::new(a, r, terms)
     }
 
     /// The response to the varying input `w` over one step from rest, `P` (`w` centred at the
-    /// origin): the first term (`r W`) keeps its generators; the higher terms and the
-    /// remainder, small for a short step, are boxed together.
-    pub fn input_response(&self, w: &Zonotope) -> Result<Zonotope, LinearError> {
+    /// origin): `∫₀^r e^{A(r-s)} u(s) ds = Γ ū + ∫₀^r (e^{A(r-s)} - Γ/r) u(s) ds` with
+    /// `ū = ∫u / r ∈ w`, and `e^{A(r-s)} - Γ/r = Σ_{i≥1} A^i ((r-s)^i / i! - r^i / (i+1)!)` plus
+    /// the series' tails (within `2E`), so that the `i`-th deviation lies in `c_i r^{i+1} A^i w`
+    /// ([`deviation`]). The mean term and the first deviation keep their generators; the
+    /// higher ones are boxed, in the frame `frame` (columns its axes) where one is given.
+    pub fn input_response(&self, w: &Zonotope, frame: Option<&DMatrix<f64>>) -> Result<Zonotope, LinearError> {
         if w.center().iter().any(|x| *x != 0.0) {
             return Err(SetError::Dimension("the varying input's set must be centred at the origin".into()).into());
         }
         let mut rest = Zonotope::point(DVector::zeros(w.dim()));
-        for term in self.input_terms.iter().skip(1) {
+        for term in self.deviation_terms.iter().skip(1) {
             rest = rest.minkowski_sum(&w.interval_map(term)?)?;
         }
-        let first = match self.input_terms.first() {
-            Some(t) => w.interval_map(t)?,
-            None => Zonotope::point(DVector::zeros(w.dim())),
+        let rest = match frame {
+            Some(f) => rest.reduce_girard_in(1, f)?,
+            None => rest.reduce_girard(1),
         };
-        Ok(first.minkowski_sum(&rest.reduce_girard(1))?.compact())
+        let mut p = w.interval_map(&self.gamma_full)?;
+        if let Some(first) = self.deviation_terms.first() {
+            p = p.minkowski_sum(&w.interval_map(first)?)?;
+        }
+        Ok(p.minkowski_sum(&rest)?.compact())
     }
 
     /// `e^{A r} Z ⊕ Γ(r) u_c` enclosed: the step's end without the varying input.
@@ -215,8 +224,14 @@ impl LinearStep {
 
     /// The sets after one step from `r0` with constant input `u_c` and varying input in `w`
     /// (a zonotope whose centre is the origin; pass a point at the origin for none).
-    pub fn advance(&self, r0: &Zonotope, u_c: &DVector<f64>, w: &Zonotope) -> Result<StepSets, LinearError> {
-        let p = self.input_response(w)?;
+    pub fn advance(
+        &self,
+        r0: &Zonotope,
+        u_c: &DVector<f64>,
+        w: &Zonotope,
+        frame: Option<&DMatrix<f64>>,
+    ) -> Result<StepSets, LinearError> {
+        let p = self.input_response(w, frame)?;
         let time_point = self.propagate(r0, u_c)?.minkowski_sum(&p)?.compact();
         let time_interval = self.during(r0, u_c, &p)?;
         Ok(StepSets { time_point, time_interval })
@@ -252,15 +267,17 @@ mod tests {
         let exact_hi = |t: f64| 2.0 * (-t).exp() + (1.0 - (-t).exp());
         let (mut worst_point, mut worst_interval) = (0.0f64, 0.0f64);
         // The input's radius as the method bounds it: each step maps the last by e^-r and adds
-        // Σ_i r^{i+1} / (i+1)! = e^r - 1 (the series' terms enclosed one by one), against
-        // 1 - e^-r exactly; so it tends to e^r, not 1.
+        // the mean input's response |Γ| = 1 - e^-r (exact) and the deviation terms
+        // Σ_{i=1}^{4} c_i r^{i+1} (about r² / 4, the price of an input that varies within the
+        // step), so it tends to 1 + r / 4, not 1.
+        let dev: f64 = (1..=4).map(|i| deviation(i) * r.powi(i as i32 + 1)).sum();
         let mut p = 0.0f64;
         for k in 0..300 {
             let (t0, t1) = (k as f64 * r, (k + 1) as f64 * r);
-            let s = step.advance(&z, &DVector::zeros(1), &w).unwrap();
+            let s = step.advance(&z, &DVector::zeros(1), &w, None).unwrap();
             let hp = s.time_point.interval_hull()[0];
             assert!(hp.lo <= exact_lo(t1) && exact_hi(t1) <= hp.hi, "t {t1}: {hp:?}");
-            p = (-r).exp() * p + r.exp_m1();
+            p = (-r).exp() * p + (-(-r).exp_m1()) + dev;
             let bound = Interval { lo: (-t1).exp() - p, hi: 2.0 * (-t1).exp() + p };
             worst_point = worst_point.max((hp.lo - bound.lo).abs().max((hp.hi - bound.hi).abs()));
             let hi_ = s.time_interval.interval_hull()[0];
@@ -268,12 +285,51 @@ mod tests {
             worst_interval = worst_interval.max((exact_lo(t1) - hi_.lo).max(hi_.hi - exact_hi(t0)));
             z = s.time_point;
         }
-        // The time-point sets are that recurrence up to the remainder and rounding (so at most
-        // (e^r - 1) r-ish wider than exact: 0.0095 at t = 3). The interval sets hold the whole
-        // step's input response at every instant of the step as well, so at its start they
-        // are up to that plus `(e^r - 1) |u|` wider than the exact union.
+        // The time-point sets are that recurrence up to the remainder and rounding (so about
+        // r / 4 wider than exact: 0.0025 at t = 3). The interval sets hold the whole step's
+        // input response at every instant of the step as well, so at its start they are up
+        // to that plus `(1 - e^-r) |u|` wider than the exact union.
         assert!(worst_point < 1e-9, "{worst_point}");
-        assert!(worst_interval < 2.0 * r.exp_m1() + 1e-4, "{worst_interval}");
+        assert!(worst_interval < 2.0 * (-(-r).exp_m1()) + r / 4.0 + 1e-4, "{worst_interval}");
+    }
+
+    /// An input that must switch inside a step to reach the set's edge: `x1' = x2`,
+    /// `x2' = -x1 + u`, `u ∈ [-1, 1]`, from the origin, steps of 0.5 s (a twelfth of a
+    /// period). The exact support in direction `d` at `T` is `∫₀^T |dᵀ e^{As} b| ds` (a
+    /// bang-bang input switching where `dᵀ e^{A(T-s)} b` changes sign), here by a 2·10⁵-point
+    /// midpoint rule. The sets must reach it in every direction (the per-step mean input alone
+    /// falls short by the within-step switches, by 0.10) and stay within 20 % of it (16 %
+    /// at this coarse step).
+    #[test]
+    fn an_input_switching_within_a_step_is_enclosed() {
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
+        let r = 0.5;
+        let step = LinearStep::new(&a, r, 8).unwrap();
+        let w = Zonotope::new(DVector::zeros(2), DMatrix::from_column_slice(2, 1, &[0.0, 1.0])).unwrap();
+        let mut z = Zonotope::point(DVector::zeros(2));
+        let steps = 20;
+        for _ in 0..steps {
+            z = step.advance(&z, &DVector::zeros(2), &w, None).unwrap().time_point;
+        }
+        let t_end = steps as f64 * r;
+        let (mut short, mut over) = (f64::INFINITY, 0.0f64);
+        for k in 0..64 {
+            let th = k as f64 * core::f64::consts::TAU / 64.0;
+            let (c, sn) = (th.cos(), th.sin());
+            // e^{As} b = (sin s, cos s).
+            let n = 200_000;
+            let h = t_end / n as f64;
+            let exact: f64 = (0..n)
+                .map(|i| (c * ((i as f64 + 0.5) * h).sin() + sn * ((i as f64 + 0.5) * h).cos()).abs())
+                .sum::<f64>()
+                * h;
+            let got = z.support(&DVector::from_vec(vec![c, sn]));
+            short = short.min(got - exact);
+            over = over.max(got / exact);
+        }
+        println!("support minus exact at least {short:.2e}, at most {over:.4} of it");
+        assert!(short > -1e-6, "{short}");
+        assert!(over < 1.20, "{over}");
     }
 
     /// A rotation `x' = (x2, -x1)` turns a box rigidly: the time-point sets have the rotated
@@ -290,7 +346,7 @@ mod tests {
         let rot = |t: f64| DMatrix::from_row_slice(2, 2, &[t.cos(), t.sin(), -t.sin(), t.cos()]);
         let mut worst_point = 0.0f64;
         for k in 0..60 {
-            let s = step.advance(&z, &DVector::zeros(2), &none).unwrap();
+            let s = step.advance(&z, &DVector::zeros(2), &none, None).unwrap();
             let t1 = (k + 1) as f64 * r;
             let exact = x0.linear_map(&rot(t1)).unwrap();
             for _ in 0..50 {
@@ -327,7 +383,7 @@ mod tests {
             let mut sets = Vec::new();
             let mut z = x0.clone();
             for _ in 0..50 {
-                let s = step.advance(&z, &u_c, &w).unwrap();
+                let s = step.advance(&z, &u_c, &w, None).unwrap();
                 z = s.time_point.reduce_girard(10);
                 sets.push(s.time_interval.reduce_girard(10));
             }

@@ -4,12 +4,22 @@
 //! 1. Linearize `f(x, w, u)` at `z* = (x*, u*)`: `x*` the set's centre advanced half a step
 //!    along the flow, `u*` the noise box's centre. `A = ∂f/∂x`, `B = ∂f/∂u` there.
 //! 2. `x' ∈ A x + (f(z*) - A x* - B u*) + B u + L`, with `L` the Lagrange remainder:
-//!    `L_i = ½ (z - z*)ᵀ ∇²f_i(ξ) (z - z*)` for some `ξ` between, enclosed with the Hessians
-//!    bounded in interval arithmetic over the box of the step's states times the noise box.
+//!    `L_i = ½ (z - z*)ᵀ ∇²f_i(ξ) (z - z*)` for some `ξ` between. The Hessians are bounded in
+//!    interval arithmetic over the box of the step's states times the noise box; the quadratic
+//!    form itself over zonotopes holding the step's states (its parts' sets at low order), in
+//!    the Hessian's eigenvectors, so that a form such as `v cos h (Δβ + Δψ)²` is bounded by the
+//!    range of `Δβ + Δψ` over the set rather than by the box's corners, and with its sign:
+//!    `L` is an interval, not a symmetric bound.
 //! 3. The step's states depend on `L` and `L` on them: assume a bound `L̄`, compute the linear
-//!    step with `L̄` as an extra input box, bound `L` over the result, and accept when `L ⊆ L̄`;
-//!    otherwise enlarge `L̄` and repeat. A bound that keeps growing (a set so large that the
-//!    Hessians' bounds explode, a speed interval that reaches 0) is refused, never returned.
+//!    step with `L̄`'s centre as a constant input and its radius as an input box, bound `L`
+//!    over the result, and accept when `L ⊆ L̄`; otherwise enlarge `L̄` and repeat (the last
+//!    step's `L`, slightly widened, is the first guess: usually confirmed at once). A bound
+//!    that keeps growing (a set so large that the Hessians' bounds explode, a speed interval
+//!    that reaches 0) is refused, never returned.
+//! 4. Order reduction (Girard's choice of generators) boxes in the real eigenbasis of `A`:
+//!    there the sides are the closed loop's modes, which it contracts one by one, where an
+//!    axis-aligned box of this strongly coupled loop (the yaw acceleration gains 306 rad/s² per
+//!    radian of heading error) is re-inflated at every step and the sets diverge within 3 s.
 
 use super::interval::Interval;
 use super::jet::Jet;
@@ -35,15 +45,29 @@ pub struct Settings {
     pub max_tries: usize,
     /// Factor by which a failed bound is enlarged.
     pub growth: f64,
-    /// Largest `‖A‖∞ h` of a sub-step `h`: each step is cut into enough equal parts. The
-    /// varying input's response is enclosed term by term of the series, which overshoots by
-    /// about `(e^x - 1) / x` at `x = ‖A‖∞ h`; the closed loop's `‖A‖∞ r` is about 4 at 0.01 s.
+    /// Largest `‖A‖∞ h` of a sub-step `h`: each step is cut into enough equal parts (the
+    /// closed loop's `‖A‖∞ r` is about 4 at 0.01 s, so 2 parts). Shorter parts enclose the
+    /// varying input's within-part deviation more tightly but add generators per step, which
+    /// the reduction then boxes.
     pub max_norm_step: f64,
+    /// Box in the real eigenbasis of the linearization when reducing (the axes otherwise).
+    pub eigen_frame: bool,
+    /// Zonotope order of the sets over which the remainder's quadratic form is bounded.
+    pub remainder_order: usize,
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        Self { taylor_terms: 4, max_remainder: 1e-12, order: 50, max_tries: 12, growth: 1.2, max_norm_step: 0.5 }
+        Self {
+            taylor_terms: 4,
+            max_remainder: 1e-12,
+            order: 20,
+            max_tries: 12,
+            growth: 1.2,
+            max_norm_step: 2.0,
+            eigen_frame: true,
+            remainder_order: 3,
+        }
     }
 }
 
@@ -81,9 +105,13 @@ pub struct Step {
     /// Every state during each of the step's `substeps` equal parts, in order.
     pub intervals: Vec<Zonotope>,
     /// The confirmed bound of `|L_i|`, per state.
-    pub remainder: [f64; STATES],
-    /// The box of every state during the step (over which `remainder` holds, with the noise).
+    pub remainder: [Interval; STATES],
+    /// The box of every state during the step (over which the Hessians are bounded, with the
+    /// noise).
     pub hull: Vec<Interval>,
+    /// Zonotopes holding every state during the step, over which `remainder` holds (with the
+    /// noise box): the parts' sets at low order.
+    pub remainder_sets: Vec<Zonotope>,
     /// The linearization point `z* = (x*, u*)`.
     pub point: [f64; STATES + NOISE],
     /// Tries it took.
@@ -118,7 +146,7 @@ impl ClosedLoop {
         step: usize,
         r0: &Zonotope,
         w: &[f64; REFERENCE],
-        guess: &[f64; STATES],
+        guess: &[Interval; STATES],
     ) -> Result<Step, NonlinearError> {
         let t = step as f64 * self.r;
         let veh = &self.vehicle;
@@ -151,37 +179,70 @@ impl ClosedLoop {
         let parts = ((norm * self.r / self.settings.max_norm_step).ceil() as usize).clamp(1, 1000);
         let h = self.r / parts as f64;
         let lin = LinearStep::with_remainder(&a, h, self.settings.taylor_terms, self.settings.max_remainder)?;
-        let mut bound: [f64; STATES] = *guess;
+        let frame = if self.settings.eigen_frame { real_eigenbasis(&a) } else { None };
+        let reduce = |z: &Zonotope, order: usize| -> Result<Zonotope, SetError> {
+            match &frame {
+                Some(f) => z.reduce_girard_in(order, f),
+                None => Ok(z.reduce_girard(order)),
+            }
+        };
+        // The last step's remainder, widened a little: usually confirmed at the first try.
+        let mut bound: [Interval; STATES] = guess.map(|g| {
+            let (m, r) = (g.mid(), g.rad() * self.settings.growth.sqrt());
+            Interval { lo: (m - r).next_down(), hi: (m + r).next_up() }
+        });
         let mut why = String::new();
         for tries in 1..=self.settings.max_tries {
-            let l_box: Vec<Interval> = bound.iter().map(|b| Interval::symmetric(*b)).collect();
+            // L̄'s centre is a constant input; its radius a varying one.
+            let l_mid = DVector::from_fn(STATES, |i, _| bound[i].mid());
+            let u_l = &u_c + &l_mid;
+            let l_box: Vec<Interval> = (0..STATES)
+                .map(|i| {
+                    let rad = bound[i].rad() + (u_l[i].abs() * f64::EPSILON).next_up();
+                    Interval::symmetric(rad.next_up())
+                })
+                .collect();
             let inputs = w0.minkowski_sum(&Zonotope::from_intervals(&l_box)?)?;
             let mut z = r0.clone();
             let mut intervals = Vec::with_capacity(parts);
+            let mut coarse = Vec::with_capacity(parts);
             let mut hull: Option<Vec<Interval>> = None;
             for _ in 0..parts {
-                let sets = lin.advance(&z, &u_c, &inputs)?;
-                let zi = sets.time_interval.reduce_girard(self.settings.order);
-                let hi = zi.interval_hull();
+                let sets = lin.advance(&z, &u_l, &inputs, frame.as_ref())?;
+                let hi = sets.time_interval.interval_hull();
                 hull = Some(match hull {
                     None => hi,
                     Some(h) => h.iter().zip(&hi).map(|(a, b)| a.hull(b)).collect(),
                 });
-                intervals.push(zi);
+                coarse.push(reduce(&sets.time_interval, self.settings.remainder_order)?);
+                intervals.push(sets.time_interval);
                 z = sets.time_point;
             }
             let hull = hull.unwrap_or_else(|| r0.interval_hull());
-            match self.remainder(&hull, &x_star, &u_star, w) {
-                Ok(l) if l.iter().zip(&bound).all(|(l, b)| l <= b) => {
+            match self.remainder(&hull, &coarse, &x_star, &u_star, w) {
+                Ok(l) if l.iter().zip(&bound).all(|(l, b)| b.encloses(l)) => {
                     let point = core::array::from_fn(|i| if i < STATES { x_star[i] } else { u_star[i - STATES] });
-                    let time_point = z.reduce_girard(self.settings.order);
-                    return Ok(Step { time_point, intervals, remainder: l, hull, point, tries });
+                    let time_point = reduce(&z, self.settings.order)?;
+                    let intervals =
+                        intervals.iter().map(|zi| reduce(zi, self.settings.order)).collect::<Result<Vec<_>, _>>()?;
+                    return Ok(Step {
+                        time_point,
+                        intervals,
+                        remainder: l,
+                        hull,
+                        remainder_sets: coarse,
+                        point,
+                        tries,
+                    });
                 }
                 Ok(l) => {
                     for (b, l) in bound.iter_mut().zip(&l) {
-                        *b = b.max(*l) * self.settings.growth;
+                        let h = b.hull(l);
+                        let (m, r) = (h.mid(), h.rad() * self.settings.growth);
+                        *b = Interval { lo: (m - r).next_down(), hi: (m + r).next_up() };
                     }
-                    why = format!("|L| reached {:?}", l.map(|x| (x * 1e6).round() / 1e6));
+                    why =
+                        format!("L reached {:?}", l.map(|x| ((x.lo * 1e6).round() / 1e6, (x.hi * 1e6).round() / 1e6)));
                 }
                 Err(e) => {
                     why = e;
@@ -192,40 +253,144 @@ impl ClosedLoop {
         Err(NonlinearError::Diverged { step, t, tries: self.settings.max_tries, why })
     }
 
-    /// `|L_i|` bounded over the box of `set` times the noise box, about `z*`.
+    /// The Lagrange remainder `L_i = ½ Δzᵀ ∇²f_i(ξ) Δz`, `Δz = z - z*`, enclosed per state:
+    /// the Hessians bounded in interval arithmetic over `hull` times the noise box
+    /// (`H ∈ H_m ± H_r`), and the quadratic form over each of the zonotopes `sets` (every
+    /// state of the step lies in one of them) times the noise box: with `Δz = d + G β`,
+    /// `β ∈ [-1, 1]^m`, `Δzᵀ H_m Δz = dᵀH_m d + 2 dᵀH_m G β + βᵀ (GᵀH_m G) β`, each `β_j²`
+    /// in `[0, 1]` and each cross term in `[-1, 1]`; `|Δzᵀ (H - H_m) Δz| <= |Δz|ᵀ H_r |Δz|`.
+    /// Floating-point rounding of the form is bounded and added.
     fn remainder(
         &self,
         hull: &[Interval],
+        sets: &[Zonotope],
         x_star: &[f64; STATES],
         u_star: &[f64; NOISE],
         w: &[f64; REFERENCE],
-    ) -> Result<[f64; STATES], String> {
+    ) -> Result<[Interval; STATES], String> {
         if hull[3].lo <= 0.0 {
             return Err(format!("the speed interval [{:.3}, {:.3}] m/s reaches 0", hull[3].lo, hull[3].hi));
         }
         let zb: [Interval; Z] = core::array::from_fn(|i| if i < STATES { hull[i] } else { self.noise[i - STATES] });
-        let zs: [f64; Z] = core::array::from_fn(|i| if i < STATES { x_star[i] } else { u_star[i - STATES] });
         let xj: [Jet<Interval, Z>; STATES] = core::array::from_fn(|i| Jet::var(zb[i], i));
         let uj: [Jet<Interval, Z>; NOISE] = core::array::from_fn(|i| Jet::var(zb[STATES + i], STATES + i));
         let fj = self.vehicle.flow(&xj, w, &uj);
-        let d: [Interval; Z] = core::array::from_fn(|i| zb[i] - Interval::point(zs[i]));
-        let mut out = [0.0; STATES];
-        for (o, f) in out.iter_mut().zip(&fj) {
-            let mut s = Interval::point(0.0);
-            for a in 0..Z {
-                s = s + f.h[a][a] * d[a].sqr();
-                for b in a + 1..Z {
-                    s = s + f.h[a][b] * d[a] * d[b] * 2.0;
+        let mut out = [Interval::point(0.0); STATES];
+        // Per set: Δz's centre and generators (states, then the noise box about u*).
+        let forms: Vec<(DVector<f64>, DMatrix<f64>)> = sets
+            .iter()
+            .map(|s| {
+                let m = s.generators().ncols();
+                let mut d = DVector::zeros(Z);
+                let mut g = DMatrix::zeros(Z, m + NOISE);
+                for i in 0..STATES {
+                    // Rounded once (relative u): the form's padding below covers it.
+                    d[i] = s.center()[i] - x_star[i];
+                    g.row_mut(i).columns_mut(0, m).copy_from(&s.generators().row(i));
                 }
+                for k in 0..NOISE {
+                    d[STATES + k] = self.noise[k].mid() - u_star[k];
+                    g[(STATES + k, m + k)] = self.noise[k].rad();
+                }
+                (d, g)
+            })
+            .collect();
+        for (o, f) in out.iter_mut().zip(&fj) {
+            if f.h.iter().flatten().all(Interval::is_zero) {
+                continue;
             }
-            let l = s * 0.5;
+            if !f.h.iter().flatten().all(Interval::is_finite) {
+                return Err("the Hessian's bound over the set is unbounded".into());
+            }
+            let hm = DMatrix::from_fn(Z, Z, |a, b| 0.5 * (f.h[a][b].mid() + f.h[b][a].mid()));
+            // |H - H_m| entrywise, with the symmetrization's rounding.
+            let hr = DMatrix::from_fn(Z, Z, |a, b| {
+                let x = f.h[a][b];
+                ((x.hi - hm[(a, b)]).max(hm[(a, b)] - x.lo) * (1.0 + 2.0 * f64::EPSILON)).next_up()
+            });
+            // H_m = U Λ Uᵀ + E: Δzᵀ H_m Δz = Σ λ_k (u_k·Δz)² + Δzᵀ E Δz, each (u_k·Δz) ranging
+            // over an interval the zonotope gives exactly (up to rounding, bounded).
+            let eig = nalgebra::SymmetricEigen::new(hm.clone());
+            let (u, lam) = (&eig.eigenvectors, &eig.eigenvalues);
+            let recon = u * DMatrix::from_diagonal(lam) * u.transpose();
+            let ua = u.abs();
+            let e =
+                (&hm - &recon).abs() + (&ua * DMatrix::from_diagonal(&lam.abs()) * ua.transpose()) * gamma(2 * Z + 2);
+            let slack = (&hr + e).map(|x: f64| x.next_up());
+            let mut acc: Option<Interval> = None;
+            for (d, g) in &forms {
+                let ud = u.transpose() * d;
+                let ug = u.transpose() * g;
+                let wabs = d.abs() + g.abs().column_sum();
+                let pads = (&ua.transpose() * &wabs) * gamma(g.ncols() + Z + 2);
+                let mut form = Interval::point(0.0);
+                for k in 0..Z {
+                    let r = (ug.row(k).abs().sum() + pads[k]).next_up();
+                    let p = Interval { lo: (ud[k] - r).next_down(), hi: (ud[k] + r).next_up() };
+                    form = form + p.sqr() * lam[k];
+                }
+                let spread = (wabs.dot(&(&slack * &wabs)) * (1.0 + gamma(2 * Z + 2))).next_up();
+                let form = Interval { lo: (form.lo - spread).next_down(), hi: (form.hi + spread).next_up() } * 0.5;
+                acc = Some(match acc {
+                    None => form,
+                    Some(a) => a.hull(&form),
+                });
+            }
+            let l = acc.unwrap_or(Interval::point(0.0));
             if !l.is_finite() {
                 return Err("the Hessian's bound over the set is unbounded".into());
             }
-            *o = l.mag().next_up();
+            *o = l;
         }
         Ok(out)
     }
+}
+
+/// `γ_k = k u / (1 - k u)` with room for its own rounding (doubled).
+fn gamma(k: usize) -> f64 {
+    let ku = (k as f64 + 1.0) * f64::EPSILON / 2.0;
+    2.0 * ku / (1.0 - ku)
+}
+
+/// A real basis of `a`'s eigenvectors (real and imaginary parts for a complex pair), columns
+/// of unit length; `None` when `a` is defective or the basis is ill-conditioned.
+pub fn real_eigenbasis(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    use nalgebra::Complex;
+    let n = a.nrows();
+    let ev = a.complex_eigenvalues();
+    let ac = a.map(|x| Complex::new(x, 0.0));
+    let mut cols: Vec<DVector<f64>> = Vec::with_capacity(n);
+    for l in ev.iter() {
+        if l.im < 0.0 {
+            continue;
+        }
+        let m = &ac - DMatrix::<Complex<f64>>::identity(n, n) * *l;
+        let svd = m.svd(false, true);
+        let vt = svd.v_t?;
+        let (k, _) = svd
+            .singular_values
+            .iter()
+            .enumerate()
+            .fold((0, f64::INFINITY), |b, (i, s)| if *s < b.1 { (i, *s) } else { b });
+        let v = vt.row(k).map(|c| c.conj()).transpose();
+        if l.im == 0.0 {
+            let re = v.map(|c| c.re);
+            cols.push(re.normalize());
+        } else {
+            cols.push(v.map(|c| c.re).normalize());
+            cols.push(v.map(|c| c.im).normalize());
+        }
+    }
+    if cols.len() != n {
+        return None;
+    }
+    let t = DMatrix::from_columns(&cols);
+    let sv = t.singular_values();
+    let cond = sv.max() / sv.min();
+    if !(cond.is_finite() && cond < 1e6) {
+        return None;
+    }
+    Some(t)
 }
 
 #[cfg(test)]
@@ -285,7 +450,7 @@ mod tests {
         let steps = 150;
         let mut sets = Vec::new();
         let mut z = x0.clone();
-        let mut guess = [0.0; STATES];
+        let mut guess = [Interval::point(0.0); STATES];
         for k in 0..steps {
             let s = cl.step(k, &z, &lane_change(k as f64 * r), &guess).unwrap();
             guess = s.remainder;
@@ -343,17 +508,17 @@ mod tests {
         }
     }
 
-    /// The linearization's actual error at sampled states of the step's box (and its
-    /// corners), with sampled noise, lies within the confirmed remainder bound, and the bound
-    /// is not vacuous.
+    /// The linearization's actual error at sampled states of the sets the remainder was
+    /// bounded over (their generators at random signs, half the samples at vertices), with
+    /// sampled noise, lies within the confirmed remainder, and the bound is not vacuous.
     #[test]
     fn the_remainder_bound_holds_the_sampled_linearization_errors() {
         let veh = Vehicle::paper();
         let cl = ClosedLoop::new(veh, paper_noise(), 0.01, Settings::default()).unwrap();
         let mut z = Zonotope::from_intervals(&paper_initial()).unwrap();
-        let mut guess = [0.0; STATES];
+        let mut guess = [Interval::point(0.0); STATES];
         let mut rng = SplitMix64::new(5);
-        let mut tightest = 0.0f64;
+        let mut tightest = [0.0f64; STATES];
         for k in 0..100 {
             let w = lane_change(k as f64 * 0.01);
             let s = cl.step(k, &z, &w, &guess).unwrap();
@@ -362,38 +527,85 @@ mod tests {
             let uj: [Jet<f64, Z>; NOISE] = core::array::from_fn(|i| Jet::var(zs[STATES + i], STATES + i));
             let fj = veh.flow(&xj, &w, &uj);
             let noise = paper_noise();
-            let mut worst = [0.0f64; STATES];
-            for n in 0..200 {
-                let zz: [f64; Z] = core::array::from_fn(|i| {
-                    let b = if i < STATES { s.hull[i] } else { noise[i - STATES] };
-                    if n % 2 == 0 {
+            for set in &s.remainder_sets {
+                for n in 0..100 {
+                    let beta = DVector::from_fn(set.generators().ncols(), |_, _| {
+                        if n % 2 == 0 {
+                            if rng.next_f64() < 0.5 { -1.0 } else { 1.0 }
+                        } else {
+                            2.0 * rng.next_f64() - 1.0
+                        }
+                    });
+                    let xs = set.center() + set.generators() * beta;
+                    let x: [f64; STATES] = core::array::from_fn(|i| xs[i]);
+                    let u: [f64; NOISE] = core::array::from_fn(|i| {
+                        let b = noise[i];
                         if rng.next_f64() < 0.5 { b.lo } else { b.hi }
-                    } else {
-                        b.lo + (b.hi - b.lo) * rng.next_f64()
+                    });
+                    let f = veh.flow(&x, &w, &u);
+                    for i in 0..STATES {
+                        let dz = |a: usize| if a < STATES { x[a] - zs[a] } else { u[a - STATES] - zs[a] };
+                        let lin: f64 = fj[i].v + (0..Z).map(|a| fj[i].g[a] * dz(a)).sum::<f64>();
+                        let err = f[i] - lin;
+                        let l = s.remainder[i];
+                        let slack = 1e-9 * l.mag() + 1e-12;
+                        assert!(
+                            l.lo - slack <= err && err <= l.hi + slack,
+                            "step {k}, state {i}: {err} outside [{}, {}]",
+                            l.lo,
+                            l.hi
+                        );
+                        if l.mag() > 1e-9 {
+                            tightest[i] = tightest[i].max(err.abs() / l.mag());
+                        }
                     }
-                });
-                let x: [f64; STATES] = core::array::from_fn(|i| zz[i]);
-                let u: [f64; NOISE] = core::array::from_fn(|i| zz[STATES + i]);
-                let f = veh.flow(&x, &w, &u);
-                for i in 0..STATES {
-                    let lin: f64 = fj[i].v + (0..Z).map(|a| fj[i].g[a] * (zz[a] - zs[a])).sum::<f64>();
-                    let err = (f[i] - lin).abs();
-                    assert!(
-                        err <= s.remainder[i] * (1.0 + 1e-9) + 1e-12,
-                        "step {k}, state {i}: {err} above {}",
-                        s.remainder[i]
-                    );
-                    worst[i] = worst[i].max(err);
                 }
             }
-            // The bound over the speed and positions, against the largest sampled error.
-            tightest = tightest.max(worst[0] / s.remainder[0]);
             guess = s.remainder;
             z = s.time_point;
         }
-        // Sampled errors reach a fair part of the bound somewhere (it is not a huge constant).
-        println!("largest sampled error over the bound (slip rate): {tightest:.3}");
-        assert!(tightest > 0.05, "{tightest}");
+        // Sampled errors reach a fair part of the bound (it is not a huge constant) for the
+        // slip rate, the yaw acceleration and both position rates.
+        println!("largest sampled error over the bound, per state: {tightest:.3?}");
+        for i in [0, 2, 4, 5] {
+            assert!(tightest[i] > 0.3, "state {i}: {tightest:?}");
+        }
+    }
+
+    /// The basis turns random matrices with real and complex eigenvalues block-diagonal:
+    /// `T⁻¹ A T` has 1 x 1 blocks for real eigenvalues and 2 x 2 ones for complex pairs.
+    #[test]
+    fn the_eigenbasis_block_diagonalizes() {
+        let mut rng = SplitMix64::new(3);
+        let mut found = 0;
+        for _ in 0..50 {
+            let a = DMatrix::from_fn(6, 6, |_, _| rng.next_f64() - 0.5);
+            let Some(t) = real_eigenbasis(&a) else { continue };
+            found += 1;
+            let d = t.clone().try_inverse().unwrap() * &a * &t;
+            let ev = a.complex_eigenvalues();
+            // Blocks in the order the basis was built: a real eigenvalue, or a pair.
+            let mut block = [0usize; 6];
+            let (mut col, mut b) = (0, 0);
+            for l in ev.iter().filter(|l| l.im >= 0.0) {
+                let w = if l.im == 0.0 { 1 } else { 2 };
+                for k in 0..w {
+                    block[col + k] = b;
+                }
+                col += w;
+                b += 1;
+            }
+            for i in 0..6 {
+                for j in 0..6 {
+                    if block[i] != block[j] {
+                        assert!(d[(i, j)].abs() < 1e-9 * (1.0 + a.norm()), "{d:.3}");
+                    }
+                }
+            }
+        }
+        assert!(found > 40, "{found}");
+        // A defective matrix (a Jordan block) has no basis.
+        assert!(real_eigenbasis(&DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0])).is_none());
     }
 
     #[test]
@@ -404,7 +616,7 @@ mod tests {
         let z = Zonotope::from_intervals(&init).unwrap();
         let mut e = None;
         let mut z = z;
-        let mut guess = [0.0; STATES];
+        let mut guess = [Interval::point(0.0); STATES];
         for k in 0..200 {
             match cl.step(k, &z, &[15.0 * k as f64 * 0.01, 0.0, 0.0, 0.0, 15.0], &guess) {
                 Ok(s) => {

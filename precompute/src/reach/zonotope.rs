@@ -24,6 +24,52 @@ fn gamma(k: usize) -> f64 {
     2.0 * ku / (1.0 - ku)
 }
 
+/// `Σ_j |g_j|`, the row sums of `|G|` (each sum rounded: callers bound it).
+fn abs_row_sums(g: &DMatrix<f64>) -> DVector<f64> {
+    let n = g.nrows();
+    let mut s = vec![0.0f64; n];
+    for col in g.as_slice().chunks_exact(n.max(1)) {
+        for (a, x) in s.iter_mut().zip(col) {
+            *a += x.abs();
+        }
+    }
+    DVector::from_vec(s)
+}
+
+/// Girard's choice among the columns of `y`: the `keep` columns with the largest
+/// `‖g‖₁ - ‖g‖∞`, measured in coordinates scaled by the set's own extent (so that it does not
+/// depend on the units, metres against radians), are kept; the rest boxed. Both lists in
+/// column order.
+fn girard_split(y: &DMatrix<f64>, keep: usize) -> (Vec<usize>, Vec<usize>) {
+    let n = y.nrows();
+    let scale = abs_row_sums(y).map(|x| if x > 0.0 { 1.0 / x } else { 0.0 });
+    let mut idx: Vec<(f64, usize)> = y
+        .as_slice()
+        .chunks_exact(n.max(1))
+        .enumerate()
+        .map(|(j, c)| {
+            let (mut sum, mut max) = (0.0f64, 0.0f64);
+            for (x, s) in c.iter().zip(scale.iter()) {
+                let v = x.abs() * s;
+                sum += v;
+                max = max.max(v);
+            }
+            (sum - max, j)
+        })
+        .collect();
+    let split = idx.len().saturating_sub(keep);
+    // Ties broken by column, so that the choice does not depend on the selection algorithm.
+    let mut is_kept = vec![true; idx.len()];
+    if split > 0 {
+        idx.select_nth_unstable_by(split - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for p in &idx[..split] {
+            is_kept[p.1] = false;
+        }
+    }
+    let (kept, boxed): (Vec<usize>, Vec<usize>) = (0..idx.len()).partition(|&j| is_kept[j]);
+    (boxed, kept)
+}
+
 /// A zonotope: centre `c` (n) and generators `G` (n x m).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Zonotope {
@@ -51,21 +97,6 @@ impl IntervalMatrix {
     /// Every matrix with entries in `[-r, r]`.
     pub fn symmetric(rows: usize, cols: usize, r: f64) -> Self {
         Self { mid: DMatrix::zeros(rows, cols), rad: DMatrix::from_element(rows, cols, r.abs()) }
-    }
-
-    /// From entry intervals, row-major.
-    pub fn from_intervals(rows: usize, cols: usize, e: &[Interval]) -> Self {
-        let mut mid = DMatrix::zeros(rows, cols);
-        let mut rad = DMatrix::zeros(rows, cols);
-        for i in 0..rows {
-            for j in 0..cols {
-                let x = e[i * cols + j];
-                let m = x.mid();
-                mid[(i, j)] = m;
-                rad[(i, j)] = (x.hi - m).max(m - x.lo).next_up();
-            }
-        }
-        Self { mid, rad }
     }
 
     /// Entry `(i, j)` as an interval.
@@ -162,11 +193,7 @@ impl Zonotope {
 
     /// `Σ_j |g_j|`: the box radius of the generators.
     fn abs_sum(&self) -> DVector<f64> {
-        let mut s = DVector::zeros(self.dim());
-        for col in self.g.column_iter() {
-            s += col.abs();
-        }
-        s
+        abs_row_sums(&self.g)
     }
 
     /// Appends the box `[-r, r]` (a generator per non-zero side).
@@ -239,10 +266,16 @@ impl Zonotope {
 
     /// An upper bound of `max d · x` over the set.
     pub fn support(&self, d: &DVector<f64>) -> f64 {
-        let mut s = self.c.dot(d).abs() * gamma(self.dim()) + self.c.dot(d);
-        for col in self.g.column_iter() {
-            let p = col.dot(d);
-            s += p.abs() + col.abs().dot(&d.abs()) * gamma(self.dim());
+        let n = self.dim();
+        let g = gamma(n);
+        let mut s = self.c.dot(d).abs() * g + self.c.dot(d);
+        for col in self.g.as_slice().chunks_exact(n.max(1)) {
+            let (mut p, mut a) = (0.0, 0.0);
+            for (x, y) in col.iter().zip(d.iter()) {
+                p += x * y;
+                a += (x * y).abs();
+            }
+            s += p.abs() + a * g;
         }
         s * (1.0 + gamma(self.g.ncols() + 1)) + f64::MIN_POSITIVE
     }
@@ -274,10 +307,10 @@ impl Zonotope {
         let mut boxed = DVector::zeros(n);
         let mut keep = Vec::new();
         for (j, col) in self.g.column_iter().enumerate() {
-            let nz: Vec<usize> = (0..n).filter(|&i| col[i] != 0.0).collect();
-            match nz.as_slice() {
-                [] => {}
-                [i] => boxed[*i] += col[*i].abs(),
+            let mut nz = col.iter().enumerate().filter(|(_, x)| **x != 0.0);
+            match (nz.next(), nz.next()) {
+                (None, _) => {}
+                (Some((i, x)), None) => boxed[i] += x.abs(),
                 _ => keep.push(j),
             }
         }
@@ -296,26 +329,57 @@ impl Zonotope {
         if z.g.ncols() <= max {
             return z;
         }
-        // Keep max - n generators, box the rest into n.
-        // The criterion in coordinates scaled by the set's own extent, so that it does not
-        // depend on the units (metres against radians).
-        let scale = z.abs_sum().map(|x| if x > 0.0 { 1.0 / x } else { 0.0 });
-        let mut idx: Vec<(f64, usize)> =
-            z.g.column_iter()
-                .enumerate()
-                .map(|(j, c)| {
-                    let c = c.abs().component_mul(&scale);
-                    (c.sum() - c.max(), j)
-                })
-                .collect();
-        idx.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let split = z.g.ncols() - (max - n);
-        let boxed: Vec<usize> = idx[..split].iter().map(|p| p.1).collect();
-        let mut kept: Vec<usize> = idx[split..].iter().map(|p| p.1).collect();
-        kept.sort_unstable();
-        let part = Self { c: DVector::zeros(n), g: z.g.select_columns(&boxed) };
-        let r = part.abs_sum().map(|x| (x * (1.0 + gamma(boxed.len()))).next_up());
+        let (boxed, kept) = girard_split(&z.g, max - n);
+        let part = z.g.select_columns(&boxed);
+        let r = abs_row_sums(&part).map(|x| (x * (1.0 + gamma(boxed.len()))).next_up());
         Self { c: z.c.clone(), g: z.g.select_columns(&kept) }.with_box(&r)
+    }
+
+    /// Girard's reduction with the box taken in the frame `t` (an invertible n x n matrix,
+    /// columns the frame's axes): the selected generators `g_j = t y_j` are replaced by the
+    /// parallelotope `t [-r, r]`, `r = Σ |y_j|`, and the criterion is measured on the `y_j`.
+    /// In the eigenbasis of a stable linear flow the parallelotope's sides are the flow's
+    /// modes, which the flow contracts one by one: boxing there does not compound as an
+    /// axis-aligned box does under strong coupling. The rounding of `y_j = t⁻¹ g_j` and of
+    /// `t [-r, r]` is enclosed by an axis-aligned box.
+    pub fn reduce_girard_in(&self, order: usize, t: &DMatrix<f64>) -> Result<Self, SetError> {
+        let n = self.dim();
+        if t.nrows() != n || t.ncols() != n {
+            return Err(SetError::Dimension(format!("a {} x {} frame for a {n}-set", t.nrows(), t.ncols())));
+        }
+        let z = self.compact();
+        let max = order.max(1) * n;
+        if z.g.ncols() <= max {
+            return Ok(z);
+        }
+        let inv = t.clone().try_inverse().ok_or_else(|| SetError::Dimension("a singular frame".into()))?;
+        let y = &inv * &z.g;
+        if !y.iter().all(|x| x.is_finite()) {
+            return Err(SetError::NonFinite("a generator in the frame"));
+        }
+        let (boxed, kept) = girard_split(&y, max - n);
+        let ys = y.select_columns(&boxed);
+        let gs = z.g.select_columns(&boxed);
+        let r = abs_row_sums(&ys).map(|x| (x * (1.0 + gamma(boxed.len()))).next_up());
+        // Σ |g_j - t y_j| with the rounding of its evaluation, and the rounding of t_i r_i.
+        let ty = t * &ys;
+        let ta = t.abs();
+        let mut e = abs_row_sums(&(&gs - &ty)) + (abs_row_sums(&gs) + &ta * abs_row_sums(&ys)) * gamma(n + 1);
+        e += (&ta * &r) * f64::EPSILON;
+        let e = e.map(|x: f64| (x * (1.0 + gamma(2 * gs.ncols() + n))).next_up());
+        let mut p = t.clone();
+        for (i, mut col) in p.column_iter_mut().enumerate() {
+            col *= r[i];
+        }
+        let kept = z.g.select_columns(&kept);
+        let m = kept.ncols();
+        let mut g = kept.resize_horizontally(m + n, 0.0);
+        g.columns_mut(m, n).copy_from(&p);
+        let out = Self { c: z.c.clone(), g }.with_box(&e);
+        if !out.g.iter().all(|x| x.is_finite()) {
+            return Err(SetError::NonFinite("a reduced zonotope"));
+        }
+        Ok(out)
     }
 
     /// The projection onto coordinates `dims` (exact: rows selected).
@@ -465,6 +529,46 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Girard's reduction in a frame: encloses the set, keeps the order, and stays inside the
+    /// frame's box of the set (the parallelotope `t [-r, r]` with `r` the frame coordinates'
+    /// extents). In the frame of the set's own dominant directions it is tighter than the
+    /// axis-aligned box for a set elongated off the axes.
+    #[test]
+    fn girard_reduction_in_a_frame_encloses_and_keeps_the_order() {
+        let mut r = SplitMix64::new(12);
+        let mut worst = 0.0f64;
+        for k in 0..200 {
+            let n = 2 + k % 5;
+            let z = random_zonotope(&mut r, n, 4 * n + k % 7);
+            let t = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.0 } + 0.8 * gauss(&mut r));
+            let Some(inv) = t.clone().try_inverse() else { continue };
+            for order in [1, 2, 3] {
+                let red = z.reduce_girard_in(order, &t).unwrap();
+                assert!(red.g.ncols() <= order * n + n, "{} generators", red.g.ncols());
+                assert!(encloses(&red, &z, &mut r, 100), "order {order}");
+                // The frame's box of z: t [-ρ, ρ] about c, ρ = Σ |t⁻¹ g_j|.
+                let y = &inv * &z.g;
+                let rho = DVector::from_fn(n, |i, _| y.row(i).iter().map(|x| x.abs()).sum::<f64>());
+                let mut pg = t.clone();
+                for (i, mut col) in pg.column_iter_mut().enumerate() {
+                    col *= rho[i];
+                }
+                let fb = Zonotope { c: z.c.clone(), g: pg };
+                worst = worst.max(excess(&red, |d| exact_support(&fb, d), &mut r, 50));
+            }
+        }
+        assert!(worst < 1e-9, "{worst}");
+        // A thin set along (1, 1): boxed in its own frame its width across is exact (15.6),
+        // on the axes the box is a square five times as wide.
+        let g = DMatrix::from_fn(2, 40, |i, j| if i == 0 { 1.0 + 0.01 * j as f64 } else { 1.0 - 0.01 * j as f64 });
+        let z = Zonotope::new(DVector::zeros(2), g).unwrap();
+        let frame = DMatrix::from_row_slice(2, 2, &[1.0, -1.0, 1.0, 1.0]);
+        let d = DVector::from_vec(vec![1.0, -1.0]);
+        let (own, axes) = (z.reduce_girard_in(1, &frame).unwrap().support(&d), z.reduce_girard(1).support(&d));
+        let exact = exact_support(&z, &d);
+        assert!(own >= exact && own <= exact * (1.0 + 1e-9) && own < 0.25 * axes, "{own} {exact} {axes}");
     }
 
     #[test]
