@@ -44,6 +44,7 @@ extern crate std;
 pub mod acc;
 pub mod capture;
 pub mod models;
+pub mod occupancy;
 pub mod supervisor;
 pub mod tracker;
 mod value_table;
