@@ -5,6 +5,7 @@ pub mod interval;
 pub mod jet;
 pub mod linear;
 pub mod nonlinear;
+pub mod occupancy;
 pub mod vehicle;
 pub mod zonotope;
 
