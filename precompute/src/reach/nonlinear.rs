@@ -104,10 +104,10 @@ pub struct Step {
     pub time_point: Zonotope,
     /// Every state during each of the step's `substeps` equal parts, in order.
     pub intervals: Vec<Zonotope>,
-    /// The confirmed bound of `|L_i|`, per state.
+    /// The confirmed enclosure of `L_i`, per state.
     pub remainder: [Interval; STATES],
-    /// The box of every state during the step (over which the Hessians are bounded, with the
-    /// noise).
+    /// The box of every state during the step (the Hessians are bounded over it, the
+    /// linearization point and the noise box).
     pub hull: Vec<Interval>,
     /// Zonotopes holding every state during the step, over which `remainder` holds (with the
     /// noise box): the parts' sets at low order.
@@ -268,6 +268,9 @@ impl ClosedLoop {
         u_star: &[f64; NOISE],
         w: &[f64; REFERENCE],
     ) -> Result<[Interval; STATES], String> {
+        // The box holds the linearization point too, so that every segment from z* to a state
+        // of the step (where the Hessian's argument ξ lies) is inside it.
+        let hull: Vec<Interval> = hull.iter().zip(x_star).map(|(h, x)| h.hull(&Interval::point(*x))).collect();
         if hull[3].lo <= 0.0 {
             return Err(format!("the speed interval [{:.3}, {:.3}] m/s reaches 0", hull[3].lo, hull[3].hi));
         }
