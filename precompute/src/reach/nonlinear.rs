@@ -25,7 +25,7 @@ use super::interval::Interval;
 use super::jet::Jet;
 use super::linear::{LinearError, LinearStep};
 use super::vehicle::{NOISE, REFERENCE, STATES, Vehicle};
-use super::zonotope::{SetError, Zonotope};
+use super::zonotope::{SetError, Zonotope, gamma};
 use nalgebra::{DMatrix, DVector};
 
 /// Variables of the linearization: the states, then the noise.
@@ -347,12 +347,6 @@ impl ClosedLoop {
         }
         Ok(out)
     }
-}
-
-/// `γ_k = k u / (1 - k u)` with room for its own rounding (doubled).
-fn gamma(k: usize) -> f64 {
-    let ku = (k as f64 + 1.0) * f64::EPSILON / 2.0;
-    2.0 * ku / (1.0 - ku)
 }
 
 /// A real basis of `a`'s eigenvectors (real and imaginary parts for a complex pair), columns

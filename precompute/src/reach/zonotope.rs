@@ -19,7 +19,7 @@ pub enum SetError {
 
 /// `γ_k`: the relative error bound of a `k`-term dot product, with room for the bound's own
 /// rounding (doubled).
-fn gamma(k: usize) -> f64 {
+pub(crate) fn gamma(k: usize) -> f64 {
     let ku = (k as f64 + 1.0) * f64::EPSILON / 2.0;
     2.0 * ku / (1.0 - ku)
 }
