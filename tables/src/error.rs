@@ -252,6 +252,13 @@ pub enum FormatError {
         /// The kind required.
         kind: &'static str,
     },
+    /// The axes do not fit the table kind (an occupancy table has one bounded time axis).
+    KindAxes {
+        /// The table kind's name.
+        kind: &'static str,
+        /// What its axes must be.
+        expected: &'static str,
+    },
     /// A section has the wrong dtype or shape for its kind in this table.
     SectionShape {
         /// Section index.
@@ -352,6 +359,7 @@ impl fmt::Display for FormatError {
                 write!(f, "bytes {end}..{file_len} after the last section belong to no section")
             }
             MissingSection { kind } => write!(f, "required section `{kind}` is missing"),
+            KindAxes { kind, expected } => write!(f, "a table of kind `{kind}` needs {expected}"),
             SectionShape { section } => write!(f, "section {section}: dtype or shape does not fit this table's grid"),
             NonFiniteValue { section, kind, index } => {
                 write!(f, "section {section} ({kind}): element {index} is NaN or infinite")

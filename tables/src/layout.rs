@@ -8,8 +8,8 @@ pub const MAGIC: [u8; 8] = [0x89, b'R', b'T', b'A', b'B', b'\r', b'\n', 0x1a];
 pub const VERSION_MAJOR: u16 = 1;
 /// Minor version written. Newer minors only add meaning to bytes that are reserved (zero)
 /// here, so a 1.0 reader accepts a 1.n file and ignores what it does not know. 1.1 gives the
-/// axes names and units.
-pub const VERSION_MINOR: u16 = 1;
+/// axes names and units; 1.2 adds the occupancy tables' sections (kinds 7 to 13).
+pub const VERSION_MINOR: u16 = 2;
 
 /// Length of the fixed header in bytes; the first section starts right after it.
 pub const HEADER_LEN: usize = 4096;
@@ -82,6 +82,22 @@ pub(crate) const LABELS_MINOR: u16 = 1;
 const _: () = assert!(HEADER_USED <= HEADER_LEN);
 const _: () = assert!(HEADER_LEN.is_multiple_of(SECTION_ALIGN));
 
+/// Occupancy tables: states of a zonotope's centre and generators
+/// `(β, ψ, ψ', v, s_x, s_y)`.
+pub const OCCUPANCY_STATES: u64 = 6;
+/// Occupancy tables: columns of a reference sample `[t, s_x_d, s_y_d, psi_d, dpsi_d, v_d]`.
+pub const OCCUPANCY_REFERENCE_COLUMNS: u64 = 6;
+/// The sections an occupancy table must have.
+pub const OCCUPANCY_SECTIONS: [SectionKind; 7] = [
+    SectionKind::Reference,
+    SectionKind::PolygonVertices,
+    SectionKind::PolygonOffsets,
+    SectionKind::PolygonBounds,
+    SectionKind::ZonotopeCenters,
+    SectionKind::ZonotopeGenerators,
+    SectionKind::ZonotopeOffsets,
+];
+
 /// The only storage order: row-major, the last axis varies fastest.
 pub const STORAGE_ROW_MAJOR: u32 = 1;
 
@@ -142,6 +158,26 @@ pub enum SectionKind {
     /// The value at the start of the current convergence window (checkpoints only): shaped
     /// like the grid.
     WindowStart = 6,
+    /// Occupancy tables: the reference maneuver's samples, `f64`, shape `[samples, 6]`, each
+    /// row `[t, s_x_d, s_y_d, psi_d, dpsi_d, v_d]`.
+    Reference = 7,
+    /// Occupancy tables: every interval's polygon vertices, counter-clockwise, `f32`, shape
+    /// `[vertices, 2]`.
+    PolygonVertices = 8,
+    /// Occupancy tables: where each interval's polygon starts in `polygon_vertices`, `u32`,
+    /// shape `[intervals + 1]`.
+    PolygonOffsets = 9,
+    /// Occupancy tables: each polygon's bounding box `[x_lo, x_hi, y_lo, y_hi]` (the extremes
+    /// of its vertices), `f32`, shape `[intervals, 4]`.
+    PolygonBounds = 10,
+    /// Occupancy tables: each interval's zonotope centre, `f64`, shape `[intervals, 6]`.
+    ZonotopeCenters = 11,
+    /// Occupancy tables: the zonotopes' generators one after another, `f64`, shape
+    /// `[generators, 6]`.
+    ZonotopeGenerators = 12,
+    /// Occupancy tables: where each interval's generators start in `zonotope_generators`,
+    /// `u32`, shape `[intervals + 1]`.
+    ZonotopeOffsets = 13,
 }
 
 impl SectionKind {
@@ -154,6 +190,13 @@ impl SectionKind {
             4 => Self::ValueSlices,
             5 => Self::TimeToReach,
             6 => Self::WindowStart,
+            7 => Self::Reference,
+            8 => Self::PolygonVertices,
+            9 => Self::PolygonOffsets,
+            10 => Self::PolygonBounds,
+            11 => Self::ZonotopeCenters,
+            12 => Self::ZonotopeGenerators,
+            13 => Self::ZonotopeOffsets,
             _ => return None,
         })
     }
@@ -166,6 +209,13 @@ impl SectionKind {
             Self::ValueSlices => "value_slices",
             Self::TimeToReach => "time_to_reach",
             Self::WindowStart => "window_start",
+            Self::Reference => "reference",
+            Self::PolygonVertices => "polygon_vertices",
+            Self::PolygonOffsets => "polygon_offsets",
+            Self::PolygonBounds => "polygon_bounds",
+            Self::ZonotopeCenters => "zonotope_centers",
+            Self::ZonotopeGenerators => "zonotope_generators",
+            Self::ZonotopeOffsets => "zonotope_offsets",
         }
     }
 }
@@ -291,13 +341,20 @@ mod tests {
             (4, SectionKind::ValueSlices, "value_slices"),
             (5, SectionKind::TimeToReach, "time_to_reach"),
             (6, SectionKind::WindowStart, "window_start"),
+            (7, SectionKind::Reference, "reference"),
+            (8, SectionKind::PolygonVertices, "polygon_vertices"),
+            (9, SectionKind::PolygonOffsets, "polygon_offsets"),
+            (10, SectionKind::PolygonBounds, "polygon_bounds"),
+            (11, SectionKind::ZonotopeCenters, "zonotope_centers"),
+            (12, SectionKind::ZonotopeGenerators, "zonotope_generators"),
+            (13, SectionKind::ZonotopeOffsets, "zonotope_offsets"),
         ];
         for (n, kind, name) in all {
             assert_eq!(SectionKind::from_u32(n), Some(kind), "section kind {n}");
             assert_eq!(kind as u32, n);
             assert_eq!(kind.name(), name);
         }
-        for n in [0, 7, u32::MAX] {
+        for n in [0, 14, u32::MAX] {
             assert_eq!(SectionKind::from_u32(n), None, "section kind {n}");
         }
     }

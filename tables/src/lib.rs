@@ -33,8 +33,9 @@ mod writer;
 pub use error::FormatError;
 pub use layout::{
     AXIS_LABEL_LEN, BUFFER_ALIGN, Dtype, HEADER_LEN, MAGIC, MAX_AXIS_NODES, MAX_DIMS, MAX_FILE_LEN, MAX_PARAMS,
-    MAX_RANK, MAX_SCALARS, MAX_SECTIONS, OFF_CHECKSUM, Role, SCALAR_NAME_LEN, SECTION_ALIGN, STORAGE_ROW_MAJOR,
-    SectionKind, TableKind, VERSION_MAJOR, VERSION_MINOR, align_up,
+    MAX_RANK, MAX_SCALARS, MAX_SECTIONS, OCCUPANCY_REFERENCE_COLUMNS, OCCUPANCY_SECTIONS, OCCUPANCY_STATES,
+    OFF_CHECKSUM, Role, SCALAR_NAME_LEN, SECTION_ALIGN, STORAGE_ROW_MAJOR, SectionKind, TableKind, VERSION_MAJOR,
+    VERSION_MINOR, align_up,
 };
 pub use table::{Axis, AxisLabel, Header, ReadOptions, Scalar, Section, SectionInfo, Table, checksum};
 

@@ -149,11 +149,17 @@ enum Finite {
 impl Finite {
     fn of(kind: SectionKind) -> Self {
         match kind {
-            SectionKind::Metadata => Self::Unchecked,
+            SectionKind::Metadata | SectionKind::PolygonOffsets | SectionKind::ZonotopeOffsets => Self::Unchecked,
             SectionKind::TimeToReach => Self::OrPlusInfinity,
-            SectionKind::Value | SectionKind::Times | SectionKind::ValueSlices | SectionKind::WindowStart => {
-                Self::Strict
-            }
+            SectionKind::Value
+            | SectionKind::Times
+            | SectionKind::ValueSlices
+            | SectionKind::WindowStart
+            | SectionKind::Reference
+            | SectionKind::PolygonVertices
+            | SectionKind::PolygonBounds
+            | SectionKind::ZonotopeCenters
+            | SectionKind::ZonotopeGenerators => Self::Strict,
         }
     }
 
@@ -897,6 +903,13 @@ impl Header {
         let grid_shape =
             |s: &SectionInfo| s.rank as usize == grid.len() && s.shape().iter().zip(grid).all(|(a, ax)| *a == ax.n);
         let sections = &self.sections[..usize::from(self.nsections).min(MAX_SECTIONS)];
+        // Occupancy tables: one time axis whose nodes bound the intervals.
+        let intervals = match (self.kind, grid) {
+            (TableKind::Occupancy, [t]) if t.n >= 2 && !t.periodic => Some(t.n - 1),
+            _ => None,
+        };
+        let matrix = |s: &SectionInfo, cols: u64| s.rank == 2 && s.shape()[1] == cols;
+        let per_interval = |s: &SectionInfo, cols: u64| matrix(s, cols) && Some(s.shape()[0]) == intervals;
         for (i, s) in sections.iter().enumerate() {
             let ok = match s.kind {
                 SectionKind::Metadata => s.dtype == Dtype::U8 && s.rank == 1,
@@ -912,6 +925,14 @@ impl Header {
                             .iter()
                             .any(|t| t.kind == SectionKind::Times && t.shape().first() == s.shape().first())
                 }
+                SectionKind::Reference => s.dtype == Dtype::F64 && matrix(s, OCCUPANCY_REFERENCE_COLUMNS),
+                SectionKind::PolygonVertices => s.dtype == Dtype::F32 && matrix(s, 2),
+                SectionKind::PolygonBounds => s.dtype == Dtype::F32 && per_interval(s, 4),
+                SectionKind::ZonotopeCenters => s.dtype == Dtype::F64 && per_interval(s, OCCUPANCY_STATES),
+                SectionKind::ZonotopeGenerators => s.dtype == Dtype::F64 && matrix(s, OCCUPANCY_STATES),
+                SectionKind::PolygonOffsets | SectionKind::ZonotopeOffsets => {
+                    s.dtype == Dtype::U32 && s.rank == 1 && Some(s.shape()[0]) == intervals.map(|k| k + 1)
+                }
             };
             if !ok {
                 return Err(FormatError::SectionShape { section: i });
@@ -923,7 +944,20 @@ impl Header {
                     return Err(FormatError::MissingSection { kind: SectionKind::Value.name() });
                 }
             }
-            TableKind::CaptureSet | TableKind::SafeDistance | TableKind::Occupancy => {}
+            TableKind::Occupancy => {
+                if intervals.is_none() {
+                    return Err(FormatError::KindAxes {
+                        kind: TableKind::Occupancy.name(),
+                        expected: "one bounded time axis of at least 2 nodes",
+                    });
+                }
+                for kind in OCCUPANCY_SECTIONS {
+                    if !sections.iter().any(|s| s.kind == kind) {
+                        return Err(FormatError::MissingSection { kind: kind.name() });
+                    }
+                }
+            }
+            TableKind::CaptureSet | TableKind::SafeDistance => {}
         }
         Ok(())
     }

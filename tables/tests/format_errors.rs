@@ -541,6 +541,7 @@ fn every_variant_has_its_own_message_with_its_numbers() {
         SectionShape { section: 154 },
         NonFiniteValue { section: 155, kind: "value", index: 156 },
         AxisLabelText { axis: 157 },
+        KindAxes { kind: "occupancy", expected: "one bounded time axis" },
     ];
     // An exhaustive match without a wildcard: a new variant does not compile until it has an
     // index here, and the count below then fails until it is in the list.
@@ -590,8 +591,9 @@ fn every_variant_has_its_own_message_with_its_numbers() {
         SectionShape { .. } => 42,
         NonFiniteValue { .. } => 43,
         AxisLabelText { .. } => 44,
+        KindAxes { .. } => 45,
     };
-    let mut seen = [false; 45];
+    let mut seen = [false; 46];
     for e in &all {
         seen[index(e)] = true;
     }
