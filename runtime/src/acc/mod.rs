@@ -510,7 +510,7 @@ impl SafeDistance {
     fn exp_crossing(&self, h: &Host, v_lead: f64, tau_end: f64) -> Option<(f64, f64)> {
         let rho = self.p.reaction_time;
         let w = |tau: f64| h.v1 + self.exp_dv(tau) - (v_lead - self.b_l * (rho + tau));
-        let star = self.tau_star.clamp(0.0, tau_end);
+        let star = self.tau_star.clamp(0.0, tau_end.max(0.0));
         let w_star =
             if star == self.tau_star { h.v1 + self.dv_star - (v_lead - self.b_l * (rho + star)) } else { w(star) };
         if !(w_star >= 0.0 && w(tau_end) < 0.0) {
