@@ -349,14 +349,26 @@ impl ClosedLoop {
     }
 }
 
-/// A real basis of `a`'s eigenvectors (real and imaginary parts for a complex pair), columns
-/// of unit length; `None` when `a` is defective or the basis is ill-conditioned.
+/// Above this `|cos|` of the angle between two real eigenvectors, [`real_eigenbasis`] takes
+/// an orthogonal basis of their plane instead.
+pub const PARALLEL_COS: f64 = 0.97;
+
+/// A real basis of `a`'s eigenvectors: unit columns for real eigenvalues; for a complex pair
+/// the real and imaginary parts of one eigenvector, orthogonal and of one common scale (the
+/// longer of unit length). `None` when `a` is defective or the basis is ill-conditioned.
 pub fn real_eigenbasis(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    real_eigenbasis_with(a, PARALLEL_COS)
+}
+
+/// [`real_eigenbasis`] with the threshold `parallel_cos` (above 1: every real pair kept).
+pub fn real_eigenbasis_with(a: &DMatrix<f64>, parallel_cos: f64) -> Option<DMatrix<f64>> {
     use nalgebra::Complex;
     let n = a.nrows();
     let ev = a.complex_eigenvalues();
     let ac = a.map(|x| Complex::new(x, 0.0));
     let mut cols: Vec<DVector<f64>> = Vec::with_capacity(n);
+    // Columns of real eigenvalues, for the nearly parallel pairs below.
+    let mut real: Vec<usize> = Vec::with_capacity(n);
     for l in ev.iter() {
         if l.im < 0.0 {
             continue;
@@ -372,14 +384,54 @@ pub fn real_eigenbasis(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
         let v = vt.row(k).map(|c| c.conj()).transpose();
         if l.im == 0.0 {
             let re = v.map(|c| c.re);
+            real.push(cols.len());
             cols.push(re.normalize());
         } else {
-            cols.push(v.map(|c| c.re).normalize());
-            cols.push(v.map(|c| c.im).normalize());
+            // In the basis (p, q) of v = p + i q the pair's block is [[a, b], [-b, a]], whose
+            // ∞-log-norm a + |b| is negative when the mode decays faster than it turns. Scaling
+            // p and q apart would skew the block (a + |b| s for a ratio s), so both keep one
+            // scale; the phase of v is chosen to make p ⊥ q, the best-conditioned pair.
+            let (p0, q0) = (v.map(|c| c.re), v.map(|c| c.im));
+            let phi = 0.5 * (-2.0 * p0.dot(&q0)).atan2(p0.norm_squared() - q0.norm_squared());
+            let (c, s) = (phi.cos(), phi.sin());
+            let p = &p0 * c - &q0 * s;
+            let q = &p0 * s + &q0 * c;
+            let scale = p.norm().max(q.norm());
+            cols.push(p / scale);
+            cols.push(q / scale);
         }
     }
     if cols.len() != n {
         return None;
+    }
+    // Two real eigenvalues about to merge into a complex pair have nearly parallel
+    // eigenvectors: a box in that skewed frame is as large as the frame is ill-conditioned,
+    // and the frame jumps where the pair turns complex (whose parts are orthogonal, above).
+    // Such a pair is replaced by the bisector and the difference of its unit vectors: an
+    // orthogonal basis of the same plane, which is where the complex pair's parts start.
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (x, &i) in real.iter().enumerate() {
+        for &j in &real[x + 1..] {
+            let c = cols[i].dot(&cols[j]).abs();
+            if c > parallel_cos {
+                pairs.push((c, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut used = vec![false; n];
+    for (_, i, j) in pairs {
+        if used[i] || used[j] {
+            continue;
+        }
+        used[i] = true;
+        used[j] = true;
+        let (a, mut b) = (cols[i].clone(), cols[j].clone());
+        if a.dot(&b) < 0.0 {
+            b = -b;
+        }
+        cols[i] = (&a + &b).normalize();
+        cols[j] = (&a - &b).normalize();
     }
     let t = DMatrix::from_columns(&cols);
     let sv = t.singular_values();
