@@ -45,6 +45,7 @@ pub mod acc;
 pub mod capture;
 pub mod models;
 pub mod occupancy;
+mod occupancy_table;
 pub mod supervisor;
 pub mod tracker;
 mod value_table;

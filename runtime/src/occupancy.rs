@@ -80,6 +80,8 @@
 #[allow(unused_imports)]
 use crate::models::Float;
 
+pub use crate::occupancy_table::{OCCUPANCY_PARAMS, OccupancyTable, OccupancyTableError, TableParams};
+
 /// The most vertices of one occupancy polygon.
 pub const MAX_VERTICES: usize = 64;
 
@@ -393,6 +395,30 @@ impl<'a> ConvexPolygon<'a> {
     /// The bounding box (the smallest and largest vertex coordinates).
     pub fn bounds(&self) -> Rect {
         self.bounds
+    }
+
+    /// The Euclidean distance (m) from `p` to the polygon: positive outside, zero on the
+    /// boundary, negative inside (minus the distance to the boundary). Computed in `f64` from
+    /// the `f32` vertices, `O(n)`: inside, the largest signed distance to the edges' lines
+    /// (for a convex polygon the nearest boundary point is on the nearest edge line); outside,
+    /// the least distance to the edge segments. NaN when `p` is not finite.
+    pub fn signed_distance(&self, p: [f64; 2]) -> f64 {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return f64::NAN;
+        }
+        // The largest signed distance to an edge's line (positive on its outer side), and the
+        // least squared distance to an edge segment.
+        let (mut line, mut segment2) = (f64::NEG_INFINITY, f64::INFINITY);
+        for (a, b) in edges(self.vertices) {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let (qx, qy) = (p[0] - a[0], p[1] - a[1]);
+            let len2 = dx * dx + dy * dy;
+            line = line.max((dy * qx - dx * qy) / len2.sqrt());
+            let t = ((qx * dx + qy * dy) / len2).clamp(0.0, 1.0);
+            let (ex, ey) = (qx - t * dx, qy - t * dy);
+            segment2 = segment2.min(ex * ex + ey * ey);
+        }
+        if line <= 0.0 { line } else { segment2.sqrt() }
     }
 }
 

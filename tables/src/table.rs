@@ -908,6 +908,12 @@ impl Header {
             (TableKind::Occupancy, [t]) if t.n >= 2 && !t.periodic => Some(t.n - 1),
             _ => None,
         };
+        if self.kind == TableKind::Occupancy && intervals.is_none() {
+            return Err(FormatError::KindAxes {
+                kind: TableKind::Occupancy.name(),
+                expected: "one bounded time axis of at least 2 nodes",
+            });
+        }
         let matrix = |s: &SectionInfo, cols: u64| s.rank == 2 && s.shape()[1] == cols;
         let per_interval = |s: &SectionInfo, cols: u64| matrix(s, cols) && Some(s.shape()[0]) == intervals;
         for (i, s) in sections.iter().enumerate() {
@@ -945,12 +951,6 @@ impl Header {
                 }
             }
             TableKind::Occupancy => {
-                if intervals.is_none() {
-                    return Err(FormatError::KindAxes {
-                        kind: TableKind::Occupancy.name(),
-                        expected: "one bounded time axis of at least 2 nodes",
-                    });
-                }
                 for kind in OCCUPANCY_SECTIONS {
                     if !sections.iter().any(|s| s.kind == kind) {
                         return Err(FormatError::MissingSection { kind: kind.name() });
