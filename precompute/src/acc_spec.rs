@@ -116,9 +116,19 @@ impl SafeDistanceProblem {
     /// Validates a parsed spec: `[safe_distance]` and no table of another kind of spec.
     pub(crate) fn from_spec(f: &SpecFile, cx: &Ctx<'_>) -> Result<Self, SpecError> {
         let err = |key: &str, message: String| cx.err(key, message);
-        for key in
-            ["grid", "model", "game", "target", "obstacle", "tracking", "solve", "intersection", "estimator", "check"]
-        {
+        for key in [
+            "grid",
+            "model",
+            "game",
+            "target",
+            "obstacle",
+            "tracking",
+            "solve",
+            "intersection",
+            "estimator",
+            "check",
+            "occupancy",
+        ] {
             if cx.has(key) {
                 return Err(err(key, format!("a safe-distance spec ([safe_distance]) takes no [{key}]")));
             }

@@ -58,7 +58,7 @@ impl CaptureProblem {
     pub(crate) fn from_spec(f: &SpecFile, cx: &Ctx<'_>) -> Result<Self, SpecError> {
         let (text, path) = (cx.text, cx.path);
         let err = |key: &str, message: String| cx.err(key, message);
-        for key in ["grid", "model", "game", "target", "obstacle", "tracking", "solve", "safe_distance"] {
+        for key in ["grid", "model", "game", "target", "obstacle", "tracking", "solve", "safe_distance", "occupancy"] {
             if cx.has(key) {
                 return Err(err(key, format!("a capture-set spec ([intersection]) takes no [{key}]")));
             }

@@ -8,6 +8,7 @@ pub mod acc_spec;
 pub mod capture_spec;
 pub mod checkpoint;
 pub mod grid;
+pub mod occupancy_spec;
 pub mod ode;
 pub mod problem;
 pub mod reach;

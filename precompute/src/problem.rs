@@ -4,6 +4,7 @@
 use crate::acc_spec::SafeDistanceProblem;
 use crate::capture_spec::CaptureProblem;
 use crate::grid::Grid;
+use crate::occupancy_spec::OccupancyProblem;
 use crate::shapes::Shape;
 use crate::solver::{self, ConvergeRegion, Job, Mode, ModelSpec, Settings, SettingsError};
 use crate::spec::{self, Ctx, GameSpec, RoleSpec, ShapeSpec, SpecError, SpecFile};
@@ -25,6 +26,8 @@ pub enum AnyProblem {
     Capture(Box<CaptureProblem>),
     /// A safe-distance spec (`[safe_distance]`): the closed form tabulated and checked.
     SafeDistance(Box<SafeDistanceProblem>),
+    /// An occupancy spec (`[occupancy]`): a maneuver's reachable sets and occupancy polygons.
+    Occupancy(Box<OccupancyProblem>),
 }
 
 impl AnyProblem {
@@ -42,6 +45,8 @@ impl AnyProblem {
             Self::Capture(Box::new(CaptureProblem::from_spec(&file, &cx)?))
         } else if file.safe_distance.is_some() {
             Self::SafeDistance(Box::new(SafeDistanceProblem::from_spec(&file, &cx)?))
+        } else if file.occupancy.is_some() {
+            Self::Occupancy(Box::new(OccupancyProblem::from_spec(&file, &cx)?))
         } else {
             Self::Grid(Box::new(Problem::from_spec(&file, &cx)?))
         })
@@ -53,6 +58,7 @@ impl AnyProblem {
             Self::Grid(p) => &p.name,
             Self::Capture(p) => &p.name,
             Self::SafeDistance(p) => &p.name,
+            Self::Occupancy(p) => &p.name,
         }
     }
 }
@@ -113,6 +119,9 @@ impl Problem {
         }
         if file.safe_distance.is_some() {
             return Err(cx.err("safe_distance", "a safe-distance spec, not a grid solve"));
+        }
+        if file.occupancy.is_some() {
+            return Err(cx.err("occupancy", "an occupancy spec, not a grid solve"));
         }
         let grid = grid(cx, file)?;
         let mut settings = file.solve.clone();

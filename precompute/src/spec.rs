@@ -43,7 +43,9 @@ impl std::error::Error for SpecError {}
 /// The top level of a spec file: one grammar for every kind of spec. A spec with
 /// `[intersection]` is a capture-set spec (read by
 /// [`CaptureProblem`](crate::capture_spec::CaptureProblem)); one with `[safe_distance]` a
-/// safe-distance spec ([`SafeDistanceProblem`](crate::acc_spec::SafeDistanceProblem)); any
+/// safe-distance spec ([`SafeDistanceProblem`](crate::acc_spec::SafeDistanceProblem)); one
+/// with `[occupancy]` an occupancy spec
+/// ([`OccupancyProblem`](crate::occupancy_spec::OccupancyProblem)); any
 /// other is a grid solve
 /// (read by [`Problem`](crate::Problem)); [`AnyProblem`](crate::problem::AnyProblem) tells
 /// them apart from this one parse.
@@ -79,6 +81,8 @@ pub struct SpecFile {
     pub check: Option<CheckSpec>,
     /// A safe-distance table for adaptive cruise control (Magdici & Althoff).
     pub safe_distance: Option<crate::acc_spec::SafeDistanceSpec>,
+    /// The occupancy of a controlled vehicle's maneuver (Althoff & Dolan).
+    pub occupancy: Option<crate::occupancy_spec::OccupancySpec>,
 }
 
 /// `[intersection]`: two vehicles on crossing paths, the second in one of two driving modes.

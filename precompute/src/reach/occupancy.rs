@@ -45,23 +45,36 @@ pub fn body_support(length: f64, width: f64, psi: Interval, theta: f64) -> f64 {
 /// `β, ψ, ψ', v, s_x, s_y`) with the vehicle's body, from `directions` (>= 8) support
 /// directions.
 pub fn occupancy_polygon(set: &Zonotope, vehicle: &Vehicle, directions: usize) -> Result<Vec<[f32; 2]>, SetError> {
-    if set.dim() != 6 {
-        return Err(SetError::Dimension(format!("a {}-set is not a vehicle's state set", set.dim())));
+    occupancy_polygon_of(core::slice::from_ref(set), vehicle, directions)
+}
+
+/// The occupancy polygon of the union of `sets` (a time interval's parts): in each
+/// direction the largest of the sets' supports, each with its own heading range.
+pub fn occupancy_polygon_of(
+    sets: &[Zonotope],
+    vehicle: &Vehicle,
+    directions: usize,
+) -> Result<Vec<[f32; 2]>, SetError> {
+    if sets.is_empty() {
+        return Err(SetError::Dimension("no set to take the occupancy of".into()));
     }
     let k = directions.max(8);
-    let psi = set.interval_hull()[1];
-    if !psi.is_finite() {
-        return Err(SetError::NonFinite("the heading's range"));
-    }
-    let plane = set.project(&[4, 5])?;
     let angles: Vec<f64> = (0..k).map(|i| i as f64 * core::f64::consts::TAU / k as f64).collect();
-    let mut h: Vec<f64> = angles
-        .iter()
-        .map(|&th| {
+    let mut h = vec![f64::NEG_INFINITY; k];
+    for set in sets {
+        if set.dim() != 6 {
+            return Err(SetError::Dimension(format!("a {}-set is not a vehicle's state set", set.dim())));
+        }
+        let psi = set.interval_hull()[1];
+        if !psi.is_finite() {
+            return Err(SetError::NonFinite("the heading's range"));
+        }
+        let plane = set.project(&[4, 5])?;
+        for (hk, &th) in h.iter_mut().zip(&angles) {
             let d = DVector::from_vec(vec![th.cos(), th.sin()]);
-            plane.support(&d) + body_support(vehicle.length, vehicle.width, psi, th)
-        })
-        .collect();
+            *hk = hk.max(plane.support(&d) + body_support(vehicle.length, vehicle.width, psi, th));
+        }
+    }
     if !h.iter().all(|x| x.is_finite()) {
         return Err(SetError::NonFinite("a support of the occupancy"));
     }
@@ -224,5 +237,45 @@ mod tests {
         ConvexPolygon::new(&poly).unwrap();
         let a = area(&poly);
         assert!(poly.len() <= 32 && (a - veh.length * veh.width).abs() < 1e-4, "{a} {poly:?}");
+    }
+
+    /// The polygon of two sets holds the bodies of both (sampled at their vertices and
+    /// inside), and is the smallest over each direction: no larger than the polygon of the
+    /// sets' convex hull enclosure.
+    #[test]
+    fn the_polygon_of_parts_holds_every_part() {
+        let veh = Vehicle::paper();
+        let mut r = SplitMix64::new(21);
+        for case in 0..30 {
+            let parts: Vec<Zonotope> = (0..2)
+                .map(|j| {
+                    let c = DVector::from_fn(6, |i, _| {
+                        if i == 4 { 3.0 * j as f64 + r.next_f64() } else { 0.3 * (r.next_f64() - 0.5) }
+                    });
+                    let g = DMatrix::from_fn(6, 8, |i, _| (r.next_f64() - 0.5) * if i == 1 { 0.05 } else { 0.3 });
+                    Zonotope::new(c, g).unwrap()
+                })
+                .collect();
+            let poly = occupancy_polygon_of(&parts, &veh, 32).unwrap();
+            ConvexPolygon::new(&poly).unwrap_or_else(|e| panic!("case {case}: {e:?}"));
+            for z in &parts {
+                for n in 0..200 {
+                    let beta = DVector::from_fn(8, |_, _| {
+                        if n % 2 == 0 { if r.next_f64() < 0.5 { -1.0 } else { 1.0 } } else { 2.0 * r.next_f64() - 1.0 }
+                    });
+                    let x = z.center() + z.generators() * beta;
+                    let (ps, cs) = x[1].sin_cos();
+                    for (a, b) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                        let (bx, by) = (a * veh.length / 2.0, b * veh.width / 2.0);
+                        let p = [x[4] + cs * bx - ps * by, x[5] + ps * bx + cs * by];
+                        assert!(inside(&poly, p), "case {case}: corner {p:?} outside");
+                    }
+                }
+            }
+            let hull = parts[0].hull_enclosure(&parts[1]).unwrap();
+            let whole = occupancy_polygon(&hull, &veh, 32).unwrap();
+            assert!(area(&poly) <= area(&whole) + 1e-6, "case {case}");
+        }
+        assert!(occupancy_polygon_of(&[], &veh, 32).is_err());
     }
 }
