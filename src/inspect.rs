@@ -59,10 +59,57 @@ struct Report {
     capture: Option<CaptureReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
     safe_distance: Option<SafeDistanceReport>,
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    occupancy: Option<OccupancyReport>,
     metadata: Option<MetaReport>,
     /// Why the table is not valid (only when `valid` is false).
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<String>,
+}
+
+/// An occupancy table's closed loop, enough to simulate it: the reference samples, the
+/// vehicle, the initial set and the noise (fields at the report's top level).
+#[derive(Serialize)]
+struct OccupancyReport {
+    /// `[t, s_x_d, s_y_d, psi_d, dpsi_d, v_d]` per interval.
+    reference: Vec<[f64; 6]>,
+    vehicle: OccupancyVehicle,
+    initial_set: OccupancyInitial,
+    /// `u_x, u_y, u_psi, u_dpsi, u_v`.
+    noise: [f64; 5],
+    occupancy: OccupancySummary,
+}
+
+#[derive(Serialize)]
+#[allow(non_snake_case)]
+struct OccupancyVehicle {
+    m: f64,
+    Iz: f64,
+    Cf: f64,
+    Cr: f64,
+    lf: f64,
+    lr: f64,
+    k: [f64; 5],
+    length: f64,
+    width: f64,
+}
+
+#[derive(Serialize)]
+struct OccupancyInitial {
+    lo: [f64; 6],
+    hi: [f64; 6],
+}
+
+#[derive(Serialize)]
+struct OccupancySummary {
+    intervals: usize,
+    step: f64,
+    duration: f64,
+    vertices_max: usize,
+    /// Area of the last interval's polygon (m²).
+    final_area: f64,
+    /// Each polygon's bounding box over the whole maneuver `[x_lo, x_hi, y_lo, y_hi]`.
+    extent: [f64; 4],
 }
 
 /// A safe-distance table's parameters (m, s, m/s²), as the runtime reads them, and whether
@@ -208,6 +255,16 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         || args.table.file_stem().map_or("table".into(), |s| s.to_string_lossy().into_owned()),
         |m| m.spec_name.clone(),
     );
+    if let Ok(t) = reachtab_runtime::occupancy::OccupancyTable::new(&table) {
+        anyhow::ensure!(
+            args.axes.is_none() && args.at.is_empty() && args.level.is_none(),
+            "--axes, --at and --level shape value slices; an occupancy picture takes none"
+        );
+        let fig = crate::picture::occupancy::OccupancyFigure::from_table(&name, &table, &t, Vec::new());
+        crate::picture::save(&fig, &out)?;
+        eprintln!("drew {} ({} occupancy polygons with the reference)", out.describe(), t.intervals());
+        return Ok(Outcome::Success);
+    }
     if let Ok(c) = reachtab_runtime::capture::CaptureTable::from_table(&table) {
         // Capture sets: the (p1, p2) slices of C{A,B}, C{A}, C{B} at the speeds of `--at 1=V1
         // --at 3=V2` (default: the table's slice_v1, slice_v2) and inputs in flight `--at 4=U`
@@ -358,6 +415,50 @@ fn report(table: &Table<'_>, path: String) -> Report {
         Err(_) => (None, None),
     };
     let error = error.or(sd_error);
+    let (occupancy, occ_error) = match reachtab_runtime::occupancy::OccupancyTable::new(table) {
+        Ok(t) => {
+            let p = t.params();
+            let mut extent = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+            let mut vertices_max = 0;
+            for k in 0..t.intervals() {
+                if let Some(poly) = t.polygon(k) {
+                    let b = poly.bounds();
+                    extent =
+                        [extent[0].min(b.x_lo), extent[1].max(b.x_hi), extent[2].min(b.y_lo), extent[3].max(b.y_hi)];
+                    vertices_max = vertices_max.max(poly.vertices().len());
+                }
+            }
+            let last = t.intervals().checked_sub(1).and_then(|k| t.polygon(k));
+            let report = OccupancyReport {
+                reference: t.reference().to_vec(),
+                vehicle: OccupancyVehicle {
+                    m: p.m,
+                    Iz: p.iz,
+                    Cf: p.cf,
+                    Cr: p.cr,
+                    lf: p.lf,
+                    lr: p.lr,
+                    k: p.k,
+                    length: p.length,
+                    width: p.width,
+                },
+                initial_set: OccupancyInitial { lo: p.initial_lo, hi: p.initial_hi },
+                noise: p.noise,
+                occupancy: OccupancySummary {
+                    intervals: t.intervals(),
+                    step: p.r,
+                    duration: t.horizon(),
+                    vertices_max,
+                    final_area: last.map_or(0.0, |q| reachtab_precompute::occupancy_spec::polygon_area(q.vertices())),
+                    extent,
+                },
+            };
+            (Some(report), None)
+        }
+        Err(e) if table.kind() == reachtab_runtime::TableKind::Occupancy => (None, Some(e.to_string())),
+        Err(_) => (None, None),
+    };
+    let error = error.or(occ_error);
     let capture = capture.map(|c| {
         use reachtab_runtime::capture::Estimate;
         let m = c.model();
@@ -395,6 +496,7 @@ fn report(table: &Table<'_>, path: String) -> Report {
         values,
         capture,
         safe_distance,
+        occupancy,
         metadata,
         error,
     }
@@ -506,10 +608,43 @@ fn text(r: &Report) -> String {
             let _ = writeln!(s, "model: {} (id {})  {}", m.name.unwrap_or("unknown"), m.id, params.join(" "));
             let _ = writeln!(s, "roles: control {}, disturbance {}", r.control_role, r.disturbance_role);
         }
-        None if r.capture.is_some() || r.safe_distance.is_some() => {}
+        None if r.capture.is_some() || r.safe_distance.is_some() || r.occupancy.is_some() => {}
         None => {
             let _ = writeln!(s, "model: none");
         }
+    }
+    if let Some(o) = &r.occupancy {
+        let v = &o.vehicle;
+        let list = |x: &[f64]| x.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "occupancy: {} intervals of {} s ({} s), at most {} vertices per polygon, last polygon {} m²",
+            o.occupancy.intervals,
+            num(o.occupancy.step),
+            num(o.occupancy.duration),
+            o.occupancy.vertices_max,
+            num(o.occupancy.final_area)
+        );
+        let _ = writeln!(
+            s,
+            "vehicle: m {} kg, Iz {} kg m², Cf {} and Cr {} N/rad, lf {} and lr {} m, gains [{}], body {} x {} m",
+            num(v.m),
+            num(v.Iz),
+            num(v.Cf),
+            num(v.Cr),
+            num(v.lf),
+            num(v.lr),
+            list(&v.k),
+            num(v.length),
+            num(v.width)
+        );
+        let _ = writeln!(
+            s,
+            "initial set (beta, psi, dpsi, v, s_x, s_y): lo [{}], hi [{}]; noise (u_x, u_y, u_psi, u_dpsi, u_v) [{}]",
+            list(&o.initial_set.lo),
+            list(&o.initial_set.hi),
+            list(&o.noise)
+        );
     }
     if let Some(c) = &r.capture {
         let band = |b: [f64; 2]| format!("[{}, {}]", num(b[0]), num(b[1]));

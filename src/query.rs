@@ -102,6 +102,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if args.mode.is_some() {
         bail!("--mode is for capture-set tables; this is a {} table", table.kind().name());
     }
+    if table.kind() == reachtab_runtime::TableKind::Occupancy {
+        let t = reachtab_runtime::occupancy::OccupancyTable::new(&table)
+            .with_context(|| format!("{}", args.table.display()))?;
+        let failed = occupancy(&t, lines, &mut out, args.format)?;
+        out.flush()?;
+        return Ok(if failed { Outcome::BadInput } else { Outcome::Success });
+    }
     if table.kind() == reachtab_runtime::TableKind::SafeDistance {
         let t = reachtab_runtime::acc::SafeDistanceTable::from_table(&table)
             .with_context(|| format!("{}", args.table.display()))?;
@@ -334,6 +341,71 @@ fn safe_distance(
                         exact.case.name(),
                         exact.time,
                         if in_domain { "" } else { " (outside the table: conservative)" }
+                    )?,
+                }
+            }
+            Err(error) => {
+                any_failed = true;
+                failure(out, format, i + 1, error)?;
+            }
+        }
+    }
+    Ok(any_failed)
+}
+
+/// One occupancy answer (s, m).
+#[derive(Serialize)]
+struct OccupancyAnswer<'a> {
+    state: &'a [f64],
+    /// Signed distance of `(x, y)` to the occupancy of the interval holding `t` (m, negative
+    /// inside).
+    value: f64,
+    inside: bool,
+    interval: usize,
+    t0: f64,
+    t1: f64,
+}
+
+/// At each `t,x,y` (maneuver frame): the signed distance to the interval's occupancy polygon.
+fn occupancy(
+    t: &reachtab_runtime::occupancy::OccupancyTable<'_>,
+    lines: Box<dyn Iterator<Item = std::io::Result<String>> + '_>,
+    out: &mut impl Write,
+    format: Format,
+) -> anyhow::Result<bool> {
+    let mut any_failed = false;
+    for item in f64_states(lines) {
+        let (i, parsed) = item?;
+        let result = parsed.as_ref().map_err(Clone::clone).and_then(|v| {
+            let [time, x, y] = v[..] else {
+                return Err(format!("{} coordinates, the table takes 3: t,x,y (s, m, m)", v.len()));
+            };
+            if !(x.is_finite() && y.is_finite()) {
+                return Err("x and y must be finite".into());
+            }
+            let k =
+                t.interval_at(time).ok_or_else(|| format!("t = {time} s: the table covers [0, {}] s", t.horizon()))?;
+            let (Some(poly), Some((t0, t1))) = (t.polygon(k), t.times(k)) else {
+                return Err(format!("interval {k} missing"));
+            };
+            Ok((poly.signed_distance([x, y]), k, t0, t1))
+        });
+        match result {
+            Ok((value, interval, t0, t1)) => {
+                let v = parsed.as_deref().unwrap_or(&[]);
+                let a = OccupancyAnswer { state: v, value, inside: value <= 0.0, interval, t0, t1 };
+                match format {
+                    Format::Json => writeln!(out, "{}", serde_json::to_string(&a)?)?,
+                    Format::Text => writeln!(
+                        out,
+                        "t {} s, ({} m, {} m): {} the occupancy of [{}, {}] s, signed distance {} m",
+                        v[0],
+                        v[1],
+                        v[2],
+                        if a.inside { "inside" } else { "outside" },
+                        t0,
+                        t1,
+                        value
                     )?,
                 }
             }

@@ -6,6 +6,7 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use reachtab_precompute::acc_spec::{self, SafeDistanceProblem};
 use reachtab_precompute::capture_spec::{self, CaptureProblem};
+use reachtab_precompute::occupancy_spec::{self, OccupancyProblem};
 use reachtab_precompute::problem::AnyProblem;
 use reachtab_precompute::{Control, Observer, Problem, Progress, RunInfo, SolveOptions, SolveState, checkpoint};
 use std::io::IsTerminal;
@@ -57,6 +58,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         AnyProblem::Grid(p) => *p,
         AnyProblem::Capture(p) => return solve_capture(&args, &p),
         AnyProblem::SafeDistance(p) => return solve_safe_distance(&args, &p),
+        AnyProblem::Occupancy(p) => return solve_occupancy(&args, &p),
     };
     let out = args.output.unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
     let ckpt = checkpoint::path_for(&out);
@@ -260,6 +262,57 @@ fn solve_safe_distance(args: &Args, problem: &SafeDistanceProblem) -> anyhow::Re
         return Ok(Outcome::Shortfall);
     }
     acc_spec::table_builder(problem, &solution)
+        .and_then(|b| b.write(&out))
+        .map_err(|e| anyhow::Error::new(e).context(format!("writing {}", out.display())))?;
+    if !args.quiet {
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(Outcome::Success)
+}
+
+/// An occupancy spec: the maneuver's reachable sets step by step and each interval's
+/// occupancy polygon; refused (exit 1, nothing written) when a step's linearization error
+/// cannot be bounded.
+fn solve_occupancy(args: &Args, problem: &OccupancyProblem) -> anyhow::Result<Outcome> {
+    if args.resume {
+        anyhow::bail!("--resume: an occupancy spec has no checkpoints (it takes about a second)");
+    }
+    if args.threads.is_some_and(|t| t > 1) && !args.quiet {
+        eprintln!("note: an occupancy solve runs on one thread (its steps depend on each other)");
+    }
+    let out = args.output.clone().unwrap_or_else(|| PathBuf::from(format!("{}.rtab", problem.name)));
+    let draw = !args.quiet && std::io::stderr().is_terminal();
+    let bar = ProgressBar::with_draw_target(
+        Some(problem.steps as u64),
+        if draw { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() },
+    );
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} elapsed, ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let solution = occupancy_spec::solve(problem, |k| bar.set_position(k as u64));
+    bar.finish_and_clear();
+    let solution = match solution {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {} not written: {e}", out.display());
+            return Ok(Outcome::Shortfall);
+        }
+    };
+    if !args.quiet {
+        let last = solution.polygons.last().map_or(0.0, |v| occupancy_spec::polygon_area(v));
+        eprintln!(
+            "solved {}: {} intervals of {} s in {:.3} s ({:.1}x faster than real time), order {}, final occupancy {:.1} m²",
+            problem.name,
+            problem.steps,
+            problem.step,
+            solution.wall_time_s,
+            problem.duration() / solution.wall_time_s.max(1e-9),
+            problem.settings.order,
+            last
+        );
+    }
+    occupancy_spec::table_builder(problem, &solution)
         .and_then(|b| b.write(&out))
         .map_err(|e| anyhow::Error::new(e).context(format!("writing {}", out.display())))?;
     if !args.quiet {

@@ -1066,3 +1066,63 @@ fn simulate_acc_runs_behind_real_leaders_and_refuses_bad_data() {
         assert!(stderr(&o).contains(&format!("{name}{want}")), "{name}: {}", stderr(&o));
     }
 }
+
+/// An occupancy spec (the paper's maneuver cut to 0.5 s): solve, the inspect fields that let
+/// anyone simulate the same loop, query inside and outside, a short Monte Carlo contained,
+/// and a refusal exit 1 with nothing written for a set too large to linearize.
+#[test]
+fn occupancy_specs_solve_inspect_query_and_simulate() {
+    let dir = Dir::new("occ");
+    let text = std::fs::read_to_string("specs/occupancy/evasive_left_15.toml")
+        .unwrap()
+        .replace("duration = 4.0", "duration = 0.5");
+    let spec = dir.path("ev.toml");
+    std::fs::write(&spec, &text).unwrap();
+    let out = dir.path("ev.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    no_panic(&o);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (o, v) = inspect_json(&out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(v["kind"], "occupancy");
+    assert_eq!(v["reference"].as_array().unwrap().len(), 50);
+    assert_eq!(v["reference"][0].as_array().unwrap().len(), 6);
+    assert_eq!(v["vehicle"]["Iz"], 2873.0);
+    assert_eq!(v["vehicle"]["k"].as_array().unwrap().len(), 5);
+    assert_eq!(v["initial_set"]["lo"][3], 14.8);
+    assert_eq!(v["noise"][2], 0.0092);
+    assert_eq!(v["occupancy"]["intervals"], 50);
+    // The reference's start is inside the first occupancy; a point 20 m aside is not.
+    let q = |state: &str| {
+        let o = run(&["query", out.to_str().unwrap(), "--state", state, "--format", "json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let a = q("0.0,0.0,-0.3");
+    assert_eq!(a["inside"], true);
+    assert!(a["value"].as_f64().unwrap() < -0.5, "{a}");
+    let b = q("0.25,3.0,20.0");
+    assert_eq!(b["inside"], false);
+    assert!(b["value"].as_f64().unwrap() > 15.0, "{b}");
+    let o = run(&["query", out.to_str().unwrap(), "--state", "9.0,0,0"]);
+    assert_eq!(o.status.code(), Some(2), "a time beyond the table");
+    let o = run(&["simulate", "occupancy", "--table", out.to_str().unwrap(), "--runs", "200", "--format", "json"]);
+    no_panic(&o);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(s["runs"], 200);
+    assert_eq!(s["contained"], 1.0);
+    assert_eq!(s["max_outside_m"], 0.0);
+    assert!(s["scene"]["verdict"].is_string());
+    // Too large an initial set: refused, exit 1, no table.
+    let big = text
+        .replace("initial_lo = [-0.02, -0.05, -0.3, 14.8,", "initial_lo = [-0.3, -1.0, -2.0, 5.0,")
+        .replace("initial_hi = [0.02, 0.05, 0.3, 15.2,", "initial_hi = [0.3, 1.0, 2.0, 25.0,");
+    std::fs::write(&spec, big).unwrap();
+    let bad = dir.path("big.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", bad.to_str().unwrap()]);
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("could not be bounded"), "{}", stderr(&o));
+    assert!(!bad.exists());
+}

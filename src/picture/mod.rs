@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 pub(crate) mod acc;
 pub(crate) mod capture;
 pub(crate) mod fastrack;
+pub(crate) mod occupancy;
 pub(crate) mod pursuit;
 pub(crate) mod value;
 

@@ -3,6 +3,7 @@
 mod acc;
 mod fastrack;
 pub(crate) mod intersection;
+mod occupancy;
 mod pursuit_evasion;
 
 use crate::Outcome;
@@ -44,6 +45,13 @@ enum Study {
     /// Collisions are checked at 1 ms within every 0.1 s step. Exit code 1 if any run
     /// collides.
     Acc(acc::Args),
+    /// Althoff & Dolan's controlled vehicle: Monte-Carlo runs of an occupancy table's
+    /// nonlinear closed loop (random initial states in the set, the set's vertices among them,
+    /// random noise signals within their bounds), every body corner checked against the
+    /// occupancy at every substep; the occupancy's area over the runs' hull per second; the
+    /// scene's verdict (road, oncoming car) from the run-time check. Exit code 1 if any run
+    /// leaves the occupancy.
+    Occupancy(occupancy::Args),
 }
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     match args.study {
@@ -51,5 +59,6 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         Study::Fastrack(a) => fastrack::run(a),
         Study::Intersection(a) => intersection::run(a),
         Study::Acc(a) => acc::run_cli(a),
+        Study::Occupancy(a) => occupancy::run(a),
     }
 }
