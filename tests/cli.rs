@@ -102,7 +102,7 @@ fn solve_then_inspect_reports_the_documented_fields() {
         (axes[0]["unit"].as_str(), axes[1]["name"].as_str(), axes[1]["unit"].as_str()),
         (Some("m"), Some("velocity"), Some("m/s"))
     );
-    assert_eq!(v["version"]["minor"], 1);
+    assert_eq!(v["version"]["minor"], 2, "format 1.2: the occupancy sections");
     let sections = v["sections"].as_array().unwrap();
     assert!(sections.iter().all(|s| s["offset"].as_u64().unwrap() % 64 == 0 && s["aligned"] == true));
     assert_eq!(sections[0]["kind"], "value");
