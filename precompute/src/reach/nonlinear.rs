@@ -434,6 +434,10 @@ pub fn real_eigenbasis_with(a: &DMatrix<f64>, parallel_cos: f64) -> Option<DMatr
         cols[j] = (&a - &b).normalize();
     }
     let t = DMatrix::from_columns(&cols);
+    // Two equal eigenvectors (a defective matrix) leave a zero difference: no basis.
+    if !t.iter().all(|x| x.is_finite()) {
+        return None;
+    }
     let sv = t.singular_values();
     let cond = sv.max() / sv.min();
     if !(cond.is_finite() && cond < 1e6) {
@@ -621,15 +625,40 @@ mod tests {
         }
     }
 
-    /// The basis turns random matrices with real and complex eigenvalues block-diagonal:
-    /// `T⁻¹ A T` has 1 x 1 blocks for real eigenvalues and 2 x 2 ones for complex pairs.
+    /// Without the rule for nearly parallel real eigenvectors the basis turns random
+    /// matrices block-diagonal: `T⁻¹ A T` has 1 x 1 blocks for real eigenvalues and 2 x 2
+    /// ones for complex pairs. With it, every column couples to at most one partner column,
+    /// orthogonal to it (a complex pair's phased parts, or a merged real pair's bisector and
+    /// difference), so each pair's plane is invariant.
+    /// The number of complex pairs among `a`'s eigenvalues.
+    fn ev_pairs(a: &DMatrix<f64>) -> usize {
+        a.complex_eigenvalues().iter().filter(|l| l.im > 0.0).count()
+    }
+
     #[test]
     fn the_eigenbasis_block_diagonalizes() {
         let mut rng = SplitMix64::new(3);
         let mut found = 0;
+        let mut merged = 0;
         for _ in 0..50 {
             let a = DMatrix::from_fn(6, 6, |_, _| rng.next_f64() - 0.5);
-            let Some(t) = real_eigenbasis(&a) else { continue };
+            if let Some(t) = real_eigenbasis(&a) {
+                let d = t.clone().try_inverse().unwrap() * &a * &t;
+                for j in 0..6 {
+                    let tol = 1e-9 * (1.0 + a.norm());
+                    let partners: Vec<usize> =
+                        (0..6).filter(|&i| i != j && (d[(i, j)].abs() > tol || d[(j, i)].abs() > tol)).collect();
+                    assert!(partners.len() <= 1, "column {j} couples to {partners:?}: {d:.3}");
+                    if let [p] = partners[..] {
+                        let c = t.column(j).dot(&t.column(p)) / (t.column(j).norm() * t.column(p).norm());
+                        assert!(c.abs() < 1e-9, "columns {j} and {p} not orthogonal: cos {c}");
+                    }
+                }
+                let pairs = ev_pairs(&a);
+                let coupled = (0..6).filter(|&j| (0..6).any(|i| i != j && d[(i, j)].abs() > 1e-6)).count() / 2;
+                merged += coupled.saturating_sub(pairs);
+            }
+            let Some(t) = real_eigenbasis_with(&a, f64::INFINITY) else { continue };
             found += 1;
             let d = t.clone().try_inverse().unwrap() * &a * &t;
             let ev = a.complex_eigenvalues();
@@ -653,6 +682,8 @@ mod tests {
             }
         }
         assert!(found > 40, "{found}");
+        // Some random matrices have nearly parallel real eigenvectors: the rule was exercised.
+        assert!(merged >= 1, "no real pair was merged");
         // A defective matrix (a Jordan block) has no basis.
         assert!(real_eigenbasis(&DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0])).is_none());
     }
