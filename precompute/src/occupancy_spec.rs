@@ -741,6 +741,20 @@ pub fn hull_area(points: &mut [[f64; 2]]) -> f64 {
     (0..n).map(|i| hull[i][0] * hull[(i + 1) % n][1] - hull[(i + 1) % n][0] * hull[i][1]).sum::<f64>() * 0.5
 }
 
+/// One RK4 step of length `h` of the closed loop under reference `w` and noise `u`.
+pub fn rk4(veh: &Vehicle, x: &mut [f64; STATES], w: &[f64; REFERENCE], u: &[f64; NOISE], h: f64) {
+    let f = |x: &[f64; STATES]| veh.flow(x, w, u);
+    let add =
+        |x: &[f64; STATES], d: &[f64; STATES], c: f64| -> [f64; STATES] { core::array::from_fn(|i| x[i] + c * d[i]) };
+    let k1 = f(x);
+    let k2 = f(&add(x, &k1, h / 2.0));
+    let k3 = f(&add(x, &k2, h / 2.0));
+    let k4 = f(&add(x, &k3, h));
+    for i in 0..STATES {
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+}
+
 /// One run: how far it came outside, when, and its body's corners in the marked intervals.
 type RunResult = (f64, Option<f64>, Vec<Vec<[f64; 2]>>);
 
@@ -814,17 +828,7 @@ pub fn monte_carlo(rec: &Recorded<'_>, runs: usize, seed: u64, substeps: usize) 
                         *ui = rec.noise[i] * (2.0 * rng.next_f64() - 1.0);
                     }
                 }
-                let f = |x: &[f64; STATES]| veh.flow(x, &w, &u);
-                let add = |x: &[f64; STATES], d: &[f64; STATES], c: f64| -> [f64; STATES] {
-                    core::array::from_fn(|i| x[i] + c * d[i])
-                };
-                let k1 = f(&x);
-                let k2 = f(&add(&x, &k1, h / 2.0));
-                let k3 = f(&add(&x, &k2, h / 2.0));
-                let k4 = f(&add(&x, &k3, h));
-                for i in 0..STATES {
-                    x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-                }
+                rk4(&veh, &mut x, &w, &u, h);
                 check(&x, k, k as f64 * rec.r + (j + 1) as f64 * h, &mut worst, &mut worst_t, &mut pts);
             }
         }
@@ -908,17 +912,7 @@ pub fn sample_paths(rec: &Recorded<'_>, runs: usize, seed: u64, substeps: usize)
             for w in rec.reference.iter().take(rec.polygons.len()) {
                 for _ in 0..s {
                     let u: [f64; NOISE] = core::array::from_fn(|i| rec.noise[i] * (2.0 * rng.next_f64() - 1.0));
-                    let f = |x: &[f64; STATES]| veh.flow(x, w, &u);
-                    let add = |x: &[f64; STATES], d: &[f64; STATES], c: f64| -> [f64; STATES] {
-                        core::array::from_fn(|i| x[i] + c * d[i])
-                    };
-                    let k1 = f(&x);
-                    let k2 = f(&add(&x, &k1, h / 2.0));
-                    let k3 = f(&add(&x, &k2, h / 2.0));
-                    let k4 = f(&add(&x, &k3, h));
-                    for i in 0..STATES {
-                        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-                    }
+                    rk4(&veh, &mut x, w, &u, h);
                 }
                 path.push((x[4], x[5]));
             }
