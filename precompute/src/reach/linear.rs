@@ -19,7 +19,7 @@
 //! ones in spite of rounding.
 
 use super::interval::Interval;
-use super::zonotope::{IntervalMatrix, SetError, Zonotope};
+use super::zonotope::{Frame, IntervalMatrix, SetError, Zonotope};
 use nalgebra::{DMatrix, DVector};
 
 /// Why a linear step cannot be set up.
@@ -184,7 +184,7 @@ impl LinearStep {
     /// the series' tails (within `2E`), so that the `i`-th deviation lies in `c_i r^{i+1} A^i w`
     /// ([`deviation`]). The mean term and the first deviation keep their generators; the
     /// higher ones are boxed, in the frame `frame` (columns its axes) where one is given.
-    pub fn input_response(&self, w: &Zonotope, frame: Option<&DMatrix<f64>>) -> Result<Zonotope, LinearError> {
+    pub fn input_response(&self, w: &Zonotope, frame: Option<&Frame>) -> Result<Zonotope, LinearError> {
         if w.center().iter().any(|x| *x != 0.0) {
             return Err(SetError::Dimension("the varying input's set must be centred at the origin".into()).into());
         }
@@ -229,11 +229,17 @@ impl LinearStep {
         r0: &Zonotope,
         u_c: &DVector<f64>,
         w: &Zonotope,
-        frame: Option<&DMatrix<f64>>,
+        frame: Option<&Frame>,
     ) -> Result<StepSets, LinearError> {
         let p = self.input_response(w, frame)?;
-        let time_point = self.propagate(r0, u_c)?.minkowski_sum(&p)?.compact();
-        let time_interval = self.during(r0, u_c, &p)?;
+        self.advance_with(r0, u_c, &p)
+    }
+
+    /// [`Self::advance`] with the varying input's response `p` ([`Self::input_response`])
+    /// computed once for several steps under the same input set.
+    pub fn advance_with(&self, r0: &Zonotope, u_c: &DVector<f64>, p: &Zonotope) -> Result<StepSets, LinearError> {
+        let time_point = self.propagate(r0, u_c)?.minkowski_sum(p)?.compact();
+        let time_interval = self.during(r0, u_c, p)?;
         Ok(StepSets { time_point, time_interval })
     }
 }

@@ -14,4 +14,4 @@ pub use jet::{Jet, Scalar};
 pub use linear::{LinearError, LinearStep, StepSets};
 pub use nonlinear::{ClosedLoop, NonlinearError, Settings};
 pub use vehicle::Vehicle;
-pub use zonotope::{IntervalMatrix, SetError, Zonotope};
+pub use zonotope::{Frame, IntervalMatrix, SetError, Zonotope};

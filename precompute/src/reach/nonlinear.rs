@@ -25,7 +25,7 @@ use super::interval::Interval;
 use super::jet::Jet;
 use super::linear::{LinearError, LinearStep};
 use super::vehicle::{NOISE, REFERENCE, STATES, Vehicle};
-use super::zonotope::{SetError, Zonotope, gamma};
+use super::zonotope::{Frame, SetError, Zonotope, gamma};
 use nalgebra::{DMatrix, DVector};
 
 /// Variables of the linearization: the states, then the noise.
@@ -179,7 +179,7 @@ impl ClosedLoop {
         let parts = ((norm * self.r / self.settings.max_norm_step).ceil() as usize).clamp(1, 1000);
         let h = self.r / parts as f64;
         let lin = LinearStep::with_remainder(&a, h, self.settings.taylor_terms, self.settings.max_remainder)?;
-        let frame = if self.settings.eigen_frame { real_eigenbasis(&a) } else { None };
+        let frame = if self.settings.eigen_frame { real_eigenbasis(&a).and_then(|t| Frame::new(t).ok()) } else { None };
         let reduce = |z: &Zonotope, order: usize| -> Result<Zonotope, SetError> {
             match &frame {
                 Some(f) => z.reduce_girard_in(order, f),
@@ -203,12 +203,13 @@ impl ClosedLoop {
                 })
                 .collect();
             let inputs = w0.minkowski_sum(&Zonotope::from_intervals(&l_box)?)?;
+            let response = lin.input_response(&inputs, frame.as_ref())?;
             let mut z = r0.clone();
             let mut intervals = Vec::with_capacity(parts);
             let mut coarse = Vec::with_capacity(parts);
             let mut hull: Option<Vec<Interval>> = None;
             for _ in 0..parts {
-                let sets = lin.advance(&z, &u_l, &inputs, frame.as_ref())?;
+                let sets = lin.advance_with(&z, &u_l, &response)?;
                 let hi = sets.time_interval.interval_hull();
                 hull = Some(match hull {
                     None => hi,

@@ -19,7 +19,6 @@
 use super::interval::Interval;
 use super::vehicle::Vehicle;
 use super::zonotope::{SetError, Zonotope};
-use nalgebra::DVector;
 
 /// The largest `(l/2) |cos(ψ - θ)| + (w/2) |sin(ψ - θ)|` over `ψ ∈ psi`: the support of a
 /// `length x width` rectangle turned by any heading of `psi`, in the direction of angle
@@ -60,6 +59,7 @@ pub fn occupancy_polygon_of(
     }
     let k = directions.max(8);
     let angles: Vec<f64> = (0..k).map(|i| i as f64 * core::f64::consts::TAU / k as f64).collect();
+    let units: Vec<[f64; 2]> = angles.iter().map(|a| [a.cos(), a.sin()]).collect();
     let mut h = vec![f64::NEG_INFINITY; k];
     for set in sets {
         if set.dim() != 6 {
@@ -69,10 +69,9 @@ pub fn occupancy_polygon_of(
         if !psi.is_finite() {
             return Err(SetError::NonFinite("the heading's range"));
         }
-        let plane = set.project(&[4, 5])?;
-        for (hk, &th) in h.iter_mut().zip(&angles) {
-            let d = DVector::from_vec(vec![th.cos(), th.sin()]);
-            *hk = hk.max(plane.support(&d) + body_support(vehicle.length, vehicle.width, psi, th));
+        let plane = set.project(&[4, 5])?.supports_planar(&units)?;
+        for ((hk, &th), p) in h.iter_mut().zip(&angles).zip(plane) {
+            *hk = hk.max(p + body_support(vehicle.length, vehicle.width, psi, th));
         }
     }
     if !h.iter().all(|x| x.is_finite()) {
@@ -142,7 +141,7 @@ pub fn strict_hull(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
 mod tests {
     use super::*;
     use crate::rng::SplitMix64;
-    use nalgebra::DMatrix;
+    use nalgebra::{DMatrix, DVector};
     use reachtab_runtime::occupancy::ConvexPolygon;
 
     /// Whether `p` lies in the counter-clockwise convex polygon (or on its edge).

@@ -87,6 +87,49 @@ pub struct IntervalMatrix {
     pub rad: DMatrix<f64>,
 }
 
+/// The frame of [`Zonotope::reduce_girard_in`]: an invertible n x n matrix `t` (columns its
+/// axes), its computed inverse and the bound of how far a generator `g` is from `t y`,
+/// `y = fl(t⁻¹ g)`, computed once for every reduction in it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    axes: DMatrix<f64>,
+    inverse: DMatrix<f64>,
+    abs: DMatrix<f64>,
+    /// `D` with `|g - t fl(T g)| <= D |g|` entrywise, `T` the stored inverse: `g - t fl(T g)
+    /// = (I - t T) g - t δ` with `|δ| <= γ_n |T| |g|`, and `|I - t T|` bounded by its
+    /// computed value plus `γ_{n+1} (I + |t| |T|)`.
+    deviation: DMatrix<f64>,
+}
+
+impl Frame {
+    /// The frame with axes `t` (square, finite and invertible).
+    pub fn new(t: DMatrix<f64>) -> Result<Self, SetError> {
+        let n = t.nrows();
+        if t.ncols() != n {
+            return Err(SetError::Dimension(format!("a {} x {} frame", n, t.ncols())));
+        }
+        if !t.iter().all(|x| x.is_finite()) {
+            return Err(SetError::NonFinite("a frame axis"));
+        }
+        let inverse = t.clone().try_inverse().ok_or_else(|| SetError::Dimension("a singular frame".into()))?;
+        if !inverse.iter().all(|x| x.is_finite()) {
+            return Err(SetError::NonFinite("a frame's inverse"));
+        }
+        let abs = t.abs();
+        let eye = DMatrix::<f64>::identity(n, n);
+        let product = &abs * inverse.abs();
+        let residual = (&eye - &t * &inverse).abs();
+        let deviation = (residual + (&eye + &product) * gamma(n + 1) + &product * gamma(n))
+            .map(|x: f64| (x * (1.0 + gamma(2 * n + 2))).next_up());
+        Ok(Self { axes: t, inverse, abs, deviation })
+    }
+
+    /// The axes, as columns.
+    pub fn axes(&self) -> &DMatrix<f64> {
+        &self.axes
+    }
+}
+
 impl IntervalMatrix {
     /// The point matrix `m`.
     pub fn point(m: DMatrix<f64>) -> Self {
@@ -280,6 +323,32 @@ impl Zonotope {
         s * (1.0 + gamma(self.g.ncols() + 1)) + f64::MIN_POSITIVE
     }
 
+    /// [`Self::support`] of a planar set in each of the unit directions `(cos θ_k, sin θ_k)`,
+    /// the same bound computed for all directions in one pass over the generators.
+    pub fn supports_planar(&self, directions: &[[f64; 2]]) -> Result<Vec<f64>, SetError> {
+        if self.dim() != 2 {
+            return Err(SetError::Dimension(format!("planar supports of a {}-set", self.dim())));
+        }
+        let g2 = gamma(2);
+        let (cx, cy) = (self.c[0], self.c[1]);
+        let mut s: Vec<f64> = directions
+            .iter()
+            .map(|d| {
+                let cd = cx * d[0] + cy * d[1];
+                cd.abs() * g2 + cd
+            })
+            .collect();
+        for col in self.g.as_slice().chunks_exact(2) {
+            let (gx, gy) = (col[0], col[1]);
+            for (sk, d) in s.iter_mut().zip(directions) {
+                let (px, py) = (gx * d[0], gy * d[1]);
+                *sk += (px + py).abs() + (px.abs() + py.abs()) * g2;
+            }
+        }
+        let f = 1.0 + gamma(self.g.ncols() + 1);
+        Ok(s.into_iter().map(|x| x * f + f64::MIN_POSITIVE).collect())
+    }
+
     /// An enclosure of the convex hull of `Z` and `W`, both with their generators paired in
     /// order: `(c_Z + c_W)/2 + [(G_Z + G_W)/2, (c_Z - c_W)/2, (G_Z - G_W)/2]` (the shorter list
     /// padded with zeros).
@@ -335,16 +404,17 @@ impl Zonotope {
         Self { c: z.c.clone(), g: z.g.select_columns(&kept) }.with_box(&r)
     }
 
-    /// Girard's reduction with the box taken in the frame `t` (an invertible n x n matrix,
-    /// columns the frame's axes): the selected generators `g_j = t y_j` are replaced by the
-    /// parallelotope `t [-r, r]`, `r = Σ |y_j|`, and the criterion is measured on the `y_j`.
-    /// In the eigenbasis of a stable linear flow the parallelotope's sides are the flow's
-    /// modes, which the flow contracts one by one: boxing there does not compound as an
-    /// axis-aligned box does under strong coupling. The rounding of `y_j = t⁻¹ g_j` and of
-    /// `t [-r, r]` is enclosed by an axis-aligned box.
-    pub fn reduce_girard_in(&self, order: usize, t: &DMatrix<f64>) -> Result<Self, SetError> {
+    /// Girard's reduction with the box taken in the frame `f` (columns `t` its axes): the
+    /// selected generators `g_j = t y_j` are replaced by the parallelotope `t [-r, r]`,
+    /// `r = Σ |y_j|`, and the criterion is measured on the `y_j`. In the eigenbasis of a stable
+    /// linear flow the parallelotope's sides are the flow's modes, which the flow contracts one
+    /// by one: boxing there does not compound as an axis-aligned box does under strong
+    /// coupling. The rounding of `y_j = t⁻¹ g_j` and of `t [-r, r]` is enclosed by an
+    /// axis-aligned box.
+    pub fn reduce_girard_in(&self, order: usize, f: &Frame) -> Result<Self, SetError> {
         let n = self.dim();
-        if t.nrows() != n || t.ncols() != n {
+        let t = &f.axes;
+        if t.nrows() != n {
             return Err(SetError::Dimension(format!("a {} x {} frame for a {n}-set", t.nrows(), t.ncols())));
         }
         let z = self.compact();
@@ -352,29 +422,35 @@ impl Zonotope {
         if z.g.ncols() <= max {
             return Ok(z);
         }
-        let inv = t.clone().try_inverse().ok_or_else(|| SetError::Dimension("a singular frame".into()))?;
-        let y = &inv * &z.g;
+        let y = &f.inverse * &z.g;
         if !y.iter().all(|x| x.is_finite()) {
             return Err(SetError::NonFinite("a generator in the frame"));
         }
         let (boxed, kept) = girard_split(&y, max - n);
-        let ys = y.select_columns(&boxed);
-        let gs = z.g.select_columns(&boxed);
-        let r = abs_row_sums(&ys).map(|x| (x * (1.0 + gamma(boxed.len()))).next_up());
-        // Σ |g_j - t y_j| with the rounding of its evaluation, and the rounding of t_i r_i.
-        let ty = t * &ys;
-        let ta = t.abs();
-        let mut e = abs_row_sums(&(&gs - &ty)) + (abs_row_sums(&gs) + &ta * abs_row_sums(&ys)) * gamma(n + 1);
-        e += (&ta * &r) * f64::EPSILON;
-        let e = e.map(|x: f64| (x * (1.0 + gamma(2 * gs.ncols() + n))).next_up());
-        let mut p = t.clone();
-        for (i, mut col) in p.column_iter_mut().enumerate() {
-            col *= r[i];
+        // r = Σ |y_j| and Σ |g_j| over the boxed generators.
+        let (mut r, mut sum_g) = (vec![0.0f64; n], vec![0.0f64; n]);
+        let (ys, gs) = (y.as_slice(), z.g.as_slice());
+        for &j in &boxed {
+            let (yj, gj) = (&ys[j * n..(j + 1) * n], &gs[j * n..(j + 1) * n]);
+            for ((r, s), (y, g)) in r.iter_mut().zip(sum_g.iter_mut()).zip(yj.iter().zip(gj)) {
+                *r += y.abs();
+                *s += g.abs();
+            }
         }
-        let kept = z.g.select_columns(&kept);
-        let m = kept.ncols();
-        let mut g = kept.resize_horizontally(m + n, 0.0);
-        g.columns_mut(m, n).copy_from(&p);
+        let up = 1.0 + gamma(boxed.len());
+        let r = DVector::from_iterator(n, r.iter().map(|x| (x * up).next_up()));
+        let sum_g = DVector::from_iterator(n, sum_g.iter().map(|x| (x * up).next_up()));
+        // Σ |g_j - t y_j| <= D Σ |g_j| (see `Frame::deviation`), and the rounding of t_i r_i.
+        let e = (&f.deviation * &sum_g) * (1.0 + gamma(n + 1)) + (&f.abs * &r) * f64::EPSILON;
+        let e = e.map(|x: f64| (x * (1.0 + gamma(2 * n + 2))).next_up());
+        let m = kept.len();
+        let mut g = DMatrix::zeros(n, m + n);
+        for (k, &j) in kept.iter().enumerate() {
+            g.column_mut(k).copy_from_slice(&gs[j * n..(j + 1) * n]);
+        }
+        for i in 0..n {
+            g.column_mut(m + i).copy_from(&(t.column(i) * r[i]));
+        }
         let out = Self { c: z.c.clone(), g }.with_box(&e);
         if !out.g.iter().all(|x| x.is_finite()) {
             return Err(SetError::NonFinite("a reduced zonotope"));
@@ -545,7 +621,7 @@ mod tests {
             let t = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.0 } + 0.8 * gauss(&mut r));
             let Some(inv) = t.clone().try_inverse() else { continue };
             for order in [1, 2, 3] {
-                let red = z.reduce_girard_in(order, &t).unwrap();
+                let red = z.reduce_girard_in(order, &Frame::new(t.clone()).unwrap()).unwrap();
                 assert!(red.g.ncols() <= order * n + n, "{} generators", red.g.ncols());
                 assert!(encloses(&red, &z, &mut r, 100), "order {order}");
                 // The frame's box of z: t [-ρ, ρ] about c, ρ = Σ |t⁻¹ g_j|.
@@ -566,7 +642,8 @@ mod tests {
         let z = Zonotope::new(DVector::zeros(2), g).unwrap();
         let frame = DMatrix::from_row_slice(2, 2, &[1.0, -1.0, 1.0, 1.0]);
         let d = DVector::from_vec(vec![1.0, -1.0]);
-        let (own, axes) = (z.reduce_girard_in(1, &frame).unwrap().support(&d), z.reduce_girard(1).support(&d));
+        let (own, axes) =
+            (z.reduce_girard_in(1, &Frame::new(frame).unwrap()).unwrap().support(&d), z.reduce_girard(1).support(&d));
         let exact = exact_support(&z, &d);
         assert!(own >= exact && own <= exact * (1.0 + 1e-9) && own < 0.25 * axes, "{own} {exact} {axes}");
     }
@@ -598,6 +675,54 @@ mod tests {
         let c = z.compact();
         assert_eq!(c.g.ncols(), 2);
         assert!(encloses(&c, &z, &mut r, 50) && encloses(&z, &c, &mut r, 50));
+    }
+
+    /// The frame's deviation bound `D |g|` holds `|g - t fl(t⁻¹ g)|` for ill-conditioned
+    /// frames, where the residual is far above rounding (the check evaluates `t y` with fused
+    /// multiply-adds, its own error below 1e-20 of the entries here).
+    #[test]
+    fn the_frame_deviation_bounds_the_round_trip_error() {
+        let mut r = SplitMix64::new(8);
+        let mut tightest = f64::INFINITY;
+        for k in 0..300 {
+            let n = 2 + k % 5;
+            let mut t = DMatrix::from_fn(n, n, |_, _| gauss(&mut r));
+            // Columns 0 and 1 nearly parallel: condition numbers up to about 1e9.
+            let eps = 10f64.powi(-((k % 10) as i32));
+            let c1 = t.column(0) + t.column(1) * eps;
+            t.column_mut(1).copy_from(&c1);
+            let Ok(f) = Frame::new(t.clone()) else { continue };
+            let g = DMatrix::from_fn(n, 40, |_, _| gauss(&mut r));
+            let y = &f.inverse * &g;
+            let bound = &f.deviation * g.abs();
+            for j in 0..g.ncols() {
+                for i in 0..n {
+                    let ty = (0..n).fold(0.0f64, |a, l| t[(i, l)].mul_add(y[(l, j)], a));
+                    let dev = (g[(i, j)] - ty).abs();
+                    assert!(dev <= bound[(i, j)], "cond ~1/{eps}: {dev} > {}", bound[(i, j)]);
+                    if dev > 1e-12 {
+                        tightest = tightest.min(bound[(i, j)] / dev);
+                    }
+                }
+            }
+        }
+        // The bound is not vacuous: it comes within a factor of 1e4 of an observed deviation.
+        assert!(tightest < 1e4, "{tightest}");
+    }
+
+    #[test]
+    fn planar_supports_are_the_support_in_each_direction() {
+        let mut r = SplitMix64::new(5);
+        for m in [0, 1, 7, 130] {
+            let z = random_zonotope(&mut r, 2, m);
+            let dirs: Vec<[f64; 2]> = (0..32).map(|k| [(k as f64 * 0.2).cos(), (k as f64 * 0.2).sin()]).collect();
+            let all = z.supports_planar(&dirs).unwrap();
+            for (d, s) in dirs.iter().zip(&all) {
+                let one = z.support(&DVector::from_row_slice(d));
+                assert_eq!(s.to_bits(), one.to_bits(), "{m} generators, direction {d:?}");
+            }
+        }
+        assert!(random_zonotope(&mut r, 3, 4).supports_planar(&[[1.0, 0.0]]).is_err());
     }
 
     #[test]
