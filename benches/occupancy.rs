@@ -1,8 +1,11 @@
 //! Occupancy: the zonotope sets of a 4 s maneuver (400 steps of 0.01 s, the paper's vehicle,
-//! initial set and noise; one thread), printed as a multiple of real time; and the run-time
-//! check of a 400-interval maneuver of 32-gons against one oncoming car and the road.
+//! initial set and noise; one thread), printed as a multiple of real time; the whole solve of
+//! the shipped `evasive_left_15` spec (sets, polygons and stored zonotopes, as `reachtab
+//! solve` computes them); and the run-time check of a 400-interval maneuver of 32-gons
+//! against one oncoming car and the road.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use reachtab_precompute::occupancy_spec::{OccupancyProblem, solve};
 use reachtab_precompute::reach::vehicle::{REFERENCE, STATES};
 use reachtab_precompute::reach::{ClosedLoop, Interval, Settings, Vehicle, Zonotope};
 use reachtab_runtime::occupancy::{ConvexPolygon, Oncoming, Pose, Rect, Road, SliceManeuver, first_conflict};
@@ -54,6 +57,20 @@ fn sets(c: &mut Criterion) {
     println!("sets of the 4 s maneuver: {per:.3} s, {:.1}x faster than real time (one thread)", 4.0 / per);
 }
 
+fn solve_spec(c: &mut Criterion) {
+    let text = include_str!("../specs/occupancy/evasive_left_15.toml");
+    let p = OccupancyProblem::from_str(text, None).expect("the shipped spec");
+    let mut g = c.benchmark_group("occupancy");
+    g.sample_size(10);
+    g.bench_function("solve evasive_left_15 (sets, polygons, zonotopes)", |b| {
+        b.iter(|| black_box(solve(&p, |_| {}).expect("solved")))
+    });
+    g.finish();
+    let runs = 3;
+    let per = (0..runs).map(|_| solve(&p, |_| {}).expect("solved").wall_time_s).sum::<f64>() / runs as f64;
+    println!("solve of evasive_left_15: {per:.3} s, {:.1}x faster than real time (one thread)", p.duration() / per);
+}
+
 fn check(c: &mut Criterion) {
     // A 32-gon per interval: the car's 4.5 m x 1.8 m body widened by 0.3 m with rounded
     // corners, moving at 15 m/s along x.
@@ -97,6 +114,6 @@ fn check(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(3));
-    targets = sets, check
+    targets = sets, solve_spec, check
 }
 criterion_main!(benches);

@@ -490,7 +490,7 @@ pub struct OccupancySolution {
     /// Each interval's occupancy polygon (counter-clockwise, `f32`).
     pub polygons: Vec<Vec<[f32; 2]>>,
     /// One zonotope per interval holding every state during it (the parts' convex hull,
-    /// reduced to the settings' order on the axes).
+    /// reduced on the axes to the settings' order or [`STORED_ORDER`], the lower).
     pub zonotopes: Vec<Zonotope>,
     /// The reference samples, one per interval.
     pub reference: Vec<[f64; REFERENCE]>,
@@ -501,6 +501,10 @@ pub struct OccupancySolution {
     /// Seconds.
     pub wall_time_s: f64,
 }
+
+/// The highest order of the stored zonotopes: a table of 400 intervals then holds at most
+/// about 50 000 generators (2.4 MB), whatever order the sets are computed at.
+pub const STORED_ORDER: usize = 20;
 
 /// Computes the sets and polygons, interval by interval (one thread; `progress` is called
 /// after each step with the number done).
@@ -532,7 +536,7 @@ pub fn solve(p: &OccupancyProblem, mut progress: impl FnMut(usize)) -> Result<Oc
             hull =
                 hull.hull_enclosure(part).map_err(|e| OccupancyError::Polygon { interval: k, why: e.to_string() })?;
         }
-        sol.zonotopes.push(hull.reduce_girard(p.settings.order));
+        sol.zonotopes.push(hull.reduce_girard(p.settings.order.min(STORED_ORDER)));
         sol.polygons.push(polygon);
         sol.reference.push(w);
         sol.remainders.push(s.remainder);
@@ -899,6 +903,12 @@ fn hull_vertices(points: &mut [[f64; 2]]) -> Vec<[f64; 2]> {
 /// The centre paths `(s_x, s_y)` of `runs` runs of [`monte_carlo`]'s kind (uniform initial
 /// states and noise), one point per interval end, for pictures.
 pub fn sample_paths(rec: &Recorded<'_>, runs: usize, seed: u64, substeps: usize) -> Vec<Vec<(f64, f64)>> {
+    sample_states(rec, runs, seed, substeps).iter().map(|r| r.iter().map(|x| (x[4], x[5])).collect()).collect()
+}
+
+/// The states of `runs` runs of [`monte_carlo`]'s kind (uniform initial states and noise),
+/// one per interval end from the start, for pictures.
+pub fn sample_states(rec: &Recorded<'_>, runs: usize, seed: u64, substeps: usize) -> Vec<Vec<[f64; STATES]>> {
     use crate::rng::SplitMix64;
     let s = substeps.max(1);
     let h = rec.r / s as f64;
@@ -908,13 +918,13 @@ pub fn sample_paths(rec: &Recorded<'_>, runs: usize, seed: u64, substeps: usize)
             let mut rng = SplitMix64::new(seed ^ 0x5eed ^ (run as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
             let [lo, hi] = rec.initial;
             let mut x: [f64; STATES] = core::array::from_fn(|i| lo[i] + (hi[i] - lo[i]) * rng.next_f64());
-            let mut path = vec![(x[4], x[5])];
+            let mut path = vec![x];
             for w in rec.reference.iter().take(rec.polygons.len()) {
                 for _ in 0..s {
                     let u: [f64; NOISE] = core::array::from_fn(|i| rec.noise[i] * (2.0 * rng.next_f64() - 1.0));
                     rk4(&veh, &mut x, w, &u, h);
                 }
-                path.push((x[4], x[5]));
+                path.push(x);
             }
             path
         })
