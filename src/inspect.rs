@@ -26,6 +26,10 @@ pub struct Args {
     /// The same picture as SVG (text as text).
     #[arg(long, value_name = "FILE")]
     svg: Option<PathBuf>,
+    /// For an occupancy table: draw its stored state sets projected onto (β, ψ), (ψ', v) and
+    /// (s_x, s_y) with the initial set (the paper's Fig. 6).
+    #[arg(long, value_name = "FILE")]
+    png_states: Option<PathBuf>,
     /// The slice's horizontal and vertical axes [default: 0,1].
     #[arg(long, value_name = "I,J")]
     axes: Option<String>,
@@ -242,6 +246,15 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     if let Some(e) = &report.error {
         eprintln!("error: {}: {e}", report.path);
         return Ok(Outcome::BadInput);
+    }
+    if let Some(path) = &args.png_states {
+        let t = reachtab_runtime::occupancy::OccupancyTable::new(&table)
+            .map_err(|e| anyhow::anyhow!("--png-states draws an occupancy table's state sets: {e}"))?;
+        let name = report.metadata.as_ref().map_or_else(|| "table".into(), |m| m.spec_name.clone());
+        let fig = crate::picture::occupancy_states::StatesFigure::from_table(&name, &t, &[])?;
+        let states = crate::picture::Outputs::new(Some(path), None);
+        crate::picture::save(&fig, &states)?;
+        eprintln!("drew {} ({} state sets in three projections)", states.describe(), t.intervals());
     }
     let out = crate::picture::Outputs::new(args.png.as_deref(), args.svg.as_deref());
     if out.is_empty() {

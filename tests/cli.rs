@@ -1114,6 +1114,32 @@ fn occupancy_specs_solve_inspect_query_and_simulate() {
     assert_eq!(s["contained"], 1.0);
     assert_eq!(s["max_outside_m"], 0.0);
     assert!(s["scene"]["verdict"].is_string());
+    // The state projections (the paper's Fig. 6): three panels, each with the initial set's
+    // orange outline and the sets' blue; `inspect` draws the same without runs.
+    let states = dir.path("states.png");
+    let o = run(&["simulate", "occupancy", "--table", out.to_str().unwrap(), "--runs", "20", "--png-states"]
+        .iter()
+        .copied()
+        .chain([states.to_str().unwrap()])
+        .collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["inspect", out.to_str().unwrap(), "--png-states", dir.path("states2.png").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for png in [states, dir.path("states2.png")] {
+        let (w, h, rgb) = decode_png(&png);
+        assert_eq!((w, h), (1500, 560));
+        for third in 0..3 {
+            let (mut orange, mut blue) = (0, 0);
+            for y in 0..h as usize {
+                for x in (third * w as usize / 3)..((third + 1) * w as usize / 3) {
+                    let p = &rgb[3 * (y * w as usize + x)..][..3];
+                    orange += usize::from(p == [230, 120, 20]);
+                    blue += usize::from(u16::from(p[2]) >= u16::from(p[0]) + 8);
+                }
+            }
+            assert!(orange > 50 && blue > 2000, "panel {third}: {orange} orange, {blue} blue pixels");
+        }
+    }
     // Too large an initial set: refused, exit 1, no table.
     let big = text
         .replace("initial_lo = [-0.02, -0.05, -0.3, 14.8,", "initial_lo = [-0.3, -1.0, -2.0, 5.0,")

@@ -13,6 +13,7 @@ pub(crate) mod acc;
 pub(crate) mod capture;
 pub(crate) mod fastrack;
 pub(crate) mod occupancy;
+pub(crate) mod occupancy_states;
 pub(crate) mod pursuit;
 pub(crate) mod value;
 

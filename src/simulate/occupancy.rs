@@ -34,6 +34,10 @@ pub struct Args {
     /// The same picture as SVG.
     #[arg(long)]
     svg: Option<PathBuf>,
+    /// Draw the stored state sets projected onto (β, ψ), (ψ', v) and (s_x, s_y) with the
+    /// initial set and 50 of the runs (the paper's Fig. 6).
+    #[arg(long, value_name = "FILE")]
+    png_states: Option<PathBuf>,
 }
 
 #[derive(Serialize)]
@@ -162,6 +166,13 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         let paths = reachtab_precompute::occupancy_spec::sample_paths(&rec, 50, args.seed, args.substeps);
         let name = table_name(&args.table);
         let fig = crate::picture::occupancy::OccupancyFigure::from_table(&name, &table, &t, paths);
+        crate::picture::save(&fig, &out)?;
+        eprintln!("drew {}", out.describe());
+    }
+    if let Some(path) = &args.png_states {
+        let states = reachtab_precompute::occupancy_spec::sample_states(&rec, 50, args.seed, args.substeps);
+        let fig = crate::picture::occupancy_states::StatesFigure::from_table(&table_name(&args.table), &t, &states)?;
+        let out = crate::picture::Outputs::new(Some(path), None);
         crate::picture::save(&fig, &out)?;
         eprintln!("drew {}", out.describe());
     }
