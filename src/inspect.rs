@@ -326,6 +326,12 @@ fn print_out(s: &str) -> std::io::Result<()> {
     out.flush()
 }
 
+/// The `--format json` report of a table, as a JSON value (`export` writes it beside the
+/// sections).
+pub(crate) fn report_value(table: &Table<'_>, path: String) -> serde_json::Result<serde_json::Value> {
+    serde_json::to_value(report(table, path))
+}
+
 fn report(table: &Table<'_>, path: String) -> Report {
     let model_id = ModelId::from_u32(table.model_id());
     let capture = reachtab_runtime::capture::CaptureTable::from_table(table).ok();

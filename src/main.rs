@@ -3,6 +3,7 @@
 //! Exit codes: 0 ok; 1 a numerical outcome short of success (not converged, interrupted);
 //! 2 bad input or I/O. A closed stdout (`| head`) is not an error.
 
+mod export;
 mod inspect;
 mod labels;
 mod picture;
@@ -31,6 +32,8 @@ enum Command {
     Query(query::Args),
     /// Closed-loop studies: a controller using a table, simulated many times.
     Simulate(simulate::Args),
+    /// Write a table's sections as NumPy .npy files and its description as JSON.
+    Export(export::Args),
 }
 
 /// How a command that ran to the end came out.
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
         Command::Inspect(a) => inspect::run(a),
         Command::Query(a) => query::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Export(a) => export::run(a),
     };
     match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,

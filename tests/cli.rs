@@ -1152,3 +1152,70 @@ fn occupancy_specs_solve_inspect_query_and_simulate() {
     assert!(stderr(&o).contains("could not be bounded"), "{}", stderr(&o));
     assert!(!bad.exists());
 }
+
+/// `export --npy`: every section a `.npy` that ndarray-npy reads back with the table's shape
+/// and numbers, the value at grid nodes equal to `query` there, `table.json` naming the files;
+/// a corrupted table is exit 2 with nothing written.
+#[test]
+fn export_writes_every_section_as_npy_equal_to_query_at_the_nodes() {
+    let dir = Dir::new("export");
+    let spec = dir.path("a.toml");
+    std::fs::write(&spec, air3d_spec([31, 25, 24], 0.3, "")).unwrap();
+    let table = dir.path("a.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", table.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.path("npy");
+    let o = run(&["export", table.to_str().unwrap(), "--npy", out.to_str().unwrap()]);
+    no_panic(&o);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("table.json")).unwrap()).unwrap();
+    assert_eq!(meta["metadata"]["spec_name"], "air3d");
+    // Every section but the metadata (decoded into table.json) has its file, shape and dtype.
+    let sections = meta["sections"].as_array().unwrap();
+    let mut exported = 0;
+    for s in sections {
+        let kind = s["kind"].as_str().unwrap();
+        if kind == "metadata" {
+            assert!(meta["npy"].get(kind).is_none());
+            continue;
+        }
+        let file = out.join(meta["npy"][kind].as_str().unwrap());
+        let shape: Vec<usize> = s["shape"].as_array().unwrap().iter().map(|n| n.as_u64().unwrap() as usize).collect();
+        let got = match s["dtype"].as_str().unwrap() {
+            "f32" => ndarray_npy::read_npy::<_, ndarray::ArrayD<f32>>(&file).unwrap().shape().to_vec(),
+            "f64" => ndarray_npy::read_npy::<_, ndarray::ArrayD<f64>>(&file).unwrap().shape().to_vec(),
+            "u32" => ndarray_npy::read_npy::<_, ndarray::ArrayD<u32>>(&file).unwrap().shape().to_vec(),
+            other => panic!("dtype {other}"),
+        };
+        assert_eq!(got, shape, "{kind}");
+        exported += 1;
+    }
+    assert!(exported >= 1 && exported == meta["npy"].as_object().unwrap().len());
+    // The value at 40 grid nodes, against `query` there.
+    let v: ndarray::ArrayD<f32> = ndarray_npy::read_npy(out.join("value.npy")).unwrap();
+    assert_eq!(v.shape(), &[31, 25, 24]);
+    let axes = meta["axes"].as_array().unwrap();
+    let coord = |a: usize, i: usize| axes[a]["lo"].as_f64().unwrap() + i as f64 * axes[a]["spacing"].as_f64().unwrap();
+    let nodes: Vec<[usize; 3]> = (0..40).map(|k| [(k * 7) % 31, (k * 11) % 25, (k * 5) % 24]).collect();
+    let states = dir.path("nodes.csv");
+    let lines: Vec<String> =
+        nodes.iter().map(|n| format!("{},{},{}", coord(0, n[0]), coord(1, n[1]), coord(2, n[2]))).collect();
+    std::fs::write(&states, lines.join("\n")).unwrap();
+    let o = run(&["query", table.to_str().unwrap(), "--states", states.to_str().unwrap(), "--format", "json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (n, line) in nodes.iter().zip(stdout(&o).lines()) {
+        let q: serde_json::Value = serde_json::from_str(line).unwrap();
+        let (a, b) = (q["value"].as_f64().unwrap(), f64::from(v[[n[0], n[1], n[2]]]));
+        assert!((a - b).abs() <= 1e-6 * (1.0 + b.abs()), "node {n:?}: query {a}, npy {b}");
+    }
+    // A corrupted table: exit 2, no directory made.
+    let mut bytes = std::fs::read(&table).unwrap();
+    let at = bytes.len() - 100;
+    bytes[at] ^= 0xff;
+    let bad = dir.path("bad.rtab");
+    std::fs::write(&bad, &bytes).unwrap();
+    let none = dir.path("none");
+    let o = run(&["export", bad.to_str().unwrap(), "--npy", none.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!none.exists());
+}
