@@ -3,6 +3,7 @@
 //! Exit codes: 0 ok; 1 a numerical outcome short of success (not converged, interrupted);
 //! 2 bad input or I/O. A closed stdout (`| head`) is not an error.
 
+mod batch;
 mod export;
 mod inspect;
 mod labels;
@@ -34,6 +35,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Write a table's sections as NumPy .npy files and its description as JSON.
     Export(export::Args),
+    /// Solve many specs into one directory, each in its own process; skip up-to-date tables.
+    Batch(batch::Args),
 }
 
 /// How a command that ran to the end came out.
@@ -54,7 +57,14 @@ fn main() -> ExitCode {
         Command::Query(a) => query::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Export(a) => export::run(a),
+        Command::Batch(a) => batch::run(a),
     };
+    // A solve started by `batch` reports its peak memory through a file the batch names.
+    if let Some(path) = std::env::var_os(batch::PEAK_FILE_ENV)
+        && let Some(peak) = batch::peak_rss_bytes()
+    {
+        let _ = std::fs::write(path, format!("{peak}\n"));
+    }
     match result {
         Ok(Outcome::Success) => ExitCode::SUCCESS,
         Ok(Outcome::Shortfall) => ExitCode::from(1),

@@ -1219,3 +1219,110 @@ fn export_writes_every_section_as_npy_equal_to_query_at_the_nodes() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(!none.exists());
 }
+
+/// `batch` over five specs, one broken: four tables, the failure recorded, exit 2; a second
+/// run skips the four; a batch killed (its whole process group, SIGKILL) while a solve is
+/// under way resumes that solve from its checkpoint on the rerun, and the table equals an
+/// uninterrupted solve's.
+#[test]
+fn batch_isolates_a_broken_spec_skips_finished_tables_and_resumes_after_a_kill() {
+    let dir = Dir::new("batch");
+    let specs = dir.path("specs");
+    std::fs::create_dir_all(&specs).unwrap();
+    let named = |n: [usize; 3], horizon: f64, extra: &str, name: &str| {
+        air3d_spec(n, horizon, extra).replace("name = \"air3d\"", &format!("name = \"{name}\""))
+    };
+    std::fs::write(specs.join("a.toml"), named([25, 21, 20], 0.3, "", "small_a")).unwrap();
+    std::fs::write(specs.join("b.toml"), named([21, 21, 16], 0.5, "", "small_b")).unwrap();
+    let occ = std::fs::read_to_string("specs/occupancy/evasive_left_15.toml")
+        .unwrap()
+        .replace("duration = 4.0", "duration = 0.3");
+    std::fs::write(specs.join("c.toml"), occ).unwrap();
+    // The slow one checkpoints every 20 ms, so the kill below lands mid-solve on any machine.
+    let slow = named([41, 33, 30], 6.0, "threads = 1\ncheckpoint_every = 0.02", "slow");
+    std::fs::write(specs.join("d.toml"), &slow).unwrap();
+    std::fs::write(specs.join("e.toml"), "name = \"broken\"\n[grid]\nn = [10\n").unwrap();
+    let out = dir.path("out");
+    let batch = |extra: &[&str]| {
+        let mut a = vec!["batch", specs.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        a.extend_from_slice(extra);
+        run(&a)
+    };
+    let log_lines = || -> Vec<serde_json::Value> {
+        std::fs::read_to_string(out.join("batch.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    };
+
+    // Killed while `slow` is under way: its checkpoint exists, its table does not.
+    let mut child = Command::new(BIN)
+        .args(["batch", specs.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let ckpt = out.join("slow.rtab.ckpt");
+    while !ckpt.exists() {
+        assert!(child.try_wait().unwrap().is_none(), "the batch ended before the slow solve's first checkpoint");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    // SIGKILL to the batch and to the solves it started (its children, from /proc).
+    let pid = child.id();
+    let children: Vec<u32> = std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|p| {
+            let stat = std::fs::read_to_string(format!("/proc/{p}/stat")).unwrap_or_default();
+            stat.rsplit(')').next().and_then(|r| r.split_whitespace().nth(1)?.parse::<u32>().ok()) == Some(pid)
+        })
+        .collect();
+    assert!(!children.is_empty(), "the batch runs its solve as a child process");
+    child.kill().unwrap();
+    for c in children {
+        let _ = Command::new("kill").args(["-KILL", &c.to_string()]).status();
+    }
+    let _ = child.wait();
+    assert!(!out.join("slow.rtab").exists());
+    for t in ["small_a", "small_b", "evasive_left_15"] {
+        assert!(out.join(format!("{t}.rtab")).exists(), "{t} finished before the kill");
+    }
+
+    // The rerun: three skipped, `slow` resumed to the end, the broken spec recorded, exit 2.
+    let o = batch(&["--jobs", "2"]);
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(2), "{}{}", stdout(&o), stderr(&o));
+    let summary = stdout(&o);
+    assert!(
+        summary.contains("5 specs: 1 solved, 3 skipped (up to date), 0 numerical, 0 killed, 1 bad input"),
+        "{summary}"
+    );
+    let lines = log_lines();
+    let last = &lines[lines.len() - 5..];
+    let by = |spec: &str| last.iter().find(|r| r["spec"].as_str().unwrap().ends_with(spec)).unwrap().clone();
+    assert_eq!(by("d.toml")["status"], "solved");
+    assert_eq!(by("d.toml")["resumed"], true);
+    assert!(by("d.toml")["peak_memory_bytes"].as_u64().unwrap() > 1 << 20);
+    assert!(by("d.toml")["steps"].as_u64().unwrap() > 0);
+    assert_eq!(by("e.toml")["status"], "bad_input");
+    assert!(by("e.toml")["error"].as_str().unwrap().contains("e.toml:3"), "{}", by("e.toml"));
+    assert_eq!(by("a.toml")["status"], "skipped");
+    assert!(!ckpt.exists());
+    // The resumed table equals an uninterrupted solve of the same spec.
+    let whole_spec = dir.path("whole.toml");
+    std::fs::write(&whole_spec, &slow).unwrap();
+    let whole = dir.path("whole.rtab");
+    let o = run(&["solve", whole_spec.to_str().unwrap(), "-o", whole.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(value_section(&out.join("slow.rtab")), value_section(&whole));
+
+    // A third run skips all four tables; --force solves them again.
+    let o = batch(&["--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stdout(&o).contains("0 solved, 4 skipped"), "{}", stdout(&o));
+    std::fs::remove_file(specs.join("e.toml")).unwrap();
+    let o = batch(&["--quiet", "--force", "--jobs", "2"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    assert!(stdout(&o).contains("4 specs: 4 solved, 0 skipped"), "{}", stdout(&o));
+}

@@ -1,0 +1,336 @@
+//! `reachtab batch`: solve many specs into one directory, each in its own `reachtab solve`
+//! process, so that a spec that fails to parse, diverges, is refused or crashes costs only
+//! itself. A table whose metadata records the same spec text and solver is up to date and
+//! skipped; a solve killed with its checkpoint on disk is resumed from it. One JSON line per
+//! spec goes to the log and a summary table to stdout; the exit code is the worst outcome.
+
+use crate::Outcome;
+use anyhow::Context;
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use reachtab_precompute::problem::AnyProblem;
+use reachtab_tables::{Metadata, TableFile};
+use serde::Serialize;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+/// The environment variable through which a child `solve` reports its peak memory.
+pub(crate) const PEAK_FILE_ENV: &str = "REACHTAB_PEAK_FILE";
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Spec files, or directories whose `*.toml` files are specs (not recursive).
+    #[arg(required = true)]
+    specs: Vec<PathBuf>,
+    /// Where the tables (`<name>.rtab`), the solves' logs and the batch log go.
+    #[arg(short, long, default_value = "tables")]
+    output: PathBuf,
+    /// Specs solved side by side.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Worker threads of each solve [default: the spec's `solve.threads`].
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Solve again even where the table is up to date.
+    #[arg(long)]
+    force: bool,
+    /// The JSON-lines log [default: OUTPUT/batch.jsonl]; appended to.
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
+    /// Print nothing but the summary and errors (no progress display).
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+/// How one spec came out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+enum Status {
+    /// Up to date: the table records the same spec text and solver.
+    Skipped,
+    /// Solved now.
+    Solved,
+    /// Solved, short of success (not converged, diverged, refused): exit 1 of `solve`.
+    Numerical,
+    /// Killed by a signal, or no exit code.
+    Killed,
+    /// The spec did not parse or validate, or `solve` exited 2.
+    BadInput,
+}
+
+impl Status {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Skipped => "skipped",
+            Self::Solved => "solved",
+            Self::Numerical => "numerical",
+            Self::Killed => "killed",
+            Self::BadInput => "bad_input",
+        }
+    }
+}
+
+/// One line of the log.
+#[derive(Clone, Debug, Serialize)]
+struct Record {
+    spec: String,
+    name: Option<String>,
+    status: Status,
+    start_unix_s: f64,
+    end_unix_s: f64,
+    wall_time_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    peak_memory_bytes: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    steps: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    solve_status: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    table: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    resumed: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    solve_log: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+}
+
+fn unix_now() -> f64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// The specs named: files as given, directories' `*.toml` files sorted by name; each once.
+fn collect(paths: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("reading {}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && f.extension().is_some_and(|x| x == "toml"))
+                .collect();
+            found.sort();
+            anyhow::ensure!(!found.is_empty(), "{}: no *.toml specs in this directory", p.display());
+            out.extend(found);
+        } else {
+            anyhow::ensure!(p.is_file(), "{}: no such spec file or directory", p.display());
+            out.push(p.clone());
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    out.retain(|p| seen.insert(p.canonicalize().unwrap_or_else(|_| p.clone())));
+    Ok(out)
+}
+
+/// Whether `table` records exactly `text` as its spec and this solver.
+fn up_to_date(table: &Path, text: &str) -> bool {
+    let Ok(file) = TableFile::open(table) else { return false };
+    let t = file.table();
+    let Some(Ok(meta)) = t.metadata_bytes().map(Metadata::decode) else { return false };
+    meta.spec_toml == text && meta.solver == reachtab_precompute::SOLVER
+}
+
+/// The peak resident memory of this process (`VmHWM` of `/proc/self/status`), in bytes.
+pub(crate) fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Solves one spec (or skips it) and returns its record.
+fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
+    let start = unix_now();
+    let clock = Instant::now();
+    let mut rec = Record {
+        spec: spec.display().to_string(),
+        name: None,
+        status: Status::BadInput,
+        start_unix_s: start,
+        end_unix_s: start,
+        wall_time_s: 0.0,
+        peak_memory_bytes: None,
+        steps: None,
+        solve_status: None,
+        table: None,
+        resumed: None,
+        solve_log: None,
+        error: None,
+    };
+    let finish = |mut r: Record| {
+        r.end_unix_s = unix_now();
+        r.wall_time_s = clock.elapsed().as_secs_f64();
+        r
+    };
+    let text = match std::fs::read_to_string(spec) {
+        Ok(t) => t,
+        Err(e) => {
+            rec.error = Some(format!("reading the spec: {e}"));
+            return finish(rec);
+        }
+    };
+    let name = match AnyProblem::from_str(&text, Some(spec)) {
+        Ok(p) => p.name().to_string(),
+        Err(e) => {
+            rec.error = Some(e.to_string());
+            return finish(rec);
+        }
+    };
+    rec.name = Some(name.clone());
+    let table = args.output.join(format!("{name}.rtab"));
+    rec.table = Some(table.display().to_string());
+    if !args.force && up_to_date(&table, &text) {
+        rec.status = Status::Skipped;
+        return finish(rec);
+    }
+    bar.set_message(format!("{name}: solving"));
+    let logs = args.output.join("logs");
+    let log_path = logs.join(format!("{name}.log"));
+    let peak_path = logs.join(format!("{name}.peak"));
+    let _ = std::fs::remove_file(&peak_path);
+    let ckpt = reachtab_precompute::checkpoint::path_for(&table);
+    let resume = !args.force && ckpt.exists();
+    let log = match std::fs::File::create(&log_path) {
+        Ok(f) => f,
+        Err(e) => {
+            rec.error = Some(format!("creating {}: {e}", log_path.display()));
+            return finish(rec);
+        }
+    };
+    let mut cmd = Command::new(exe);
+    cmd.arg("solve").arg(spec).arg("-o").arg(&table).arg("--quiet");
+    if let Some(t) = args.threads {
+        cmd.arg("--threads").arg(t.to_string());
+    }
+    if resume {
+        cmd.arg("--resume");
+    }
+    cmd.env(PEAK_FILE_ENV, &peak_path).stdin(Stdio::null()).stdout(Stdio::null()).stderr(log);
+    rec.resumed = Some(resume);
+    rec.solve_log = Some(log_path.display().to_string());
+    let status = match cmd.status() {
+        Ok(s) => s,
+        Err(e) => {
+            rec.status = Status::Killed;
+            rec.error = Some(format!("starting {}: {e}", exe.display()));
+            return finish(rec);
+        }
+    };
+    rec.peak_memory_bytes = std::fs::read_to_string(&peak_path).ok().and_then(|s| s.trim().parse().ok());
+    let _ = std::fs::remove_file(&peak_path);
+    rec.status = match status.code() {
+        Some(0) => Status::Solved,
+        Some(1) => Status::Numerical,
+        Some(_) => Status::BadInput,
+        None => Status::Killed,
+    };
+    if rec.status != Status::Solved {
+        let tail = std::fs::read_to_string(&log_path).unwrap_or_default();
+        let last = tail.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").to_string();
+        rec.error = Some(match status.code() {
+            Some(c) => format!("solve exited {c}: {last}"),
+            None => format!("solve was killed ({status}): {last}"),
+        });
+    }
+    if let Ok(file) = TableFile::open(&table)
+        && let Some(Ok(meta)) = file.table().metadata_bytes().map(Metadata::decode)
+        && meta.spec_toml == text
+    {
+        rec.steps = Some(meta.steps);
+        rec.solve_status = Some(meta.status.name().to_string());
+    }
+    finish(rec)
+}
+
+pub fn run(args: Args) -> anyhow::Result<Outcome> {
+    anyhow::ensure!(args.jobs >= 1, "--jobs: at least 1");
+    let specs = collect(&args.specs)?;
+    std::fs::create_dir_all(args.output.join("logs"))
+        .with_context(|| format!("creating {}", args.output.join("logs").display()))?;
+    let log_path = args.log.clone().unwrap_or_else(|| args.output.join("batch.jsonl"));
+    let log = Mutex::new(
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&log_path)
+            .with_context(|| format!("opening the log {}", log_path.display()))?,
+    );
+    let exe = std::env::current_exe().context("finding the reachtab executable")?;
+    let draw = !args.quiet && std::io::stderr().is_terminal();
+    let multi =
+        MultiProgress::with_draw_target(if draw { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() });
+    let total = multi.add(ProgressBar::new(specs.len() as u64));
+    total.set_style(
+        ProgressStyle::with_template("batch [{bar:30}] {pos}/{len} specs  {elapsed} < {eta}  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let records: Mutex<Vec<(usize, Record)>> = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..args.jobs.min(specs.len()) {
+            s.spawn(|| {
+                let bar = multi.add(ProgressBar::new_spinner());
+                bar.set_style(
+                    ProgressStyle::with_template("  {spinner} {elapsed:>4} {msg}")
+                        .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+                );
+                bar.enable_steady_tick(std::time::Duration::from_millis(200));
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some(spec) = specs.get(i) else { break };
+                    bar.reset_elapsed();
+                    bar.set_message(spec.display().to_string());
+                    let rec = run_one(spec, &args, &exe, &bar);
+                    if let Ok(line) = serde_json::to_string(&rec)
+                        && let Ok(mut f) = log.lock()
+                    {
+                        // One whole line per write: a killed batch leaves whole records.
+                        let _ = f.write_all(format!("{line}\n").as_bytes());
+                        let _ = f.flush();
+                    }
+                    total.inc(1);
+                    total.set_message(format!("last: {} {}", rec.name.as_deref().unwrap_or("?"), rec.status.name()));
+                    if let Ok(mut r) = records.lock() {
+                        r.push((i, rec));
+                    }
+                }
+                bar.finish_and_clear();
+            });
+        }
+    });
+    total.finish_and_clear();
+    let mut records = records.into_inner().unwrap_or_default();
+    records.sort_by_key(|(i, _)| *i);
+    print_summary(&records.iter().map(|(_, r)| r).collect::<Vec<_>>(), &log_path);
+    let worst = records.iter().map(|(_, r)| r.status).max().unwrap_or(Status::Skipped);
+    Ok(match worst {
+        Status::Skipped | Status::Solved => Outcome::Success,
+        Status::Numerical | Status::Killed => Outcome::Shortfall,
+        Status::BadInput => Outcome::BadInput,
+    })
+}
+
+fn print_summary(records: &[&Record], log: &Path) {
+    let w = records.iter().map(|r| r.spec.len()).max().unwrap_or(4).max(4);
+    println!("{:<w$}  {:<9}  {:>9}  {:>10}  {:>8}  table / error", "spec", "status", "wall (s)", "peak (MiB)", "steps");
+    for r in records {
+        let peak = r.peak_memory_bytes.map_or("-".into(), |b| format!("{:.1}", b as f64 / f64::from(1 << 20)));
+        let steps = r.steps.map_or("-".into(), |s| s.to_string());
+        let what = r.error.clone().or_else(|| r.table.clone()).unwrap_or_default();
+        println!("{:<w$}  {:<9}  {:>9.2}  {:>10}  {:>8}  {what}", r.spec, r.status.name(), r.wall_time_s, peak, steps);
+    }
+    let count = |s: Status| records.iter().filter(|r| r.status == s).count();
+    println!(
+        "{} specs: {} solved, {} skipped (up to date), {} numerical, {} killed, {} bad input; log {}",
+        records.len(),
+        count(Status::Solved),
+        count(Status::Skipped),
+        count(Status::Numerical),
+        count(Status::Killed),
+        count(Status::BadInput),
+        log.display()
+    );
+}
