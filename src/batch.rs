@@ -39,9 +39,51 @@ pub struct Args {
     /// The JSON-lines log [default: OUTPUT/batch.jsonl]; appended to.
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
+    /// Run only part I (from 0) of N: the specs split into N parts balanced by estimated
+    /// cost, the same split on every machine, so that N jobs of a scheduler run one part each.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<Shard>,
     /// Print nothing but the summary and errors (no progress display).
     #[arg(short, long)]
     quiet: bool,
+}
+
+/// `--shard I/N`: part `I` (from 0) of `N`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    index: usize,
+    parts: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (i, n) = s.split_once('/').ok_or_else(|| format!("`{s}`: give I/N, e.g. 0/3"))?;
+        let index: usize = i.trim().parse().map_err(|_| format!("`{i}` is not a part number"))?;
+        let parts: usize = n.trim().parse().map_err(|_| format!("`{n}` is not a number of parts"))?;
+        if parts == 0 || index >= parts {
+            return Err(format!("part {index} of {parts}: I runs from 0 to N - 1"));
+        }
+        Ok(Self { index, parts })
+    }
+}
+
+/// The part of each spec when `costs` (one per spec, in the batch's order) are split into
+/// `parts` parts: the longest-processing-time rule, specs by decreasing cost (ties by their
+/// order) each to the part with the least cost so far (ties to the lowest part). The same
+/// specs give the same split on every machine; every spec is in exactly one part, and no
+/// part exceeds the mean by more than the largest cost.
+fn assign(costs: &[f64], parts: usize) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..costs.len()).collect();
+    order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+    let mut load = vec![0.0f64; parts.max(1)];
+    let mut part = vec![0; costs.len()];
+    for i in order {
+        let best = (0..load.len()).min_by(|&a, &b| load[a].total_cmp(&load[b]).then(a.cmp(&b))).unwrap_or(0);
+        load[best] += costs[i].max(0.0);
+        part[i] = best;
+    }
+    part
 }
 
 /// How one spec came out.
@@ -246,7 +288,27 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
 
 pub fn run(args: Args) -> anyhow::Result<Outcome> {
     anyhow::ensure!(args.jobs >= 1, "--jobs: at least 1");
-    let specs = collect(&args.specs)?;
+    let mut specs = collect(&args.specs)?;
+    if let Some(sh) = args.shard {
+        // A spec that does not parse costs nothing and still lands in one part, which
+        // records it.
+        let costs: Vec<f64> =
+            specs.iter().map(|p| AnyProblem::from_file(p).map_or(0.0, |p| p.cost_estimate())).collect();
+        let part = assign(&costs, sh.parts);
+        let total: f64 = costs.iter().sum();
+        let mine: f64 = costs.iter().zip(&part).filter(|(_, p)| **p == sh.index).map(|(c, _)| c).sum();
+        let all = specs.len();
+        specs = specs.into_iter().zip(&part).filter(|(_, p)| **p == sh.index).map(|(s, _)| s).collect();
+        if !args.quiet {
+            eprintln!(
+                "shard {}/{}: {} of {all} specs, {:.0} % of the estimated cost",
+                sh.index,
+                sh.parts,
+                specs.len(),
+                if total > 0.0 { 100.0 * mine / total } else { 0.0 }
+            );
+        }
+    }
     std::fs::create_dir_all(args.output.join("logs"))
         .with_context(|| format!("creating {}", args.output.join("logs").display()))?;
     let log_path = args.log.clone().unwrap_or_else(|| args.output.join("batch.jsonl"));
@@ -333,4 +395,52 @@ fn print_summary(records: &[&Record], log: &Path) {
         count(Status::BadInput),
         log.display()
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every spec lands in exactly one part, no part exceeds the mean load by more than the
+    /// largest cost (the longest-processing-time rule's guarantee), and the split depends only
+    /// on the costs.
+    #[test]
+    fn shards_cover_every_spec_once_and_balance_the_cost() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        for case in 0..200 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let n = 1 + (x % 40) as usize;
+            let parts = 1 + case % 7;
+            let costs: Vec<f64> = (0..n)
+                .map(|i| {
+                    let h = x.wrapping_mul(i as u64 + 1).rotate_left(17);
+                    (h % 1000) as f64 * if i % 5 == 0 { 100.0 } else { 1.0 }
+                })
+                .collect();
+            let part = assign(&costs, parts);
+            assert_eq!(part.len(), n);
+            assert!(part.iter().all(|&p| p < parts));
+            let mut load = vec![0.0; parts];
+            for (c, &p) in costs.iter().zip(&part) {
+                load[p] += c;
+            }
+            let mean = costs.iter().sum::<f64>() / parts as f64;
+            let biggest = costs.iter().copied().fold(0.0, f64::max);
+            let worst = load.iter().copied().fold(0.0, f64::max);
+            assert!(worst <= mean + biggest + 1e-9, "case {case}: {worst} > {mean} + {biggest}");
+            assert_eq!(assign(&costs, parts), part, "deterministic");
+        }
+        // Four equal specs in two parts: two each.
+        assert_eq!(assign(&[1.0; 4], 2), vec![0, 1, 0, 1]);
+    }
+
+    #[test]
+    fn a_shard_is_i_of_n() {
+        assert_eq!("2/3".parse::<Shard>(), Ok(Shard { index: 2, parts: 3 }));
+        for bad in ["3/3", "0/0", "1", "a/2", "1/b", "-1/2"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
 }

@@ -1326,3 +1326,38 @@ fn batch_isolates_a_broken_spec_skips_finished_tables_and_resumes_after_a_kill()
     assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
     assert!(stdout(&o).contains("4 specs: 4 solved, 0 skipped"), "{}", stdout(&o));
 }
+
+/// `batch --shard i/3` for i = 0, 1, 2 runs every spec of a directory exactly once, the
+/// broken one included.
+#[test]
+fn batch_shards_cover_every_spec_exactly_once() {
+    let dir = Dir::new("shard");
+    let specs = dir.path("specs");
+    std::fs::create_dir_all(&specs).unwrap();
+    let mut all = Vec::new();
+    for (k, n) in [[11, 11, 8], [13, 11, 8], [15, 13, 10], [11, 11, 12], [17, 15, 8], [21, 11, 8]].iter().enumerate() {
+        let spec = air3d_spec(*n, 0.1, "").replace("name = \"air3d\"", &format!("name = \"s{k}\""));
+        std::fs::write(specs.join(format!("s{k}.toml")), spec).unwrap();
+        all.push(format!("s{k}.toml"));
+    }
+    std::fs::write(specs.join("z.toml"), "name = \"z\"\n[grid\n").unwrap();
+    all.push("z.toml".into());
+    let mut seen: Vec<String> = Vec::new();
+    for i in 0..3 {
+        let out = dir.path(&format!("out{i}"));
+        let shard = format!("{i}/3");
+        let o = run(&["batch", specs.to_str().unwrap(), "-o", out.to_str().unwrap(), "--shard", &shard, "--quiet"]);
+        no_panic(&o);
+        assert!(o.status.code() == Some(0) || o.status.code() == Some(2), "{}", stderr(&o));
+        let log = std::fs::read_to_string(out.join("batch.jsonl")).unwrap();
+        for line in log.lines() {
+            let r: serde_json::Value = serde_json::from_str(line).unwrap();
+            let spec = Path::new(r["spec"].as_str().unwrap()).file_name().unwrap().to_string_lossy().into_owned();
+            seen.push(spec);
+        }
+    }
+    seen.sort();
+    assert_eq!(seen, all, "each spec in exactly one shard");
+    let o = run(&["batch", specs.to_str().unwrap(), "--shard", "3/3"]);
+    assert_eq!(o.status.code(), Some(2), "part 3 of 3 does not exist");
+}

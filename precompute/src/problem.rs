@@ -61,6 +61,24 @@ impl AnyProblem {
             Self::Occupancy(p) => &p.name,
         }
     }
+
+    /// A relative estimate of the solve's cost, for balancing specs across machines (`batch
+    /// --shard`): for a grid solve `nodes x horizon x the largest axis's node count` (the
+    /// CFL step shrinks with the spacing), for an occupancy maneuver `steps x order x 600`,
+    /// for the closed-form kinds a constant. Calibrated on air3D at 51 x 40 x 50 to 2.8 s
+    /// (about 1.5e7 for one second of solve on one core) and the 4 s swerve at order 20
+    /// (4.8e6 for 0.3 s); only the ratios matter.
+    pub fn cost_estimate(&self) -> f64 {
+        match self {
+            Self::Grid(p) => {
+                let nodes = p.grid.len() as f64;
+                let widest = p.grid.axes().iter().map(|a| a.n).max().unwrap_or(1) as f64;
+                nodes * p.settings.horizon.max(0.0) * widest
+            }
+            Self::Occupancy(p) => p.steps as f64 * p.settings.order as f64 * 600.0,
+            Self::Capture(_) | Self::SafeDistance(_) => 1e6,
+        }
+    }
 }
 
 /// Everything a solve needs, validated.
