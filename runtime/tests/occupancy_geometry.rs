@@ -9,46 +9,11 @@ use reachtab_runtime::occupancy::{
     CONTACT_TOLERANCE_M, Cause, ConvexPolygon, MAX_COORD_M, MAX_TIME_S, MAX_VERTICES, Maneuver, OccupancyError,
     Oncoming, PolygonError, Pose, Rect, Road, SliceManeuver, Verdict, first_conflict, first_safe, may_collide,
 };
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::f64::consts::{PI, SQRT_2, TAU};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-// ---------------------------------------------------------------------------------------------
-// A counting allocator (the pattern of `no_alloc.rs`): only a test's own thread is counted.
-
-struct Counting;
-
-std::thread_local! {
-    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-    static ALLOCATIONS: AtomicUsize = const { AtomicUsize::new(0) };
-}
-
-fn allocations() -> usize {
-    ALLOCATIONS.try_with(|c| c.load(Ordering::SeqCst)).unwrap_or(0)
-}
-
-fn count_one() {
-    if COUNTED.try_with(|c| c.get()).unwrap_or(false) {
-        let _ = ALLOCATIONS.try_with(|c| c.fetch_add(1, Ordering::SeqCst));
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+// The counting allocator (`counting/mod.rs`): only a test's own thread is counted.
+mod counting;
+use counting::{COUNTED, allocations};
 
 // ---------------------------------------------------------------------------------------------
 // Tolerances.
