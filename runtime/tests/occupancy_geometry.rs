@@ -11,9 +11,9 @@ use reachtab_runtime::occupancy::{
 };
 use std::f64::consts::{PI, SQRT_2, TAU};
 
-// The counting allocator (`counting/mod.rs`): only a test's own thread is counted.
-mod counting;
-use counting::{COUNTED, allocations};
+// The counting allocator and brute-force geometry (`common/mod.rs`).
+mod common;
+use common::{COUNTED, P, allocations, cross, hull, segment_distance};
 
 // ---------------------------------------------------------------------------------------------
 // Tolerances.
@@ -43,12 +43,6 @@ const SIM_STEP_S: f64 = 1e-3;
 
 // ---------------------------------------------------------------------------------------------
 // Brute force in f64, independent of the crate.
-
-type P = [f64; 2];
-
-fn cross(o: P, a: P, b: P) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-}
 
 /// Whether `p` is inside or on the counter-clockwise convex polygon.
 fn inside(p: P, poly: &[P]) -> bool {
@@ -80,12 +74,6 @@ fn intersect(a: &[P], b: &[P]) -> bool {
     (0..a.len()).any(|i| (0..b.len()).any(|j| segments_meet(a[i], a[(i + 1) % a.len()], b[j], b[(j + 1) % b.len()])))
 }
 
-fn segment_distance(p: P, a: P, b: P) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
-    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
-}
-
 /// The distance between two convex polygons: 0 when they intersect, otherwise the least
 /// vertex-to-edge distance either way.
 fn distance(a: &[P], b: &[P]) -> f64 {
@@ -112,30 +100,6 @@ fn rect_corners(r: &Rect) -> Vec<P> {
 fn centroid(v: &[P]) -> P {
     let n = v.len() as f64;
     [v.iter().map(|p| p[0]).sum::<f64>() / n, v.iter().map(|p| p[1]).sum::<f64>() / n]
-}
-
-/// The strict convex hull (monotone chain, counter-clockwise, no collinear vertex).
-fn hull(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
-    let mut p: Vec<[f32; 2]> = points.to_vec();
-    p.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    p.dedup();
-    let c = |o: &[f32; 2], a: &[f32; 2], b: &[f32; 2]| {
-        cross([o[0].into(), o[1].into()], [a[0].into(), a[1].into()], [b[0].into(), b[1].into()])
-    };
-    let mut h: Vec<[f32; 2]> = Vec::new();
-    for pass in 0..2 {
-        let start = h.len();
-        let iter: Box<dyn Iterator<Item = &[f32; 2]>> =
-            if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
-        for q in iter {
-            while h.len() >= start + 2 && c(&h[h.len() - 2], &h[h.len() - 1], q) <= 0.0 {
-                h.pop();
-            }
-            h.push(*q);
-        }
-        h.pop();
-    }
-    h
 }
 
 /// The polygon placed at `offset` (rounded to f32).

@@ -12,9 +12,9 @@ use reachtab_runtime::occupancy::{
 use reachtab_tables::{AlignedBytes, Axis, SectionKind, Table, TableBuilder, TableKind};
 use std::f64::consts::{PI, TAU};
 
-// The counting allocator (`counting/mod.rs`): only a test's own thread is counted.
-mod counting;
-use counting::{COUNTED, allocations};
+// The counting allocator and brute-force geometry (`common/mod.rs`).
+mod common;
+use common::{COUNTED, P, allocations, hull, segment_distance};
 
 // ---------------------------------------------------------------------------------------------
 // A small deterministic generator (SplitMix64), so that the comparisons can count what they saw.
@@ -704,18 +704,6 @@ fn reading_and_checking_the_table_allocates_nothing() {
 // ---------------------------------------------------------------------------------------------
 // signed_distance against a brute force.
 
-type P = [f64; 2];
-
-fn cross(o: P, a: P, b: P) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-}
-
-fn segment_distance(p: P, a: P, b: P) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
-    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
-}
-
 /// Inside by the crossing number of a ray towards `+x` (any simple polygon).
 fn crossing_inside(p: P, v: &[P]) -> bool {
     let mut inside = false;
@@ -735,30 +723,6 @@ fn crossing_inside(p: P, v: &[P]) -> bool {
 fn brute_signed_distance(p: P, v: &[P]) -> f64 {
     let d = (0..v.len()).map(|i| segment_distance(p, v[i], v[(i + 1) % v.len()])).fold(f64::INFINITY, f64::min);
     if crossing_inside(p, v) { -d } else { d }
-}
-
-/// The strict convex hull (monotone chain, counter-clockwise, no collinear vertex).
-fn hull(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
-    let mut p: Vec<[f32; 2]> = points.to_vec();
-    p.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    p.dedup();
-    let c = |o: &[f32; 2], a: &[f32; 2], b: &[f32; 2]| {
-        cross([o[0].into(), o[1].into()], [a[0].into(), a[1].into()], [b[0].into(), b[1].into()])
-    };
-    let mut h: Vec<[f32; 2]> = Vec::new();
-    for pass in 0..2 {
-        let start = h.len();
-        let iter: Box<dyn Iterator<Item = &[f32; 2]>> =
-            if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
-        for q in iter {
-            while h.len() >= start + 2 && c(&h[h.len() - 2], &h[h.len() - 1], q) <= 0.0 {
-                h.pop();
-            }
-            h.push(*q);
-        }
-        h.pop();
-    }
-    h
 }
 
 /// A convex polygon: a regular polygon scaled (aspect down to 1:20) and rotated, or the hull of
