@@ -65,9 +65,9 @@ impl AnyProblem {
     /// A relative estimate of the solve's cost, for balancing specs across machines (`batch
     /// --shard`): for a grid solve `nodes x horizon x the largest axis's node count` (the
     /// CFL step shrinks with the spacing), for an occupancy maneuver `steps x order x 600`,
-    /// for the closed-form kinds a constant. Calibrated on air3D at 51 x 40 x 50 to 2.8 s
-    /// (about 1.5e7 for one second of solve on one core) and the 4 s swerve at order 20
-    /// (4.8e6 for 0.3 s); only the ratios matter.
+    /// for the closed-form kinds a constant. Scaled so that air3D at 51 x 40 x 50 to 2.8 s
+    /// (1.5e7, a solve of about 1 s on 2 cores) and the 4 s swerve at order 20 (4.8e6, 0.3 s
+    /// on one) are comparable; only the ratios matter.
     pub fn cost_estimate(&self) -> f64 {
         match self {
             Self::Grid(p) => {
