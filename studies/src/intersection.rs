@@ -84,7 +84,7 @@ impl StudyConfig {
 }
 
 /// What a study measured (Table I of the paper, plus what it does not count).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Report {
     /// Trials run.
     pub trials: usize,

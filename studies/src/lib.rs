@@ -7,6 +7,7 @@
 //! - [`pursuit_evasion`]: an MPC-tracking car supervised by the air3D table against a pursuer.
 //! - [`fastrack`]: trackers following planners in open space and through random worlds.
 //! - [`intersection`]: the hidden-mode capture sets' override against simulated drivers.
+//! - [`verify`]: falsifying a table's guarantee by simulation, for `reachtab verify`.
 //! - [`world`]: the box worlds and the A* planner the planning studies share.
 //!
 //! Every study is deterministic for its seed; runs draw from independent
@@ -17,4 +18,5 @@ mod condensed;
 pub mod fastrack;
 pub mod intersection;
 pub mod pursuit_evasion;
+pub mod verify;
 pub mod world;

@@ -339,6 +339,20 @@ macro_rules! registry {
                 }
             }
 
+            /// The control's box, `(lo, hi)`.
+            pub fn control_bounds(&self) -> (InputVec, InputVec) {
+                match self {
+                    $(Model::$ty(m) => { let b = m.control_bounds(); (InputVec::new(&b.lo), InputVec::new(&b.hi)) })*
+                }
+            }
+
+            /// The disturbance's box, `(lo, hi)`.
+            pub fn disturbance_bounds(&self) -> (InputVec, InputVec) {
+                match self {
+                    $(Model::$ty(m) => { let b = m.disturbance_bounds(); (InputVec::new(&b.lo), InputVec::new(&b.hi)) })*
+                }
+            }
+
             /// Writes `f(x, u, d)` into `out` (all lengths must fit the model).
             pub fn dynamics(&self, x: &[f32], u: &[f32], d: &[f32], out: &mut [f32]) -> Result<(), ModelError> {
                 match self {
