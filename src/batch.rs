@@ -43,6 +43,14 @@ pub struct Args {
     /// cost, the same split on every machine, so that N jobs of a scheduler run one part each.
     #[arg(long, value_name = "I/N")]
     shard: Option<Shard>,
+    /// After each spec, run `reachtab verify` on its table (solved now or up to date) and
+    /// record the verdict; a violation, or a table that cannot be verified, makes the exit
+    /// code at least 1.
+    #[arg(long)]
+    verify: bool,
+    /// Runs of each verification [default: `verify`'s for the table's kind].
+    #[arg(long, requires = "verify")]
+    verify_runs: Option<usize>,
     /// Print nothing but the summary and errors (no progress display).
     #[arg(short, long)]
     quiet: bool,
@@ -137,6 +145,97 @@ struct Record {
     solve_log: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    verification: Option<Verification>,
+}
+
+/// What `reachtab verify` said of a table (its `--format json` summary, less the details).
+#[derive(Clone, Debug, Serialize)]
+struct Verification {
+    /// `passed`, `violated`, or `error` (verify could not run; see `error`).
+    verdict: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    runs: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    violations: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    closest: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    unit: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    closest_cells: Option<f64>,
+    wall_time_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    guarantee: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    log: String,
+}
+
+impl Verification {
+    fn passed(&self) -> bool {
+        self.verdict == "passed"
+    }
+}
+
+/// Runs `reachtab verify TABLE --format json` in its own process, its stderr to `log`.
+fn verify_table(exe: &Path, table: &Path, runs: Option<usize>, log: &Path) -> Verification {
+    let clock = Instant::now();
+    let mut v = Verification {
+        verdict: "error".into(),
+        runs: None,
+        violations: None,
+        closest: None,
+        unit: None,
+        closest_cells: None,
+        wall_time_s: 0.0,
+        guarantee: None,
+        error: None,
+        log: log.display().to_string(),
+    };
+    let stderr = match std::fs::File::create(log) {
+        Ok(f) => f,
+        Err(e) => {
+            v.error = Some(format!("creating {}: {e}", log.display()));
+            return v;
+        }
+    };
+    let mut cmd = Command::new(exe);
+    cmd.arg("verify").arg(table).arg("--format").arg("json");
+    if let Some(n) = runs {
+        cmd.arg("--runs").arg(n.to_string());
+    }
+    let out = cmd.stdin(Stdio::null()).stderr(stderr).output();
+    v.wall_time_s = clock.elapsed().as_secs_f64();
+    let out = match out {
+        Ok(o) => o,
+        Err(e) => {
+            v.error = Some(format!("starting {}: {e}", exe.display()));
+            return v;
+        }
+    };
+    let json: Option<serde_json::Value> = serde_json::from_slice(&out.stdout).ok();
+    match (out.status.code(), json) {
+        (Some(0 | 1), Some(j)) => {
+            let get = |k: &str| j.get(k).cloned().unwrap_or(serde_json::Value::Null);
+            v.verdict = get("verdict").as_str().unwrap_or("error").to_string();
+            v.runs = get("runs").as_u64();
+            v.violations = get("violations").as_u64();
+            v.closest = get("closest").as_f64();
+            v.unit = get("unit").as_str().map(str::to_string);
+            v.closest_cells = get("closest_cells").as_f64();
+            v.guarantee = get("guarantee").as_str().map(str::to_string);
+        }
+        (code, _) => {
+            let tail = std::fs::read_to_string(log).unwrap_or_default();
+            let last = tail.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").to_string();
+            v.error = Some(match code {
+                Some(c) => format!("verify exited {c}: {last}"),
+                None => format!("verify was killed ({}): {last}", out.status),
+            });
+        }
+    }
+    v
 }
 
 fn unix_now() -> f64 {
@@ -200,6 +299,7 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
         resumed: None,
         solve_log: None,
         error: None,
+        verification: None,
     };
     let finish = |mut r: Record| {
         r.end_unix_s = unix_now();
@@ -223,12 +323,20 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
     rec.name = Some(name.clone());
     let table = args.output.join(format!("{name}.rtab"));
     rec.table = Some(table.display().to_string());
+    let logs = args.output.join("logs");
+    let verify = |rec: &mut Record| {
+        if args.verify && table.is_file() {
+            bar.set_message(format!("{name}: verifying"));
+            let log = logs.join(format!("{name}.verify.log"));
+            rec.verification = Some(verify_table(exe, &table, args.verify_runs, &log));
+        }
+    };
     if !args.force && up_to_date(&table, &text) {
         rec.status = Status::Skipped;
+        verify(&mut rec);
         return finish(rec);
     }
     bar.set_message(format!("{name}: solving"));
-    let logs = args.output.join("logs");
     let log_path = logs.join(format!("{name}.log"));
     let peak_path = logs.join(format!("{name}.peak"));
     let _ = std::fs::remove_file(&peak_path);
@@ -282,6 +390,9 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
     {
         rec.steps = Some(meta.steps);
         rec.solve_status = Some(meta.status.name().to_string());
+    }
+    if matches!(rec.status, Status::Solved | Status::Numerical) {
+        verify(&mut rec);
     }
     finish(rec)
 }
@@ -368,21 +479,54 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     records.sort_by_key(|(i, _)| *i);
     print_summary(&records.iter().map(|(_, r)| r).collect::<Vec<_>>(), &log_path);
     let worst = records.iter().map(|(_, r)| r.status).max().unwrap_or(Status::Skipped);
+    let unverified = records.iter().any(|(_, r)| r.verification.as_ref().is_some_and(|v| !v.passed()));
     Ok(match worst {
+        Status::Skipped | Status::Solved if unverified => Outcome::Shortfall,
         Status::Skipped | Status::Solved => Outcome::Success,
         Status::Numerical | Status::Killed => Outcome::Shortfall,
         Status::BadInput => Outcome::BadInput,
     })
 }
 
+/// The summary's verify column: `passed`, `VIOLATED k/n`, `error` or `-`.
+fn verify_cell(r: &Record) -> String {
+    match &r.verification {
+        None => "-".into(),
+        Some(v) if v.passed() => "passed".into(),
+        Some(v) if v.verdict == "violated" => {
+            format!("VIOLATED {}/{}", v.violations.unwrap_or(0), v.runs.unwrap_or(0))
+        }
+        Some(_) => "error".into(),
+    }
+}
+
 fn print_summary(records: &[&Record], log: &Path) {
     let w = records.iter().map(|r| r.spec.len()).max().unwrap_or(4).max(4);
-    println!("{:<w$}  {:<9}  {:>9}  {:>10}  {:>8}  table / error", "spec", "status", "wall (s)", "peak (MiB)", "steps");
+    let verified = records.iter().any(|r| r.verification.is_some());
+    let vw = records.iter().map(|r| verify_cell(r).len()).max().unwrap_or(6).max(6);
+    let head_v = if verified { format!("  {:<vw$}", "verify") } else { String::new() };
+    println!(
+        "{:<w$}  {:<9}  {:>9}  {:>10}  {:>8}{head_v}  table / error",
+        "spec", "status", "wall (s)", "peak (MiB)", "steps"
+    );
     for r in records {
         let peak = r.peak_memory_bytes.map_or("-".into(), |b| format!("{:.1}", b as f64 / f64::from(1 << 20)));
         let steps = r.steps.map_or("-".into(), |s| s.to_string());
-        let what = r.error.clone().or_else(|| r.table.clone()).unwrap_or_default();
-        println!("{:<w$}  {:<9}  {:>9.2}  {:>10}  {:>8}  {what}", r.spec, r.status.name(), r.wall_time_s, peak, steps);
+        let what = r
+            .error
+            .clone()
+            .or_else(|| r.verification.as_ref().and_then(|v| v.error.clone()))
+            .or_else(|| r.table.clone())
+            .unwrap_or_default();
+        let cell = if verified { format!("  {:<vw$}", verify_cell(r)) } else { String::new() };
+        println!(
+            "{:<w$}  {:<9}  {:>9.2}  {:>10}  {:>8}{cell}  {what}",
+            r.spec,
+            r.status.name(),
+            r.wall_time_s,
+            peak,
+            steps
+        );
     }
     let count = |s: Status| records.iter().filter(|r| r.status == s).count();
     println!(
@@ -395,6 +539,16 @@ fn print_summary(records: &[&Record], log: &Path) {
         count(Status::BadInput),
         log.display()
     );
+    if verified {
+        let v: Vec<&Verification> = records.iter().filter_map(|r| r.verification.as_ref()).collect();
+        let passed = v.iter().filter(|v| v.passed()).count();
+        let violated = v.iter().filter(|v| v.verdict == "violated").count();
+        println!(
+            "verified {} tables: {passed} passed, {violated} violated, {} could not be verified",
+            v.len(),
+            v.len() - passed - violated
+        );
+    }
 }
 
 #[cfg(test)]

@@ -11,6 +11,7 @@ mod picture;
 mod query;
 mod simulate;
 mod solve;
+mod verify;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -35,6 +36,9 @@ enum Command {
     Simulate(simulate::Args),
     /// Write a table's sections as NumPy .npy files and its description as JSON.
     Export(export::Args),
+    /// Try to falsify a table's guarantee by simulation with the true dynamics (exit 1 if a
+    /// run violates it).
+    Verify(verify::Args),
     /// Solve many specs into one directory, each in its own process; skip up-to-date tables.
     Batch(batch::Args),
 }
@@ -58,6 +62,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => simulate::run(a),
         Command::Export(a) => export::run(a),
         Command::Batch(a) => batch::run(a),
+        Command::Verify(a) => verify::run(a),
     };
     // A solve started by `batch` reports its peak memory through a file the batch names.
     if let Some(path) = std::env::var_os(batch::PEAK_FILE_ENV)

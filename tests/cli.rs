@@ -1361,3 +1361,109 @@ fn batch_shards_cover_every_spec_exactly_once() {
     let o = run(&["batch", specs.to_str().unwrap(), "--shard", "3/3"]);
     assert_eq!(o.status.code(), Some(2), "part 3 of 3 does not exist");
 }
+
+/// The table at `src` with `delta` added to every value and its checksum made right again, at
+/// `dst`: a table that reads as intact and promises more (or less) than its dynamics allow.
+fn write_shifted(src: &Path, dst: &Path, delta: f32) {
+    let mut bytes = std::fs::read(src).unwrap();
+    let (start, len) = {
+        let t = reachtab_tables::Table::from_bytes(&bytes).unwrap();
+        let s = t.section(reachtab_tables::SectionKind::Value).unwrap();
+        (s.bytes.as_ptr() as usize - bytes.as_ptr() as usize, s.bytes.len())
+    };
+    for c in bytes[start..start + len].chunks_exact_mut(4) {
+        let v = f32::from_le_bytes(c.try_into().unwrap()) + delta;
+        c.copy_from_slice(&v.to_le_bytes());
+    }
+    let crc = reachtab_tables::checksum(&bytes);
+    let at = reachtab_tables::OFF_CHECKSUM;
+    bytes[at..at + 4].copy_from_slice(&crc.to_le_bytes());
+    std::fs::write(dst, bytes).unwrap();
+}
+
+/// `verify` passes on air3D and fails on the same table shifted up by two cells (its set
+/// smaller than the true one), exits 2 on a corrupted table, and names the guarantee.
+#[test]
+fn verify_passes_on_air3d_and_catches_the_shifted_table() {
+    let dir = Dir::new("verify");
+    let spec = dir.path("a.toml");
+    std::fs::write(&spec, air3d_spec([31, 26, 30], 1.0, "")).unwrap();
+    let table = dir.path("a.rtab");
+    let o = run(&["solve", spec.to_str().unwrap(), "-o", table.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&["verify", table.to_str().unwrap(), "--runs", "300"]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("avoid: from V >= ") && text.contains("never in the target for 1 s"), "{text}");
+    assert!(text.contains("passed: 0 of 300 runs violate it"), "{text}");
+    let o = run(&["verify", table.to_str().unwrap(), "--runs", "300", "--format", "json"]);
+    let j: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(
+        (j["verdict"].as_str(), j["violations"].as_u64(), j["kind"].as_str()),
+        (Some("passed"), Some(0), Some("value_function"))
+    );
+    let cell = j["details"]["cell"].as_f64().unwrap();
+    assert!(j["closest"].as_f64().unwrap() >= 0.0 && j["details"]["policy_slices"].as_u64().unwrap() >= 2, "{j}");
+    // Two cells up: starts one cell outside the claimed set lie inside the true one.
+    let wrong = dir.path("shifted.rtab");
+    write_shifted(&table, &wrong, (2.0 * cell) as f32);
+    let o = run(&["verify", wrong.to_str().unwrap(), "--runs", "300", "--format", "json"]);
+    assert_eq!(o.status.code(), Some(1), "{}{}", stdout(&o), stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(j["verdict"].as_str(), Some("violated"), "{j}");
+    assert!(j["violations"].as_u64().unwrap() >= 5 && j["closest"].as_f64().unwrap() < 0.0, "{j}");
+    // A flipped byte in the values: the checksum catches it before any run.
+    let mut bytes = std::fs::read(&table).unwrap();
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x40;
+    let broken = dir.path("broken.rtab");
+    std::fs::write(&broken, bytes).unwrap();
+    let o = run(&["verify", broken.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("checksum"), "{}", stderr(&o));
+}
+
+/// `batch --verify` records each table's verdict in the log and the summary, and a table that
+/// is up to date but wrong (shifted, its metadata intact) makes the batch exit 1.
+#[test]
+fn batch_verify_records_each_verdict_and_fails_on_a_wrong_table() {
+    let dir = Dir::new("batch-verify");
+    let specs = dir.path("specs");
+    std::fs::create_dir_all(&specs).unwrap();
+    let named = |n: [usize; 3], horizon: f64, name: &str| {
+        air3d_spec(n, horizon, "").replace("name = \"air3d\"", &format!("name = \"{name}\""))
+    };
+    std::fs::write(specs.join("a.toml"), named([31, 26, 30], 1.0, "va")).unwrap();
+    std::fs::write(specs.join("b.toml"), named([25, 21, 20], 0.5, "vb")).unwrap();
+    let out = dir.path("out");
+    let batch =
+        || run(&["batch", specs.to_str().unwrap(), "-o", out.to_str().unwrap(), "--verify", "--verify-runs", "200"]);
+    let o = batch();
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("verified 2 tables: 2 passed, 0 violated"), "{}", stdout(&o));
+    let last_lines = |k: usize| -> Vec<serde_json::Value> {
+        let text = std::fs::read_to_string(out.join("batch.jsonl")).unwrap();
+        let all: Vec<serde_json::Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        all[all.len() - k..].to_vec()
+    };
+    for l in last_lines(2) {
+        assert_eq!(l["verification"]["verdict"].as_str(), Some("passed"), "{l}");
+        assert_eq!(l["verification"]["runs"].as_u64(), Some(200), "{l}");
+    }
+    // The table of `va` replaced by one shifted two cells up: still up to date, now wrong.
+    let table = out.join("va.rtab");
+    let cell = 26.0 / 30.0;
+    write_shifted(&table.clone(), &table, 2.0 * cell);
+    let o = batch();
+    assert_eq!(o.status.code(), Some(1), "{}{}", stdout(&o), stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("2 skipped") && text.contains("VIOLATED"), "{text}");
+    assert!(text.contains("verified 2 tables: 1 passed, 1 violated"), "{text}");
+    let lines = last_lines(2);
+    let va = lines.iter().find(|l| l["name"] == "va").unwrap();
+    assert_eq!(
+        (va["status"].as_str(), va["verification"]["verdict"].as_str()),
+        (Some("skipped"), Some("violated")),
+        "{va}"
+    );
+}

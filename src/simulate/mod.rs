@@ -3,7 +3,7 @@
 mod acc;
 mod fastrack;
 pub(crate) mod intersection;
-mod occupancy;
+pub(crate) mod occupancy;
 mod pursuit_evasion;
 
 use crate::Outcome;

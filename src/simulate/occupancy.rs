@@ -84,20 +84,9 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let file = TableFile::open(&args.table).with_context(|| format!("{}", args.table.display()))?;
     let table = file.table();
     let t = OccupancyTable::new(&table).with_context(|| format!("{}", args.table.display()))?;
-    let p = t.params();
-    let vehicle =
-        Vehicle { m: p.m, iz: p.iz, cf: p.cf, cr: p.cr, lf: p.lf, lr: p.lr, k: p.k, length: p.length, width: p.width };
-    let reference: Vec<[f64; 5]> = t.reference().iter().map(|r| [r[1], r[2], r[3], r[4], r[5]]).collect();
-    let polygons: Vec<&[[f32; 2]]> = (0..t.intervals()).filter_map(|k| t.polygon(k)).map(|q| q.vertices()).collect();
-    let rec = Recorded {
-        vehicle,
-        r: p.r,
-        reference: &reference,
-        initial: [p.initial_lo, p.initial_hi],
-        noise: p.noise,
-        polygons: &polygons,
-    };
     let start = std::time::Instant::now();
+    let owned = Loop::of(&t);
+    let rec = owned.recorded();
     let mc: MonteCarlo = monte_carlo(&rec, args.runs, args.seed, args.substeps);
     let wall = start.elapsed().as_secs_f64();
     let road = Road {
@@ -177,6 +166,53 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         eprintln!("drew {}", out.describe());
     }
     Ok(if report.contained < 1.0 { Outcome::Shortfall } else { Outcome::Success })
+}
+
+/// What the closed loop of an occupancy table needs, owned ([`Recorded`] borrows it).
+pub(crate) struct Loop<'a> {
+    vehicle: Vehicle,
+    r: f64,
+    reference: Vec<[f64; 5]>,
+    initial: [[f64; 6]; 2],
+    noise: [f64; 5],
+    polygons: Vec<&'a [[f32; 2]]>,
+}
+
+impl<'a> Loop<'a> {
+    /// From the table's parameters, reference and polygons.
+    pub(crate) fn of(t: &OccupancyTable<'a>) -> Self {
+        let p = t.params();
+        Self {
+            vehicle: Vehicle {
+                m: p.m,
+                iz: p.iz,
+                cf: p.cf,
+                cr: p.cr,
+                lf: p.lf,
+                lr: p.lr,
+                k: p.k,
+                length: p.length,
+                width: p.width,
+            },
+            r: p.r,
+            reference: t.reference().iter().map(|r| [r[1], r[2], r[3], r[4], r[5]]).collect(),
+            initial: [p.initial_lo, p.initial_hi],
+            noise: p.noise,
+            polygons: (0..t.intervals()).filter_map(|k| t.polygon(k)).map(|q| q.vertices()).collect(),
+        }
+    }
+
+    /// The borrowed form the simulations take.
+    pub(crate) fn recorded(&self) -> Recorded<'_> {
+        Recorded {
+            vehicle: self.vehicle,
+            r: self.r,
+            reference: &self.reference,
+            initial: self.initial,
+            noise: self.noise,
+            polygons: &self.polygons,
+        }
+    }
 }
 
 fn table_name(p: &std::path::Path) -> String {
