@@ -51,9 +51,82 @@ pub struct Args {
     /// Runs of each verification [default: `verify`'s for the table's kind].
     #[arg(long, requires = "verify")]
     verify_runs: Option<usize>,
+    /// Memory the running jobs may hold together (bytes; suffixes K, M, G, T for powers of
+    /// 1024): a job starts only while its estimate fits beside the running ones, and a spec
+    /// whose estimate alone exceeds it is refused before it starts [default: 80 % of the
+    /// machine's memory].
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    max_memory: Option<u128>,
     /// Print nothing but the summary and errors (no progress display).
     #[arg(short, long)]
     quiet: bool,
+}
+
+/// `--max-memory`: a byte count with an optional binary suffix (`512M`, `8G`, `1.5GiB`).
+fn parse_bytes(s: &str) -> Result<u128, String> {
+    let t = s.trim();
+    let split = t.find(|c: char| c.is_ascii_alphabetic()).unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let scale: u128 = match unit.to_ascii_uppercase().trim_end_matches("IB").trim_end_matches('B') {
+        "" => 1,
+        "K" => 1 << 10,
+        "M" => 1 << 20,
+        "G" => 1 << 30,
+        "T" => 1 << 40,
+        _ => return Err(format!("`{s}`: the unit must be K, M, G or T (powers of 1024), or none")),
+    };
+    let v: f64 = num.trim().parse().map_err(|_| format!("`{s}`: not a number of bytes"))?;
+    if !(v.is_finite() && v > 0.0 && v * (scale as f64) < 1e20) {
+        return Err(format!("`{s}`: must be positive"));
+    }
+    Ok((v * scale as f64) as u128)
+}
+
+/// 80 % of the machine's memory (`MemTotal` of `/proc/meminfo`); no limit where it cannot
+/// be read.
+fn default_budget() -> u128 {
+    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        let line = m.lines().find(|l| l.starts_with("MemTotal:"))?.to_string();
+        line.split_whitespace().nth(1)?.parse::<u128>().ok()
+    });
+    total.map_or(u128::MAX, |kib| kib * 1024 / 10 * 8)
+}
+
+/// What a `reachtab` process holds besides its problem's buffers (code, threads' stacks,
+/// allocator): the estimates add it per process. Small shipped specs peak at 6 to 15 MiB
+/// with buffers below 2 MiB (`docs/batch.md`).
+const PROCESS_BASELINE: u128 = 16 << 20;
+
+/// The memory the running jobs have reserved, against the budget.
+struct Budget {
+    limit: u128,
+    used: Mutex<u128>,
+    freed: std::sync::Condvar,
+}
+
+impl Budget {
+    /// Waits until `bytes` fit beside what is reserved (at once when nothing is), reserves
+    /// them. The caller has checked that `bytes <= limit`.
+    fn acquire(&self, bytes: u128) {
+        let Ok(mut used) = self.used.lock() else { return };
+        while *used > 0 && *used + bytes > self.limit {
+            match self.freed.wait(used) {
+                Ok(u) => used = u,
+                Err(_) => return,
+            }
+        }
+        *used += bytes;
+    }
+    fn release(&self, bytes: u128) {
+        if let Ok(mut used) = self.used.lock() {
+            *used = used.saturating_sub(bytes);
+        }
+        self.freed.notify_all();
+    }
+}
+
+fn mib(bytes: u128) -> String {
+    format!("{:.1} MiB", bytes as f64 / f64::from(1 << 20))
 }
 
 /// `--shard I/N`: part `I` (from 0) of `N`.
@@ -106,6 +179,8 @@ enum Status {
     Numerical,
     /// Killed by a signal, or no exit code.
     Killed,
+    /// Refused before it started: its memory estimate alone exceeds `--max-memory`.
+    TooBig,
     /// The spec did not parse or validate, or `solve` exited 2.
     BadInput,
 }
@@ -117,6 +192,7 @@ impl Status {
             Self::Solved => "solved",
             Self::Numerical => "numerical",
             Self::Killed => "killed",
+            Self::TooBig => "too_big",
             Self::BadInput => "bad_input",
         }
     }
@@ -131,6 +207,10 @@ struct Record {
     start_unix_s: f64,
     end_unix_s: f64,
     wall_time_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    memory_estimate_bytes: Option<u128>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    waited_for_memory_s: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     peak_memory_bytes: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -175,6 +255,22 @@ struct Verification {
 impl Verification {
     fn passed(&self) -> bool {
         self.verdict == "passed"
+    }
+}
+
+/// A verification that did not start.
+fn verify_table_refused(log: &Path) -> Verification {
+    Verification {
+        verdict: "error".into(),
+        runs: None,
+        violations: None,
+        closest: None,
+        unit: None,
+        closest_cells: None,
+        wall_time_s: 0.0,
+        guarantee: None,
+        error: None,
+        log: log.display().to_string(),
     }
 }
 
@@ -282,7 +378,7 @@ pub(crate) fn peak_rss_bytes() -> Option<u64> {
 }
 
 /// Solves one spec (or skips it) and returns its record.
-fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
+fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar, budget: &Budget) -> Record {
     let start = unix_now();
     let clock = Instant::now();
     let mut rec = Record {
@@ -292,6 +388,8 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
         start_unix_s: start,
         end_unix_s: start,
         wall_time_s: 0.0,
+        memory_estimate_bytes: None,
+        waited_for_memory_s: None,
         peak_memory_bytes: None,
         steps: None,
         solve_status: None,
@@ -313,22 +411,42 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
             return finish(rec);
         }
     };
-    let name = match AnyProblem::from_str(&text, Some(spec)) {
-        Ok(p) => p.name().to_string(),
+    let problem = match AnyProblem::from_str(&text, Some(spec)) {
+        Ok(p) => p,
         Err(e) => {
             rec.error = Some(e.to_string());
             return finish(rec);
         }
     };
+    let name = problem.name().to_string();
+    let need = problem.memory_estimate() + PROCESS_BASELINE;
+    rec.memory_estimate_bytes = Some(need);
+    let verify_need = need
+        + match &problem {
+            AnyProblem::Grid(p) => reachtab_studies::verify::slice_memory(p),
+            _ => 0,
+        };
     rec.name = Some(name.clone());
     let table = args.output.join(format!("{name}.rtab"));
     rec.table = Some(table.display().to_string());
     let logs = args.output.join("logs");
     let verify = |rec: &mut Record| {
         if args.verify && table.is_file() {
-            bar.set_message(format!("{name}: verifying"));
             let log = logs.join(format!("{name}.verify.log"));
+            if verify_need > budget.limit {
+                let mut v = verify_table_refused(&log);
+                v.error = Some(format!(
+                    "verifying needs about {} (estimate), more than --max-memory {}",
+                    mib(verify_need),
+                    mib(budget.limit)
+                ));
+                rec.verification = Some(v);
+                return;
+            }
+            bar.set_message(format!("{name}: verifying"));
+            budget.acquire(verify_need);
             rec.verification = Some(verify_table(exe, &table, args.verify_runs, &log));
+            budget.release(verify_need);
         }
     };
     if !args.force && up_to_date(&table, &text) {
@@ -336,6 +454,19 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
         verify(&mut rec);
         return finish(rec);
     }
+    if need > budget.limit {
+        rec.status = Status::TooBig;
+        rec.error = Some(format!(
+            "needs about {} (estimate), more than --max-memory {}; not started",
+            mib(need),
+            mib(budget.limit)
+        ));
+        return finish(rec);
+    }
+    bar.set_message(format!("{name}: waiting for memory"));
+    let waiting = Instant::now();
+    budget.acquire(need);
+    rec.waited_for_memory_s = Some(waiting.elapsed().as_secs_f64());
     bar.set_message(format!("{name}: solving"));
     let log_path = logs.join(format!("{name}.log"));
     let peak_path = logs.join(format!("{name}.peak"));
@@ -360,7 +491,9 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar) -> Record {
     cmd.env(PEAK_FILE_ENV, &peak_path).stdin(Stdio::null()).stdout(Stdio::null()).stderr(log);
     rec.resumed = Some(resume);
     rec.solve_log = Some(log_path.display().to_string());
-    let status = match cmd.status() {
+    let status = cmd.status();
+    budget.release(need);
+    let status = match status {
         Ok(s) => s,
         Err(e) => {
             rec.status = Status::Killed;
@@ -431,6 +564,11 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
             .with_context(|| format!("opening the log {}", log_path.display()))?,
     );
     let exe = std::env::current_exe().context("finding the reachtab executable")?;
+    let budget = Budget {
+        limit: args.max_memory.unwrap_or_else(default_budget),
+        used: Mutex::new(0),
+        freed: std::sync::Condvar::new(),
+    };
     let draw = !args.quiet && std::io::stderr().is_terminal();
     let multi =
         MultiProgress::with_draw_target(if draw { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() });
@@ -456,7 +594,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
                     let Some(spec) = specs.get(i) else { break };
                     bar.reset_elapsed();
                     bar.set_message(spec.display().to_string());
-                    let rec = run_one(spec, &args, &exe, &bar);
+                    let rec = run_one(spec, &args, &exe, &bar, &budget);
                     if let Ok(line) = serde_json::to_string(&rec)
                         && let Ok(mut f) = log.lock()
                     {
@@ -484,7 +622,7 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         Status::Skipped | Status::Solved if unverified => Outcome::Shortfall,
         Status::Skipped | Status::Solved => Outcome::Success,
         Status::Numerical | Status::Killed => Outcome::Shortfall,
-        Status::BadInput => Outcome::BadInput,
+        Status::TooBig | Status::BadInput => Outcome::BadInput,
     })
 }
 
@@ -530,12 +668,13 @@ fn print_summary(records: &[&Record], log: &Path) {
     }
     let count = |s: Status| records.iter().filter(|r| r.status == s).count();
     println!(
-        "{} specs: {} solved, {} skipped (up to date), {} numerical, {} killed, {} bad input; log {}",
+        "{} specs: {} solved, {} skipped (up to date), {} numerical, {} killed, {} too big, {} bad input; log {}",
         records.len(),
         count(Status::Solved),
         count(Status::Skipped),
         count(Status::Numerical),
         count(Status::Killed),
+        count(Status::TooBig),
         count(Status::BadInput),
         log.display()
     );

@@ -1295,7 +1295,7 @@ fn batch_isolates_a_broken_spec_skips_finished_tables_and_resumes_after_a_kill()
     assert_eq!(o.status.code(), Some(2), "{}{}", stdout(&o), stderr(&o));
     let summary = stdout(&o);
     assert!(
-        summary.contains("5 specs: 1 solved, 3 skipped (up to date), 0 numerical, 0 killed, 1 bad input"),
+        summary.contains("5 specs: 1 solved, 3 skipped (up to date), 0 numerical, 0 killed, 0 too big, 1 bad input"),
         "{summary}"
     );
     let lines = log_lines();
@@ -1466,4 +1466,69 @@ fn batch_verify_records_each_verdict_and_fails_on_a_wrong_table() {
         (Some("skipped"), Some("violated")),
         "{va}"
     );
+}
+
+/// `batch --max-memory`: a spec whose estimate alone exceeds the budget is refused before it
+/// starts, naming both figures; two that fit only one at a time run one after the other even
+/// with `--jobs 2` (and side by side under a larger budget); every measured peak is within
+/// its estimate.
+#[test]
+fn batch_max_memory_refuses_what_cannot_fit_and_runs_the_rest_in_turn() {
+    let dir = Dir::new("batch-mem");
+    let specs = dir.path("specs");
+    std::fs::create_dir_all(&specs).unwrap();
+    let named = |n: [usize; 3], horizon: f64, name: &str| {
+        air3d_spec(n, horizon, "").replace("name = \"air3d\"", &format!("name = \"{name}\""))
+    };
+    // Estimates: about 32 MiB and 20.5 MiB each (16 MiB of them the process baseline).
+    std::fs::write(specs.join("big.toml"), named([101, 80, 100], 0.05, "big")).unwrap();
+    std::fs::write(specs.join("m1.toml"), named([61, 48, 60], 1.0, "m1")).unwrap();
+    std::fs::write(specs.join("m2.toml"), named([61, 48, 60], 1.0, "m2")).unwrap();
+    let records = |out: &Path| -> Vec<serde_json::Value> {
+        let text = std::fs::read_to_string(out.join("batch.jsonl")).unwrap();
+        text.lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+    };
+    let by_name = |recs: &[serde_json::Value], n: &str| recs.iter().find(|r| r["name"] == n).unwrap().clone();
+    let overlap = |a: &serde_json::Value, b: &serde_json::Value| {
+        // The solve's own interval: after any wait for memory.
+        let solving = |r: &serde_json::Value| {
+            (
+                r["start_unix_s"].as_f64().unwrap() + r["waited_for_memory_s"].as_f64().unwrap(),
+                r["end_unix_s"].as_f64().unwrap(),
+            )
+        };
+        let ((s1, e1), (s2, e2)) = (solving(a), solving(b));
+        s1.max(s2) < e1.min(e2)
+    };
+    let out = dir.path("tight");
+    let o = run(&["batch", specs.to_str().unwrap(), "-o", out.to_str().unwrap(), "--jobs", "2", "--max-memory", "30M"]);
+    assert_eq!(o.status.code(), Some(2), "{}{}", stdout(&o), stderr(&o));
+    let recs = records(&out);
+    let big = by_name(&recs, "big");
+    assert_eq!(big["status"].as_str(), Some("too_big"), "{big}");
+    let err = big["error"].as_str().unwrap();
+    assert!(err.contains("(estimate), more than --max-memory 30.0 MiB") && err.contains("not started"), "{err}");
+    assert!(!out.join("big.rtab").exists() && big.get("peak_memory_bytes").is_none());
+    assert!(stdout(&o).contains("1 too big"), "{}", stdout(&o));
+    let (m1, m2) = (by_name(&recs, "m1"), by_name(&recs, "m2"));
+    assert_eq!((m1["status"].as_str(), m2["status"].as_str()), (Some("solved"), Some("solved")));
+    assert!(!overlap(&m1, &m2), "two 20 MiB solves overlapped under a 30 MiB budget: {m1} {m2}");
+    for r in [&m1, &m2] {
+        let (est, peak) = (r["memory_estimate_bytes"].as_u64().unwrap(), r["peak_memory_bytes"].as_u64().unwrap());
+        assert!(peak <= est, "peak {peak} above the estimate {est}: {r}");
+    }
+    // A budget that holds both: they run side by side.
+    let out = dir.path("loose");
+    let o = run(&["batch", specs.to_str().unwrap(), "-o", out.to_str().unwrap(), "--jobs", "2", "--max-memory", "1G"]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let recs = records(&out);
+    let big = by_name(&recs, "big");
+    let (est, peak) = (big["memory_estimate_bytes"].as_u64().unwrap(), big["peak_memory_bytes"].as_u64().unwrap());
+    assert!(peak <= est, "big: peak {peak} above the estimate {est}");
+    let (m1, m2) = (by_name(&recs, "m1"), by_name(&recs, "m2"));
+    assert!(overlap(&m1, &m2) || overlap(&big, &m1) || overlap(&big, &m2), "nothing ran side by side: {recs:?}");
+    // A budget that is not a size.
+    let o = run(&["batch", specs.to_str().unwrap(), "-o", out.to_str().unwrap(), "--max-memory", "lots"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--max-memory") && stderr(&o).contains("the unit must be"), "{}", stderr(&o));
 }

@@ -81,6 +81,29 @@ impl AnyProblem {
     }
 }
 
+impl AnyProblem {
+    /// An upper bound of the memory (bytes) that a `solve` of this spec holds beyond the
+    /// process's own baseline, known before it starts: for a grid solve the solver's grids
+    /// ([`solver::memory_bound`]) plus the table it writes (a checkpoint is built while the
+    /// grids are held; the final table after all but the value are dropped); for the other
+    /// kinds a bound on their sets and tables. `batch --max-memory` schedules by it.
+    pub fn memory_estimate(&self) -> u128 {
+        const MIB: u128 = 1 << 20;
+        match self {
+            Self::Grid(p) => {
+                let nodes = p.grid.len() as u128;
+                let s = &p.settings;
+                let table = (1 + u128::from(s.time_to_reach) + s.save_times.len() as u128) * 4 * nodes;
+                solver::memory_bound(&p.job()) + table + MIB
+            }
+            // Each step's stored zonotope, polygon and working sets, generously.
+            Self::Occupancy(p) => 4 * MIB + p.steps as u128 * (64 << 10),
+            Self::SafeDistance(p) => 2 * 4 * (p.axes[0].n as u128) * (p.axes[1].n as u128) + 2 * MIB,
+            Self::Capture(_) => 2 * MIB,
+        }
+    }
+}
+
 /// Everything a solve needs, validated.
 #[derive(Debug, Clone)]
 pub struct Problem {

@@ -340,6 +340,32 @@ where
     None
 }
 
+/// An upper bound, known before any buffer is allocated, of the bytes a fresh solve of `job`
+/// holds in grids: what [`RunInfo::memory_bytes`] counts (the value, the integrator's
+/// stages, the target, obstacle, time-to-reach and convergence grids the mode reads, the
+/// stored slices, the semi-Lagrangian feet) plus one grid for the model's coefficient
+/// tables, which never take more (`coefficients`).
+pub fn memory_bound(job: &Job<'_>) -> u128 {
+    let nodes = job.grid.len() as u128;
+    let settings = job.settings;
+    let Some(spec) = job.model else { return 4 * nodes };
+    let one = |b: bool| u128::from(b);
+    let window = one(settings.converge_tol.is_some());
+    let saved = settings.save_times.len() as u128;
+    if settings.scheme == Scheme::SemiLagrangian {
+        let scratch = settings.split.len().saturating_sub(1).min(2) as u128;
+        let feet = model_feet_bytes(spec, job.grid, job.roles, &settings.split);
+        return (3 + scratch + window + saved) * 4 * nodes + feet;
+    }
+    let stages: u128 = match settings.integrator {
+        Integrator::Rk1 | Integrator::Rk2 => 2,
+        Integrator::Rk3 => 3,
+    };
+    let target = one(!matches!((settings.mode, settings.tube), (Mode::Brs, _) | (Mode::Brt, Tube::Hamiltonian)));
+    let grids = stages + target + one(job.obstacle.is_some()) + one(settings.time_to_reach) + window + saved + 1;
+    grids * 4 * nodes
+}
+
 /// Bytes of the semi-Lagrangian feet of a registered model on `grid` (nodes x input
 /// candidates x axes floats, summed over the groups of `split`), to refuse a spec before
 /// allocating them.

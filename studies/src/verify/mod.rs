@@ -483,15 +483,29 @@ struct Slices {
 /// Most memory the slices may take (bytes).
 const SLICE_MEMORY: usize = 512 << 20;
 
+/// How many slices [`time_slices`] keeps for a problem (with `l` and the final value).
+fn slice_count(problem: &Problem) -> usize {
+    let by_memory = (SLICE_MEMORY / (4 * problem.grid.len().max(1))).max(2);
+    ((problem.settings.horizon / 0.05).ceil() as usize).clamp(1, by_memory) + 1
+}
+
+/// Bytes that verifying a table of `problem` holds beyond its solve's own: the time slices
+/// and their tables (twice each), where the runs need them (a tube or set; converged ones
+/// need none, but whether one converges is known only after its solve).
+pub fn slice_memory(problem: &Problem) -> u128 {
+    if problem.tracking.is_some() || problem.settings.mode == Mode::MaxOverTime {
+        return 0;
+    }
+    2 * slice_count(problem) as u128 * 4 * problem.grid.len() as u128
+}
+
 /// Solves the table's spec again with values saved every 0.05 s of time to go (fewer where
 /// they would take more than [`SLICE_MEMORY`]), each slice made a table with the table's
 /// grid, model and roles; the first is `l` itself (no time left).
 fn time_slices(table: &Table<'_>, problem: &Problem) -> Result<Slices, VerifyError> {
     use reachtab_tables::{SectionKind, TableBuilder};
     let horizon = problem.settings.horizon;
-    let nodes = problem.grid.len();
-    let by_memory = (SLICE_MEMORY / (4 * nodes.max(1))).max(2);
-    let k = ((horizon / 0.05).ceil() as usize).clamp(1, by_memory);
+    let k = slice_count(problem) - 1;
     let mut p = problem.clone();
     p.settings.save_times = (1..k).map(|i| horizon * i as f64 / k as f64).collect();
     let sol = reachtab_precompute::solve(&p, &reachtab_precompute::SolveOptions::default())
