@@ -616,6 +616,36 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     let mut records = records.into_inner().unwrap_or_default();
     records.sort_by_key(|(i, _)| *i);
     print_summary(&records.iter().map(|(_, r)| r).collect::<Vec<_>>(), &log_path);
+    let report_path = match args.shard {
+        Some(sh) => args.output.join(format!("report.{}.html", sh.index)),
+        None => args.output.join("report.html"),
+    };
+    let rows: Vec<crate::report::Row> = records.iter().map(|(_, r)| report_row(r)).collect();
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, m)| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "an unknown CPU".into());
+    let written = format!(
+        "Written {} by {} {} on {cpu} ({} threads)",
+        crate::inspect::utc(unix_now() as u64),
+        env!("CARGO_PKG_NAME"),
+        env!("CARGO_PKG_VERSION"),
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    let page = crate::report::html(&args.output.display().to_string(), &written, &rows);
+    match reachtab_tables::write_atomic(&report_path, page.as_bytes()) {
+        Ok(()) => {
+            if !args.quiet {
+                eprintln!("report: {}", report_path.display());
+            }
+        }
+        Err(e) => eprintln!("error: writing the report {}: {e}", report_path.display()),
+    }
     let worst = records.iter().map(|(_, r)| r.status).max().unwrap_or(Status::Skipped);
     let unverified = records.iter().any(|(_, r)| r.verification.as_ref().is_some_and(|v| !v.passed()));
     Ok(match worst {
@@ -624,6 +654,51 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
         Status::Numerical | Status::Killed => Outcome::Shortfall,
         Status::TooBig | Status::BadInput => Outcome::BadInput,
     })
+}
+
+/// A record as the report's row.
+fn report_row(r: &Record) -> crate::report::Row {
+    let verification = r.verification.as_ref().map(|v| {
+        let mut detail = String::new();
+        if let Some(g) = &v.guarantee {
+            detail.push_str(g);
+            detail.push('\n');
+        }
+        if let (Some(n), Some(k)) = (v.runs, v.violations) {
+            detail.push_str(&format!("{k} of {n} runs violate it ({:.1} s)\n", v.wall_time_s));
+        }
+        if let Some(c) = v.closest {
+            let cells = v.closest_cells.map_or(String::new(), |c| format!(" ({c:+.3} cells)"));
+            detail.push_str(&format!(
+                "closest {c:+.4} {}{cells} from the guarantee's edge (negative: beyond it)\n",
+                v.unit.as_deref().unwrap_or("")
+            ));
+        }
+        if let Some(e) = &v.error {
+            detail.push_str(e);
+            detail.push('\n');
+        }
+        detail.push_str(&format!("log {}", v.log));
+        (verify_cell(r), detail)
+    });
+    // Only a table this spec's solve made or kept: after a refused or failed solve a file of
+    // that name is an older one.
+    let made = matches!(r.status, Status::Solved | Status::Skipped | Status::Numerical);
+    let table = r.table.as_ref().map(PathBuf::from).filter(|t| made && t.is_file());
+    crate::report::Row {
+        spec: r.spec.clone(),
+        name: r.name.clone(),
+        status: r.status.name(),
+        failed: !matches!(r.status, Status::Solved | Status::Skipped)
+            || r.verification.as_ref().is_some_and(|v| !v.passed()),
+        wall_time_s: r.wall_time_s,
+        peak_memory_bytes: r.peak_memory_bytes,
+        memory_estimate_bytes: r.memory_estimate_bytes,
+        steps: r.steps,
+        verification,
+        table,
+        error: r.error.clone(),
+    }
 }
 
 /// The summary's verify column: `passed`, `VIOLATED k/n`, `error` or `-`.

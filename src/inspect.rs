@@ -320,6 +320,35 @@ pub fn run(args: Args) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
+/// The default picture of a table as PNG bytes, the one `inspect --png` draws without
+/// `--axes`, `--at` or `--level`: an occupancy table's polygons, a capture set's three
+/// slices, a value slice through the middle of the other axes (at `value_at_origin` for a
+/// tracking table). `Err` for a kind without one (a safe distance).
+pub(crate) fn default_png(table: &Table<'_>, name: &str) -> anyhow::Result<Vec<u8>> {
+    if let Ok(t) = reachtab_runtime::occupancy::OccupancyTable::new(table) {
+        let fig = crate::picture::occupancy::OccupancyFigure::from_table(name, table, &t, Vec::new());
+        return crate::picture::png_bytes(&fig);
+    }
+    if let Ok(c) = reachtab_runtime::capture::CaptureTable::from_table(table) {
+        let speeds = [table.scalar("slice_v1").unwrap_or(600.0), table.scalar("slice_v2").unwrap_or(600.0)];
+        let p = c.model().params();
+        let flight = vec![0.0f64.clamp(p.u_low, p.u_high); c.delay()];
+        return crate::simulate::intersection::slices_png(name, c.model(), c.timing(), speeds, &flight);
+    }
+    let slice = crate::picture::Slice::parse(None, &[], table.axes().len())?;
+    let level = match table.kind() {
+        reachtab_runtime::TableKind::TrackingErrorBound => table.scalar("value_at_origin").unwrap_or(0.0),
+        _ => 0.0,
+    };
+    let fig = crate::picture::value::ValueSlice::new(table, name, &slice, level as f32)?;
+    crate::picture::png_bytes(&fig)
+}
+
+/// The text report of a table (what `inspect TABLE` prints).
+pub(crate) fn report_text(table: &Table<'_>, path: String) -> String {
+    text(&report(table, path))
+}
+
 fn print_out(s: &str) -> std::io::Result<()> {
     let mut out = std::io::stdout().lock();
     out.write_all(s.as_bytes())?;
@@ -574,7 +603,7 @@ fn meta_report(m: Metadata) -> MetaReport {
 }
 
 /// `YYYY-MM-DD hh:mm:ss UTC` from Unix seconds (Hinnant's days-to-civil).
-fn utc(secs: u64) -> String {
+pub(crate) fn utc(secs: u64) -> String {
     let days = (secs / 86_400) as i64;
     let rem = secs % 86_400;
     let z = days + 719_468;

@@ -9,6 +9,7 @@ mod inspect;
 mod labels;
 mod picture;
 mod query;
+mod report;
 mod simulate;
 mod solve;
 mod verify;

@@ -1532,3 +1532,51 @@ fn batch_max_memory_refuses_what_cannot_fit_and_runs_the_rest_in_turn() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--max-memory") && stderr(&o).contains("the unit must be"), "{}", stderr(&o));
 }
+
+/// `batch` writes `OUTDIR/report.html`: one page with no external assets, every spec in the
+/// summary table and in a section of its own, failures first, and each table's inspect
+/// summary with its picture embedded as a PNG.
+#[test]
+fn batch_writes_a_self_contained_report_with_failures_first() {
+    let dir = Dir::new("batch-report");
+    let specs = dir.path("specs");
+    std::fs::create_dir_all(&specs).unwrap();
+    std::fs::write(
+        specs.join("a.toml"),
+        air3d_spec([25, 21, 20], 0.3, "").replace("name = \"air3d\"", "name = \"ra\""),
+    )
+    .unwrap();
+    let occ = std::fs::read_to_string("specs/occupancy/evasive_left_15.toml")
+        .unwrap()
+        .replace("duration = 4.0", "duration = 0.3")
+        .replace("name = \"evasive_left_15\"", "name = \"rb\"");
+    std::fs::write(specs.join("b.toml"), occ).unwrap();
+    std::fs::write(specs.join("c.toml"), std::fs::read_to_string("specs/intersection.toml").unwrap()).unwrap();
+    std::fs::write(specs.join("d.toml"), "name = \"broken\"\n[grid]\nn = [10\n").unwrap();
+    let out = dir.path("out");
+    let o = run(&["batch", specs.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}{}", stdout(&o), stderr(&o));
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.starts_with("<!DOCTYPE html>") && page.trim_end().ends_with("</html>"));
+    // Nothing fetched from elsewhere: no scripts, no links or sources but data URIs.
+    assert!(!page.contains("http://") && !page.contains("https://") && !page.contains("<script"));
+    assert_eq!(page.matches("src=\"").count(), page.matches("src=\"data:image/png;base64,").count());
+    let summary = &page[page.find("<table id=\"summary\">").unwrap()..page.find("</table>").unwrap()];
+    let rows: Vec<&str> = summary.split("<tr class=").skip(1).collect();
+    assert_eq!(rows.len(), 4, "{summary}");
+    // The broken spec (d.toml, last by name) comes first.
+    assert!(rows[0].starts_with("\"fail\"") && rows[0].contains("d.toml"), "{}", rows[0]);
+    assert!(rows[1..].iter().all(|r| r.starts_with("\"ok\"")), "{summary}");
+    let sections: Vec<&str> = page.split("<section ").skip(1).collect();
+    assert_eq!(sections.len(), 4);
+    assert!(sections[0].contains("d.toml") && sections[0].contains("unclosed array") && !sections[0].contains("<img"));
+    for (name, file) in [("ra", "a.toml"), ("rb", "b.toml"), ("intersection", "c.toml")] {
+        let s = sections.iter().find(|s| s.contains(&format!("{file}\""))).unwrap_or_else(|| panic!("{file}"));
+        assert!(s.contains(&format!("<h3>{name}: solved</h3>")), "{name}");
+        assert!(s.contains("<pre class=\"inspect\">") && s.contains("checksum 0x"), "{name}: no inspect summary");
+        // Exactly one picture, and it is a PNG (the base64 of the PNG signature).
+        assert_eq!(s.matches("<img ").count(), 1, "{name}");
+        assert!(s.contains("src=\"data:image/png;base64,iVBORw0KGgo"), "{name}");
+        assert!(rows.iter().any(|r| r.contains(&format!(">{name}</a>"))), "{name} not in the summary");
+    }
+}

@@ -88,6 +88,20 @@ pub(crate) fn save(fig: &impl Figure, out: &Outputs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `fig` as PNG bytes.
+pub(crate) fn png_bytes(fig: &impl Figure) -> anyhow::Result<Vec<u8>> {
+    register_font()?;
+    let (w, h) = fig.size();
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(fail)?;
+        fig.draw(&root)?;
+        root.present().map_err(fail)?;
+    }
+    encode_png(w as usize, h as usize, &rgb)
+}
+
 /// `fig` as SVG text.
 pub(crate) fn svg(fig: &impl Figure) -> anyhow::Result<String> {
     register_font()?;
@@ -245,8 +259,8 @@ impl Slice {
     }
 }
 
-/// Writes `w x h` RGB pixels (row by row, 3 bytes each) as an 8-bit PNG, atomically.
-fn write_png(path: &Path, w: usize, h: usize, rgb: &[u8]) -> anyhow::Result<()> {
+/// `w x h` RGB pixels (row by row, 3 bytes each) as an 8-bit PNG.
+fn encode_png(w: usize, h: usize, rgb: &[u8]) -> anyhow::Result<Vec<u8>> {
     let mut bytes = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut bytes, w as u32, h as u32);
@@ -256,5 +270,11 @@ fn write_png(path: &Path, w: usize, h: usize, rgb: &[u8]) -> anyhow::Result<()> 
         writer.write_image_data(rgb).context("writing PNG data")?;
         writer.finish().context("finishing PNG")?;
     }
+    Ok(bytes)
+}
+
+/// Writes `w x h` RGB pixels as an 8-bit PNG, atomically.
+fn write_png(path: &Path, w: usize, h: usize, rgb: &[u8]) -> anyhow::Result<()> {
+    let bytes = encode_png(w, h, rgb)?;
     reachtab_tables::write_atomic(path, &bytes).with_context(|| format!("cannot write {}", path.display()))
 }

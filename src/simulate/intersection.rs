@@ -307,3 +307,14 @@ pub fn draw_slices(
 ) -> anyhow::Result<()> {
     crate::picture::save(&crate::picture::capture::CaptureSlices::new(name, m, timing, speeds, flight, trace), out)
 }
+
+/// [`draw_slices`] without a trial, as PNG bytes.
+pub fn slices_png(
+    name: &str,
+    m: &Intersection,
+    timing: Timing,
+    speeds: [f64; 2],
+    flight: &[f64],
+) -> anyhow::Result<Vec<u8>> {
+    crate::picture::png_bytes(&crate::picture::capture::CaptureSlices::new(name, m, timing, speeds, flight, None))
+}
