@@ -382,6 +382,31 @@ pub fn verify_grid<const D: usize>(table: &Table<'_>, problem: &Problem, cfg: &C
     };
     let resolve_max_diff = slices.as_ref().map(|s| s.final_diff);
     let horizon = duration;
+    // The node within the start box with the safest value (the anchor of the rays that
+    // find starts in sets too small for rejection sampling).
+    let anchor: Option<[f64; D]> = {
+        let values = table
+            .section(reachtab_tables::SectionKind::Value)
+            .and_then(|s| s.as_f32())
+            .ok_or_else(|| VerifyError::View("no f32 value section".into()))?;
+        let shape: Vec<usize> = axes.iter().map(|a| a.n as usize).collect();
+        let mut best: Option<(f32, [f64; D])> = None;
+        for (i, &v) in values.iter().enumerate() {
+            let mut rest = i;
+            let mut x = [0.0f64; D];
+            for k in (0..D).rev() {
+                x[k] = axes[k].node((rest % shape[k]) as u64);
+                rest /= shape[k];
+            }
+            if (0..D).all(|k| x[k] >= lo[k] && x[k] <= hi[k])
+                && safe(v) >= start_margin
+                && best.is_none_or(|(b, _)| safe(v) > b)
+            {
+                best = Some((safe(v), x));
+            }
+        }
+        best.map(|(_, x)| x)
+    };
     let inputs = Inputs::of(&model);
     let steps = (duration / cfg.dt).round().max(1.0) as usize;
     let runs: Vec<Result<Run, VerifyError>> = (0..cfg.runs)
@@ -390,13 +415,39 @@ pub fn verify_grid<const D: usize>(table: &Table<'_>, problem: &Problem, cfg: &C
             let mut rng = SplitMix64::for_stream(cfg.seed, i as u64);
             let adversary = Adversary::ALL[i % 3];
             let near_edge = (i / 3) % 2 == 0;
+            let accept = |x: &[f64; D], near: bool| -> Option<f32> {
+                let xf: [f32; D] = std::array::from_fn(|k| x[k] as f32);
+                let v = view.value(&xf).ok()?;
+                let s = safe(v);
+                (s >= start_margin && (!near || s <= start_margin + band)).then_some(v)
+            };
             let draw = |rng: &mut SplitMix64, near: bool| -> Option<([f64; D], f32)> {
-                for _ in 0..200_000 {
+                for _ in 0..20_000 {
                     let x: [f64; D] = std::array::from_fn(|k| lo[k] + (hi[k] - lo[k]) * rng.next_f64());
-                    let xf: [f32; D] = std::array::from_fn(|k| x[k] as f32);
-                    let Ok(v) = view.value(&xf) else { continue };
-                    let s = safe(v);
-                    if s >= start_margin && (!near || s <= start_margin + band) {
+                    if let Some(v) = accept(&x, near) {
+                        return Some((x, v));
+                    }
+                }
+                // A set too small to hit at random (a 4D chain's within its attitude box):
+                // along rays from the safest node, up to where the start condition ends.
+                let a = anchor?;
+                let ok = |x: &[f64; D]| accept(x, false).is_some();
+                for _ in 0..2_000 {
+                    let u: [f64; D] = std::array::from_fn(|k| lo[k] + (hi[k] - lo[k]) * rng.next_f64());
+                    let at = |t: f64| -> [f64; D] { std::array::from_fn(|k| a[k] + t * (u[k] - a[k])) };
+                    let (mut t_in, mut t_out) = (0.0f64, 1.0f64);
+                    if ok(&at(1.0)) {
+                        t_in = 1.0;
+                    } else {
+                        for _ in 0..40 {
+                            let m = 0.5 * (t_in + t_out);
+                            if ok(&at(m)) { t_in = m } else { t_out = m }
+                        }
+                    }
+                    let len = (0..D).map(|k| (u[k] - a[k]).powi(2)).sum::<f64>().sqrt().max(1e-300);
+                    let t_lo = if near { (t_in - 3.0 * cell / len).max(0.0) } else { 0.0 };
+                    let x = at(t_lo + (t_in - t_lo) * rng.next_f64());
+                    if let Some(v) = accept(&x, near) {
                         return Some((x, v));
                     }
                 }
