@@ -212,6 +212,10 @@ struct Record {
     #[serde(skip_serializing_if = "Option::is_none")]
     waited_for_memory_s: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    solve_start_unix_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    solve_end_unix_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     peak_memory_bytes: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     steps: Option<u64>,
@@ -390,6 +394,8 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar, budget: &Bud
         wall_time_s: 0.0,
         memory_estimate_bytes: None,
         waited_for_memory_s: None,
+        solve_start_unix_s: None,
+        solve_end_unix_s: None,
         peak_memory_bytes: None,
         steps: None,
         solve_status: None,
@@ -491,7 +497,11 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar, budget: &Bud
     cmd.env(PEAK_FILE_ENV, &peak_path).stdin(Stdio::null()).stdout(Stdio::null()).stderr(log);
     rec.resumed = Some(resume);
     rec.solve_log = Some(log_path.display().to_string());
+    // The solve's own interval, inside its reservation: a job that waited for this one's
+    // memory starts after `solve_end_unix_s`.
+    rec.solve_start_unix_s = Some(unix_now());
     let status = cmd.status();
+    rec.solve_end_unix_s = Some(unix_now());
     budget.release(need);
     let status = match status {
         Ok(s) => s,

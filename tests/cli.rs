@@ -1490,12 +1490,9 @@ fn batch_max_memory_refuses_what_cannot_fit_and_runs_the_rest_in_turn() {
     };
     let by_name = |recs: &[serde_json::Value], n: &str| recs.iter().find(|r| r["name"] == n).unwrap().clone();
     let overlap = |a: &serde_json::Value, b: &serde_json::Value| {
-        // The solve's own interval: after any wait for memory.
+        // The solve's own interval, within its reservation.
         let solving = |r: &serde_json::Value| {
-            (
-                r["start_unix_s"].as_f64().unwrap() + r["waited_for_memory_s"].as_f64().unwrap(),
-                r["end_unix_s"].as_f64().unwrap(),
-            )
+            (r["solve_start_unix_s"].as_f64().unwrap(), r["solve_end_unix_s"].as_f64().unwrap())
         };
         let ((s1, e1), (s2, e2)) = (solving(a), solving(b));
         s1.max(s2) < e1.min(e2)
