@@ -38,19 +38,19 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t)]
     pub format: Format,
-    /// Grid tables: the control period (s) [default: 0.01]; safe distances: the step
-    /// [default: 0.001].
+    /// Grid tables: the control period (s), the control and the optimal adversary held over
+    /// it [default: 0.001]; safe distances: the step [default: 0.001].
     #[arg(long)]
     pub dt: Option<f64>,
-    /// Grid tables: RK4 substeps per control period, each checked [default: 8]; occupancy:
+    /// Grid tables: RK4 substeps per control period, each checked [default: 2]; occupancy:
     /// per interval [default: 10].
     #[arg(long)]
     pub substeps: Option<usize>,
     /// Grid tables: simulated seconds [default: the horizon; 6 for a tracking table].
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Grid tables: starts this many cells on the safe side of the set's edge [default: 0.5;
-    /// 0 for a tracking table].
+    /// Grid tables: starts this many cells on the safe side of the set's edge [default: 1 for
+    /// an avoid table, 0.5 for a reach table, 0 for a tracking table].
     #[arg(long, value_name = "CELLS")]
     pub margin: Option<f64>,
     /// Grid tables: a run violates when its margin is below minus this many cells [default:

@@ -18,6 +18,10 @@
 //! times, or random bang-bang switching between the box's corners. A run violates the
 //! guarantee when its margin (above: `l`, `-l`, `level - l`, in the value's units) goes below
 //! `-tolerance`; for a tracking table also when the relative state leaves the grid.
+//!
+//! A tube or set that did not converge holds `V` at the horizon only; its runs play the
+//! time-varying policy, from slices of a solve of the table's own spec. Converged tables and
+//! tracking tables play their own gradient.
 
 use rayon::prelude::*;
 use reachtab_precompute::Problem;
@@ -92,8 +96,8 @@ pub struct Config {
     pub substeps: usize,
     /// Simulated seconds [default: the table's horizon; 6 s for a tracking table].
     pub duration: Option<f64>,
-    /// Starts lie this many cells on the safe side of the set's edge [default: 0.5 for avoid
-    /// and reach, 0 for tracking].
+    /// Starts lie this many cells on the safe side of the set's edge [default:
+    /// [`AVOID_MARGIN_CELLS`] for avoid, [`REACH_MARGIN_CELLS`] for reach, 0 for tracking].
     pub margin_cells: Option<f64>,
     /// A run violates when its margin is below minus this many cells [default: 0 for avoid
     /// and reach, 1/3 for tracking, the interpolation allowance between nodes].
