@@ -111,6 +111,7 @@ fn grid(table: &Table<'_>, a: &Args) -> anyhow::Result<(String, verify::Report)>
         margin_cells: a.margin,
         tolerance_cells: a.tolerance,
         level: a.level,
+        ..defaults
     };
     let r = match table.axes().len() {
         1 => verify::verify_grid::<1>(table, &problem, &cfg),

@@ -127,6 +127,16 @@ fn the_quadrotor_z_chain_keeps_its_level_and_shifted_down_is_caught() {
     let w = grid::<2>(&shifted(&bytes, -2.0 * r.cell as f32), &p, &cfg);
     eprintln!("quad z - 2 cells: {} violations, closest {:.4} m", w.violations, w.min_margin);
     assert!(w.violations >= 5 && w.min_margin < -r.cell, "{w:?}");
+    // The starts found along rays from the safest node alone (what a set too small for the
+    // random draws, the 4D x chain's, gets): the same verdicts, and every start in the set.
+    let rays = Config { random_draws: 0, ..cfg };
+    let r = grid::<2>(&bytes, &p, &rays);
+    eprintln!("quad z, rays: {} violations, closest {:.4} m", r.violations, r.min_margin);
+    assert_eq!((r.runs, r.violations), (300, 0), "{r:?}");
+    assert!(r.min_margin <= 2.0 * r.cell, "{r:?}");
+    let w = grid::<2>(&shifted(&bytes, -2.0 * r.cell as f32), &p, &rays);
+    eprintln!("quad z - 2 cells, rays: {} violations", w.violations);
+    assert!(w.violations >= 5, "{w:?}");
 }
 
 #[test]

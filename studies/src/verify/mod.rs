@@ -105,6 +105,9 @@ pub struct Config {
     /// The level of a tracking table [default: its `value_at_origin`, the largest level the
     /// solve checked].
     pub level: Option<f32>,
+    /// Uniform draws in the box per start before the rays from the safest node are tried
+    /// (20 000).
+    pub random_draws: usize,
 }
 
 impl Default for Config {
@@ -118,6 +121,7 @@ impl Default for Config {
             margin_cells: None,
             tolerance_cells: None,
             level: None,
+            random_draws: 20_000,
         }
     }
 }
@@ -426,7 +430,7 @@ pub fn verify_grid<const D: usize>(table: &Table<'_>, problem: &Problem, cfg: &C
                 (s >= start_margin && (!near || s <= start_margin + band)).then_some(v)
             };
             let draw = |rng: &mut SplitMix64, near: bool| -> Option<([f64; D], f32)> {
-                for _ in 0..20_000 {
+                for _ in 0..cfg.random_draws {
                     let x: [f64; D] = std::array::from_fn(|k| lo[k] + (hi[k] - lo[k]) * rng.next_f64());
                     if let Some(v) = accept(&x, near) {
                         return Some((x, v));
