@@ -262,8 +262,8 @@ impl Verification {
     }
 }
 
-/// A verification that did not start.
-fn verify_table_refused(log: &Path) -> Verification {
+/// A verification that has not (yet) given a verdict: `error`, nothing measured.
+fn verification_error(log: &Path) -> Verification {
     Verification {
         verdict: "error".into(),
         runs: None,
@@ -281,18 +281,7 @@ fn verify_table_refused(log: &Path) -> Verification {
 /// Runs `reachtab verify TABLE --format json` in its own process, its stderr to `log`.
 fn verify_table(exe: &Path, table: &Path, runs: Option<usize>, log: &Path) -> Verification {
     let clock = Instant::now();
-    let mut v = Verification {
-        verdict: "error".into(),
-        runs: None,
-        violations: None,
-        closest: None,
-        unit: None,
-        closest_cells: None,
-        wall_time_s: 0.0,
-        guarantee: None,
-        error: None,
-        log: log.display().to_string(),
-    };
+    let mut v = verification_error(log);
     let stderr = match std::fs::File::create(log) {
         Ok(f) => f,
         Err(e) => {
@@ -440,7 +429,7 @@ fn run_one(spec: &Path, args: &Args, exe: &Path, bar: &ProgressBar, budget: &Bud
         if args.verify && table.is_file() {
             let log = logs.join(format!("{name}.verify.log"));
             if verify_need > budget.limit {
-                let mut v = verify_table_refused(&log);
+                let mut v = verification_error(&log);
                 v.error = Some(format!(
                     "verifying needs about {} (estimate), more than --max-memory {}",
                     mib(verify_need),

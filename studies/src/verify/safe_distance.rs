@@ -3,8 +3,8 @@
 //! the nodes) must keep at least the table's margin to a leader that brakes no harder than
 //! the table's bound, whatever it does.
 //!
-//! The host's profile is written out from the parameters (reaction at `host_max_accel`, then
-//! full or mixed braking, rest), not taken from the closed form. Run `i` plays leader `i mod
+//! The host's profile is the parameters' (`SafeDistance::profile_accel`: reaction at
+//! `host_max_accel`, then full or mixed braking, rest); the gap it starts at is the table's. Run `i` plays leader `i mod
 //! 3`: full braking from the start (the derivation's worst case), accelerations uniform in
 //! `[lead_min_accel, 0]` held for random times, or bang-bang between coasting and full
 //! braking. Both move with constant acceleration within each step of `h`, stops landed
@@ -13,7 +13,7 @@
 use super::Adversary;
 use rayon::prelude::*;
 use reachtab_precompute::rng::SplitMix64;
-use reachtab_runtime::acc::{Profile, SafeDistanceTable};
+use reachtab_runtime::acc::SafeDistanceTable;
 use serde::Serialize;
 
 /// Settings.
@@ -96,18 +96,12 @@ pub fn verify(table: &SafeDistanceTable<'_>, cfg: &Config) -> Result<Report, sup
     if !(cfg.h.is_finite() && (1e-5..=0.1).contains(&cfg.h)) {
         return Err(Setting(format!("--dt {}: the step must lie in [1e-5, 0.1] s", cfg.h)));
     }
-    let p = *table.model().params();
+    let sd = table.model();
+    let p = *sd.params();
     let (b_l, b_h) = (-p.lead_min_accel, -p.host_min_accel);
-    let host_accel = |t: f64| {
-        if t < p.reaction_time {
-            p.host_max_accel
-        } else {
-            match p.profile {
-                Profile::Full => -b_h,
-                Profile::Mixed { base } => (1.0 - base.powf(t - p.reaction_time)).max(-b_h),
-            }
-        }
-    };
+    // The profile's definition (reaction, then full or mixed braking); the gaps under test
+    // come from the table, not from the closed form's distances.
+    let host_accel = |t: f64| sd.profile_accel(t);
     let (ha, la) = (table.host_axis(), table.lead_axis());
     let (h_lo, h_hi) = (ha.lo, ha.node(ha.n - 1));
     let (l_lo, l_hi) = (la.lo, la.node(la.n - 1));
