@@ -145,6 +145,9 @@ pub struct Run {
     pub at: f64,
     /// Whether the state left the grid (a tracking table's violation).
     pub left_grid: bool,
+    /// Whether the run stopped early because a query or the dynamics refused its state (a
+    /// non-finite state): counted as a violation.
+    pub aborted: bool,
     /// Whether the run violates the guarantee.
     pub violated: bool,
 }
@@ -197,6 +200,8 @@ pub struct Report {
     pub resolve_max_diff: Option<f64>,
     /// Runs that left the grid.
     pub left_grid: usize,
+    /// Runs stopped by a state a query or the dynamics refused (counted as violations).
+    pub aborted: usize,
     /// The smallest margin over all runs (value units): how close the worst run came.
     pub min_margin: f64,
     /// The same in cells.
@@ -389,7 +394,8 @@ pub fn verify_grid<const D: usize>(table: &Table<'_>, problem: &Problem, cfg: &C
         None => Vec::new(),
     };
     let resolve_max_diff = slices.as_ref().map(|s| s.final_diff);
-    let horizon = duration;
+    // Time to go is counted from the table's horizon, whatever `--duration` says.
+    let horizon = problem.settings.horizon;
     // The node within the start box with the safest value (the anchor of the rays that
     // find starts in sets too small for rejection sampling).
     let anchor: Option<[f64; D]> = {
@@ -491,7 +497,7 @@ pub fn verify_grid<const D: usize>(table: &Table<'_>, problem: &Problem, cfg: &C
     let tol = tolerance_cells * cell;
     let mut runs = runs;
     for r in &mut runs {
-        r.violated = r.margin < -tol || (tracking && r.left_grid);
+        r.violated = r.margin < -tol || r.aborted || (tracking && r.left_grid);
     }
     let worst = runs
         .iter()
@@ -525,6 +531,7 @@ pub fn verify_grid<const D: usize>(table: &Table<'_>, problem: &Problem, cfg: &C
         policy_slices: slice_views.len(),
         resolve_max_diff,
         left_grid: runs.iter().filter(|r| r.left_grid).count(),
+        aborted: runs.iter().filter(|r| r.aborted).count(),
         min_margin: worst.margin,
         min_margin_cells: worst.margin / cell,
         worst,
@@ -649,6 +656,8 @@ fn simulate<const D: usize>(
     let mut held = inputs.random(rng);
     let mut hold_left = 0.0f64;
     let mut left_grid = false;
+    // A query or the dynamics refused the state (not finite): the run cannot go on.
+    let mut aborted = false;
     // Reach: the smallest l so far; avoid/track: the smallest margin so far.
     let (mut margin, mut at) = (f64::INFINITY, 0.0);
     let mut closest_l = f64::INFINITY;
@@ -692,15 +701,24 @@ fn simulate<const D: usize>(
         // The slice with the least time to go at or above what is left.
         let left = horizon - step as f64 * cfg.dt;
         let policy = slices.iter().find(|(tau, _)| *tau >= left - 1e-9).map_or(view, |(_, v)| v);
-        let Ok(s) = policy.value_and_gradient(&xf) else { break 'run };
+        let Ok(s) = policy.value_and_gradient(&xf) else {
+            aborted = true;
+            break 'run;
+        };
         if !s.in_domain {
             left_grid = true;
         }
-        let Ok(u) = policy.optimal_control_for(&xf, &s.gradient) else { break 'run };
+        let Ok(u) = policy.optimal_control_for(&xf, &s.gradient) else {
+            aborted = true;
+            break 'run;
+        };
         let d = match adversary {
             Adversary::Optimal => match policy.optimal_disturbance_for(&xf, &s.gradient) {
                 Ok(d) => d,
-                Err(_) => break 'run,
+                Err(_) => {
+                    aborted = true;
+                    break 'run;
+                }
             },
             Adversary::Random | Adversary::BangBang => {
                 if hold_left <= 0.0 {
@@ -718,10 +736,22 @@ fn simulate<const D: usize>(
             Some(std::array::from_fn(|k| f64::from(out[k])))
         };
         for sub in 0..cfg.substeps {
-            let Some(k1) = f(&x) else { break 'run };
-            let Some(k2) = f(&std::array::from_fn(|i| x[i] + 0.5 * h * k1[i])) else { break 'run };
-            let Some(k3) = f(&std::array::from_fn(|i| x[i] + 0.5 * h * k2[i])) else { break 'run };
-            let Some(k4) = f(&std::array::from_fn(|i| x[i] + h * k3[i])) else { break 'run };
+            let Some(k1) = f(&x) else {
+                aborted = true;
+                break 'run;
+            };
+            let Some(k2) = f(&std::array::from_fn(|i| x[i] + 0.5 * h * k1[i])) else {
+                aborted = true;
+                break 'run;
+            };
+            let Some(k3) = f(&std::array::from_fn(|i| x[i] + 0.5 * h * k2[i])) else {
+                aborted = true;
+                break 'run;
+            };
+            let Some(k4) = f(&std::array::from_fn(|i| x[i] + h * k3[i])) else {
+                aborted = true;
+                break 'run;
+            };
             x = std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
             for k in 0..D {
                 if let Some(p) = periods[k] {
@@ -745,7 +775,18 @@ fn simulate<const D: usize>(
             (margin, at) = (obstacle, obstacle_at);
         }
     }
-    Run { run, adversary, near_edge, start: x0.to_vec(), start_value: v0, margin, at, left_grid, violated: false }
+    Run {
+        run,
+        adversary,
+        near_edge,
+        start: x0.to_vec(),
+        start_value: v0,
+        margin,
+        at,
+        left_grid,
+        aborted,
+        violated: false,
+    }
 }
 
 pub mod safe_distance;
