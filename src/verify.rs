@@ -99,7 +99,8 @@ fn problem_of(table: &Table<'_>) -> anyhow::Result<Problem> {
     Problem::from_str(&meta.spec_toml, None).map_err(|e| anyhow::anyhow!("the spec in its metadata: {e}"))
 }
 
-fn grid(table: &Table<'_>, a: &Args) -> anyhow::Result<(String, verify::Report)> {
+/// The guarantee in words, the value's unit, and the report.
+fn grid(table: &Table<'_>, a: &Args) -> anyhow::Result<(String, String, verify::Report)> {
     let problem = problem_of(table)?;
     let defaults = verify::Config::default();
     let cfg = verify::Config {
@@ -144,7 +145,7 @@ fn grid(table: &Table<'_>, a: &Args) -> anyhow::Result<(String, verify::Report)>
             r.duration
         ),
     };
-    Ok((words, r))
+    Ok((words, unit, r))
 }
 
 fn summarize(path: &Path, table: &Table<'_>, a: &Args) -> anyhow::Result<Summary> {
@@ -152,8 +153,7 @@ fn summarize(path: &Path, table: &Table<'_>, a: &Args) -> anyhow::Result<Summary
     let kind = table.kind();
     let (guarantee, runs, violations, closest, unit, cells, details) = match kind {
         TableKind::ValueFunction | TableKind::TrackingErrorBound => {
-            let (words, r) = grid(table, a)?;
-            let unit = if r.unit.is_empty() { String::from("value units") } else { r.unit.clone() };
+            let (words, unit, r) = grid(table, a)?;
             (words, r.runs, r.violations, Some(r.min_margin), unit, Some(r.min_margin_cells), serde_json::to_value(&r)?)
         }
         TableKind::SafeDistance => {

@@ -618,15 +618,20 @@ impl Inputs {
         let (d_lo, d_hi) = model.disturbance_bounds();
         Self { d_lo, d_hi }
     }
-    fn random(&self, rng: &mut SplitMix64) -> InputVec {
+    /// Each input from `pick(lo, hi, rng)`, on the stack.
+    fn draw(&self, rng: &mut SplitMix64, pick: impl Fn(f32, f32, &mut SplitMix64) -> f32) -> InputVec {
         let (lo, hi) = (self.d_lo.as_slice(), self.d_hi.as_slice());
-        let v: Vec<f32> = lo.iter().zip(hi).map(|(l, h)| l + (h - l) * rng.next_f64() as f32).collect();
-        InputVec::from_slice(&v).unwrap_or(self.d_lo)
+        let mut v = [0f32; reachtab_runtime::models::MAX_INPUTS];
+        for ((o, l), h) in v.iter_mut().zip(lo).zip(hi) {
+            *o = pick(*l, *h, rng);
+        }
+        InputVec::from_slice(&v[..lo.len()]).unwrap_or(self.d_lo)
+    }
+    fn random(&self, rng: &mut SplitMix64) -> InputVec {
+        self.draw(rng, |l, h, rng| l + (h - l) * rng.next_f64() as f32)
     }
     fn corner(&self, rng: &mut SplitMix64) -> InputVec {
-        let (lo, hi) = (self.d_lo.as_slice(), self.d_hi.as_slice());
-        let v: Vec<f32> = lo.iter().zip(hi).map(|(l, h)| if rng.next_u64() & 1 == 0 { *l } else { *h }).collect();
-        InputVec::from_slice(&v).unwrap_or(self.d_lo)
+        self.draw(rng, |l, h, rng| if rng.next_u64() & 1 == 0 { l } else { h })
     }
 }
 
